@@ -1,0 +1,16 @@
+# headwarp::core: value types every module shares. Only Eigen (public: it is in the types)
+# and OpenSSL's libcrypto (private: SHA-256) are used here.
+execute_process(COMMAND git describe --always --dirty --abbrev=12
+                WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}" OUTPUT_VARIABLE HEADWARP_GIT_REVISION
+                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT HEADWARP_GIT_REVISION)
+  set(HEADWARP_GIT_REVISION "unknown")
+endif()
+configure_file(version.h.in "${PROJECT_BINARY_DIR}/generated/core/version.h" @ONLY)
+
+headwarp_add_library(core
+  SOURCES clock.cpp csv.cpp curve.cpp file_util.cpp image.cpp log.cpp progress.cpp rotation.cpp
+          status.cpp
+  PUBLIC_DEPS Eigen3::Eigen Threads::Threads
+  PRIVATE_DEPS OpenSSL::Crypto)
+target_include_directories(headwarp_core PUBLIC "${PROJECT_BINARY_DIR}/generated")

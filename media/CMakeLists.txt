@@ -1,0 +1,1 @@
+# headwarp::media: see docs/ARCHITECTURE.md. Not built yet.

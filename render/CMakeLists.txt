@@ -1,0 +1,1 @@
+# headwarp::render: see docs/ARCHITECTURE.md. Not built yet.

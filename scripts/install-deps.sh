@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package headwarp needs to build, test, benchmark and run its
+# browser tests. Idempotent: installs only what is missing, and runs apt-get update only
+# when something is. Needs root (or sudo).
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config git clang-format time ccache
+  # libraries named by the project
+  libeigen3-dev libtinygltf-dev libembree-dev libopenimageio-dev
+  libavcodec-dev libavformat-dev libavutil-dev libswresample-dev libswscale-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libcli11-dev nlohmann-json3-dev libfmt-dev libspdlog-dev libzip-dev libtbb-dev zlib1g-dev libssl-dev
+  # command-line tools used by tests, benchmarks and the quickstart
+  ffmpeg espeak-ng sox
+  # figures
+  python3 python3-numpy python3-matplotlib
+  # browser tests (headless Chromium)
+  chromium chromium-driver
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+# Node.js with npm drives the browser tests; the machine image may ship its own build
+# (which conflicts with Debian's npm package), so install Debian's only when none is there.
+if ! command -v npm >/dev/null 2>&1; then
+  packages+=(nodejs npm)
+  missing+=(nodejs npm)
+fi
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+sudo=""
+if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+echo "install-deps: installing ${#missing[@]} missing packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$sudo apt-get update -qq
+$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"

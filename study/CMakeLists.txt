@@ -1,0 +1,1 @@
+# headwarp::study: see docs/ARCHITECTURE.md. Not built yet.

@@ -1,0 +1,1 @@
+# headwarp::baseline: see docs/ARCHITECTURE.md. Not built yet.

@@ -1,0 +1,1 @@
+# headwarp::eval: see docs/ARCHITECTURE.md. Not built yet.

@@ -1,0 +1,1 @@
+# headwarp::features: see docs/ARCHITECTURE.md. Not built yet.

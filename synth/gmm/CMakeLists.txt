@@ -1,0 +1,1 @@
+# headwarp::gmm: see docs/ARCHITECTURE.md. Not built yet.

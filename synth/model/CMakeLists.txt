@@ -1,0 +1,1 @@
+# headwarp::model: see docs/ARCHITECTURE.md. Not built yet.

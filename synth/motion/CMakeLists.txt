@@ -1,0 +1,1 @@
+# headwarp::motion: see docs/ARCHITECTURE.md. Not built yet.

@@ -1,0 +1,1 @@
+# Tests of headwarp::baseline. None yet.

@@ -1,0 +1,1 @@
+# Tests of headwarp::model. None yet.
