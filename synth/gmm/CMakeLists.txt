@@ -1,1 +1,5 @@
-# headwarp::gmm: see docs/ARCHITECTURE.md. Not built yet.
+# headwarp::gmm: full-covariance Gaussian mixtures (EM, marginal, conditional, sampling) and
+# the deterministic Rng. Pure maths on Eigen.
+headwarp_add_library(gmm
+  SOURCES gmm.cpp rng.cpp
+  PUBLIC_DEPS headwarp::core Eigen3::Eigen)

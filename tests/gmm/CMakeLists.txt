@@ -1,1 +1,5 @@
-# Tests of headwarp::gmm. None yet.
+# Tests of headwarp::gmm.
+headwarp_add_test(gmm_test
+  SOURCES gmm_test.cpp rng_test.cpp
+  DEPS headwarp::gmm
+  LABELS unit)
