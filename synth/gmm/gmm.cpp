@@ -271,6 +271,113 @@ Eigen::VectorXd Gmm::Sample(Rng& rng) const {
   return means_[k] + chol_[k].triangularView<Eigen::Lower>() * z;
 }
 
+GmmConditioner::GmmConditioner(const Gmm& gmm, const std::vector<int>& given_dims)
+    : given_(given_dims) {
+  const int dims = gmm.dims();
+  std::vector<bool> is_given(dims, false);
+  for (int d : given_dims) {
+    HW_CHECK(d >= 0 && d < dims) << "dimension " << d << " of " << dims;
+    HW_CHECK(!is_given[d]) << "dimension " << d << " repeated";
+    is_given[d] = true;
+  }
+  for (int d = 0; d < dims; ++d) {
+    if (!is_given[d]) free_.push_back(d);
+  }
+  HW_CHECK(!free_.empty()) << "conditioning on every dimension leaves nothing";
+  const int f = static_cast<int>(free_.size());
+  const int g = static_cast<int>(given_.size());
+  for (int k = 0; k < gmm.num_components(); ++k) {
+    const Eigen::VectorXd& mu = gmm.means()[k];
+    const Eigen::MatrixXd& s = gmm.covariances()[k];
+    Component c;
+    c.mu_f.resize(f);
+    c.mu_g.resize(g);
+    Eigen::MatrixXd s_ff(f, f), s_fg(f, g), s_gg(g, g);
+    for (int i = 0; i < f; ++i) {
+      c.mu_f[i] = mu[free_[i]];
+      for (int j = 0; j < f; ++j) s_ff(i, j) = s(free_[i], free_[j]);
+      for (int j = 0; j < g; ++j) s_fg(i, j) = s(free_[i], given_[j]);
+    }
+    for (int i = 0; i < g; ++i) {
+      c.mu_g[i] = mu[given_[i]];
+      for (int j = 0; j < g; ++j) s_gg(i, j) = s(given_[i], given_[j]);
+    }
+    double log_det_gg = 0.0;
+    Eigen::MatrixXd cond = s_ff;
+    if (g > 0) {
+      const bool ok = CholeskyLower(s_gg, &c.chol_gg);
+      HW_CHECK(ok);
+      log_det_gg = LogDetFromChol(c.chol_gg);
+      Eigen::LLT<Eigen::MatrixXd> llt(s_gg);
+      c.gain = llt.solve(s_fg.transpose()).transpose();
+      cond = s_ff - c.gain * s_fg.transpose();
+      cond = 0.5 * (cond + cond.transpose());
+    } else {
+      c.gain = Eigen::MatrixXd::Zero(f, 0);
+    }
+    if (!CholeskyLower(cond, &c.chol_cond)) {
+      const double jitter = 1e-12 * std::max(1e-300, s_ff.diagonal().cwiseAbs().maxCoeff());
+      for (int attempt = 0; attempt < 20 && !CholeskyLower(cond, &c.chol_cond); ++attempt) {
+        cond.diagonal().array() += jitter * std::pow(10.0, attempt);
+      }
+    }
+    const double w = gmm.weights()[k];
+    c.log_weight_norm = (w > 0.0 ? std::log(w) : -std::numeric_limits<double>::infinity()) -
+                        0.5 * (g * kLog2Pi + log_det_gg);
+    comps_.push_back(std::move(c));
+  }
+}
+
+Eigen::VectorXd GmmConditioner::LogJoint(const Eigen::VectorXd& given) const {
+  HW_CHECK_EQ(given.size(), static_cast<int64_t>(given_.size()));
+  Eigen::VectorXd lw(comps_.size());
+  for (size_t k = 0; k < comps_.size(); ++k) {
+    const Component& c = comps_[k];
+    if (given.size() == 0) {
+      lw[k] = c.log_weight_norm;
+      continue;
+    }
+    const Eigen::VectorXd z = c.chol_gg.triangularView<Eigen::Lower>().solve(given - c.mu_g);
+    lw[k] = c.log_weight_norm - 0.5 * z.squaredNorm();
+  }
+  return lw;
+}
+
+double GmmConditioner::MarginalLogDensity(const Eigen::VectorXd& given) const {
+  return LogSumExp(LogJoint(given));
+}
+
+Eigen::VectorXd GmmConditioner::Weights(const Eigen::VectorXd& given) const {
+  const Eigen::VectorXd lw = LogJoint(given);
+  const double lse = LogSumExp(lw);
+  if (!std::isfinite(lse)) {
+    // Far from every component: equal weights over the components that exist.
+    return Eigen::VectorXd::Constant(lw.size(), 1.0 / lw.size());
+  }
+  return (lw.array() - lse).exp().matrix();
+}
+
+Eigen::VectorXd GmmConditioner::Mean(const Eigen::VectorXd& given) const {
+  const Eigen::VectorXd w = Weights(given);
+  Eigen::VectorXd m = Eigen::VectorXd::Zero(free_dims());
+  for (size_t k = 0; k < comps_.size(); ++k) {
+    m += w[k] * (comps_[k].mu_f + comps_[k].gain * (given - comps_[k].mu_g));
+  }
+  return m;
+}
+
+Eigen::VectorXd GmmConditioner::Sample(const Eigen::VectorXd& given, Rng& rng) const {
+  HW_CHECK(!empty());
+  int k = 0;
+  if (comps_.size() > 1) k = rng.Categorical(Weights(given));
+  const Component& c = comps_[k];
+  Eigen::VectorXd z(free_dims());
+  for (int i = 0; i < free_dims(); ++i) z[i] = rng.Normal();
+  Eigen::VectorXd mu = c.mu_f;
+  if (given.size() > 0) mu += c.gain * (given - c.mu_g);
+  return mu + c.chol_cond.triangularView<Eigen::Lower>() * z;
+}
+
 namespace {
 
 struct EmState {

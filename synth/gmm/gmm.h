@@ -101,6 +101,40 @@ class Gmm {
   std::vector<double> log_weight_norm_;
 };
 
+// Conditioning on a fixed set of dimensions many times (the synthesis loop): the per-component
+// gains S_fg S_gg^-1, conditional Cholesky factors and marginal factors are computed once, so
+// each call costs only the weights and means. Same numbers as Gmm::Conditional.
+class GmmConditioner {
+ public:
+  GmmConditioner() = default;
+  GmmConditioner(const Gmm& gmm, const std::vector<int>& given_dims);
+
+  bool empty() const { return comps_.empty(); }
+  int free_dims() const { return static_cast<int>(free_.size()); }
+  const std::vector<int>& free_indices() const { return free_; }
+
+  // log p(given) under the marginal of the conditioning dimensions.
+  double MarginalLogDensity(const Eigen::VectorXd& given) const;
+  // Component weights p(k | given).
+  Eigen::VectorXd Weights(const Eigen::VectorXd& given) const;
+  // E[x_free | given].
+  Eigen::VectorXd Mean(const Eigen::VectorXd& given) const;
+  // One draw of x_free given `given`.
+  Eigen::VectorXd Sample(const Eigen::VectorXd& given, Rng& rng) const;
+
+ private:
+  struct Component {
+    double log_weight_norm = 0;  // log w_k - 1/2 (G log 2 pi + log det S_gg)
+    Eigen::VectorXd mu_f, mu_g;
+    Eigen::MatrixXd chol_gg;  // lower
+    Eigen::MatrixXd gain;     // S_fg S_gg^-1
+    Eigen::MatrixXd chol_cond;
+  };
+  Eigen::VectorXd LogJoint(const Eigen::VectorXd& given) const;
+  std::vector<int> free_, given_;
+  std::vector<Component> comps_;
+};
+
 // What FitGmmDetailed reports besides the mixture.
 struct GmmFitReport {
   // Penalised log-likelihood (see the header comment) after every EM iteration of the kept

@@ -252,3 +252,47 @@ TEST(GmmTest, FitRejectsBadData) {
 
 }  // namespace
 }  // namespace headwarp::gmm
+
+namespace headwarp::gmm {
+namespace {
+
+TEST(GmmConditionerTest, AgreesWithConditional) {
+  Eigen::MatrixXd s(3, 3);
+  s << 2.0, 0.6, -0.4, 0.6, 1.0, 0.2, -0.4, 0.2, 0.5;
+  Eigen::MatrixXd s2 = 0.5 * s;
+  s2(0, 0) = 3.0;
+  Eigen::VectorXd m1(3), m2(3);
+  m1 << 1.0, -2.0, 0.5;
+  m2 << -1.0, 0.0, 2.5;
+  auto g = Gmm::Create({0.4, 0.6}, {m1, m2}, {s, s2});
+  ASSERT_TRUE(g.ok());
+  const GmmConditioner cond(*g, {2, 0});
+  Eigen::VectorXd given(2);
+  given << 1.2, 0.1;
+  const Gmm c = g->Conditional({2, 0}, given);
+  ASSERT_EQ(cond.free_dims(), 1);
+  const Eigen::VectorXd w = cond.Weights(given);
+  for (int k = 0; k < 2; ++k) EXPECT_NEAR(w[k], c.weights()[k], 1e-12);
+  EXPECT_NEAR(cond.Mean(given)[0], c.Mean()[0], 1e-12);
+  EXPECT_NEAR(cond.MarginalLogDensity(given), g->Marginal({2, 0}).LogDensity(given), 1e-12);
+  // Sample moments of the conditioner match the conditional's.
+  Rng rng(3);
+  double sum = 0, sum2 = 0;
+  const int n = 50000;
+  for (int i = 0; i < n; ++i) {
+    const double x = cond.Sample(given, rng)[0];
+    sum += x;
+    sum2 += x * x;
+  }
+  const double mean = sum / n;
+  double var_true = 0;
+  for (int k = 0; k < 2; ++k) {
+    const double d = c.means()[k][0] - c.Mean()[0];
+    var_true += c.weights()[k] * (c.covariances()[k](0, 0) + d * d);
+  }
+  EXPECT_NEAR(mean, c.Mean()[0], 0.03);
+  EXPECT_NEAR(sum2 / n - mean * mean, var_true, 0.05 * var_true);
+}
+
+}  // namespace
+}  // namespace headwarp::gmm
