@@ -4,5 +4,5 @@ add_executable(headwarp
   main.cpp
   audio_info_command.cpp)
 target_include_directories(headwarp PRIVATE "${PROJECT_SOURCE_DIR}")
-target_link_libraries(headwarp PRIVATE headwarp::core CLI11::CLI11)
+target_link_libraries(headwarp PRIVATE headwarp::core headwarp::media CLI11::CLI11)
 headwarp_set_warnings(headwarp)

@@ -1,0 +1,452 @@
+// Mp4Writer (media/mp4_writer.h): libx264 + native AAC into mp4, with an encoder thread.
+#include "media/mp4_writer.h"
+
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <sstream>
+#include <system_error>
+#include <thread>
+#include <vector>
+
+#include "core/file_util.h"
+#include "core/log.h"
+#include "media/audio.h"
+#include "media/ffmpeg_util.h"
+
+namespace headwarp::media {
+
+using internal::AvError;
+using internal::CodecContextPtr;
+using internal::FramePtr;
+using internal::OutputFormatPtr;
+using internal::PacketPtr;
+using internal::SwsPtr;
+
+namespace {
+constexpr int kAacFrameSamples = 1024;  // the native AAC encoder's frame size
+}  // namespace
+
+struct Mp4Writer::Impl {
+  std::string name;  // the final path, for messages
+  std::filesystem::path part_path;
+  Mp4Options opt;
+  AVRational fps_q{25, 1};
+
+  OutputFormatPtr oc;
+  CodecContextPtr venc;
+  CodecContextPtr aenc;
+  AVStream* vst = nullptr;
+  AVStream* ast = nullptr;
+  SwsPtr sws;
+  FramePtr vframe;
+  FramePtr aframe;
+  PacketPtr packet;
+  std::vector<float> audio;  // mono, at aenc's rate
+  int audio_rate = 0;
+  int64_t audio_pos = 0;      // samples handed to the AAC encoder
+  int64_t video_encoded = 0;  // frames handed to libx264
+  bool committed = false;
+
+  // The bounded queue between AddFrame (caller's thread) and the encoder thread.
+  std::mutex mu;
+  std::condition_variable not_empty;
+  std::condition_variable not_full;
+  std::deque<ImageU8> queue;
+  std::vector<ImageU8> free_frames;
+  bool closing = false;
+  bool abort = false;
+  bool failed = false;
+  Status error;
+  std::thread thread;
+
+  ~Impl() {
+    StopThread(/*abort_now=*/true);
+    // Close the file before removing it; encoders and frames go with the members.
+    oc.reset();
+    if (!committed && !part_path.empty()) {
+      std::error_code ec;
+      std::filesystem::remove(part_path, ec);
+    }
+  }
+
+  void StopThread(bool abort_now) {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      closing = true;
+      if (abort_now) abort = true;
+    }
+    not_empty.notify_all();
+    if (thread.joinable()) thread.join();
+  }
+
+  // Audio sample count that belongs to the first `frames` video frames:
+  // round(frames / fps * rate) exactly, with fps = num / den.
+  int64_t AudioSamplesFor(int64_t frames) const {
+    const int64_t num = fps_q.num, den = fps_q.den;
+    return (2 * frames * audio_rate * den + num) / (2 * num);
+  }
+
+  Status WritePackets(AVCodecContext* enc, AVStream* st) {
+    for (;;) {
+      int err = avcodec_receive_packet(enc, packet.get());
+      if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return Status::Ok();
+      if (err < 0) return Internal(std::string("encoding failed: ") + AvError(err));
+      if (enc == venc.get() && packet->duration == 0) packet->duration = 1;  // one frame
+      av_packet_rescale_ts(packet.get(), enc->time_base, st->time_base);
+      packet->stream_index = st->index;
+      err = av_interleaved_write_frame(oc.get(), packet.get());
+      if (err < 0) {
+        return IoError(name, "writing the video failed (" + AvError(err) + ")",
+                       "check free disk space and permissions");
+      }
+    }
+  }
+
+  Status EncodeVideo(const ImageU8* image) {
+    if (image == nullptr) {
+      const int err = avcodec_send_frame(venc.get(), nullptr);
+      if (err < 0) return Internal("libx264 flush: " + AvError(err));
+      return WritePackets(venc.get(), vst);
+    }
+    int err = av_frame_make_writable(vframe.get());
+    if (err < 0) return Internal("av_frame_make_writable: " + AvError(err));
+    const uint8_t* src[1] = {image->data.data()};
+    const int src_stride[1] = {3 * image->width};
+    sws_scale(sws.get(), src, src_stride, 0, image->height, vframe->data, vframe->linesize);
+    vframe->pts = video_encoded++;
+    err = avcodec_send_frame(venc.get(), vframe.get());
+    if (err < 0) return Internal("libx264: " + AvError(err));
+    return WritePackets(venc.get(), vst);
+  }
+
+  // Sends AAC frames of exactly 1024 samples up to sample `limit` (the native encoder
+  // zero-pads short frames silently, so only the final one may be shorter).
+  Status EncodeAudioUpTo(int64_t limit, bool final) {
+    if (!aenc) return Status::Ok();
+    while (audio_pos < limit) {
+      const int64_t n = std::min<int64_t>(kAacFrameSamples, limit - audio_pos);
+      if (n < kAacFrameSamples && !final) break;
+      aframe->nb_samples = static_cast<int>(n);
+      int err = av_frame_make_writable(aframe.get());
+      if (err < 0) return Internal("av_frame_make_writable: " + AvError(err));
+      float* dst = reinterpret_cast<float*>(aframe->data[0]);
+      const int64_t have = static_cast<int64_t>(audio.size());
+      for (int64_t i = 0; i < n; ++i) {
+        const int64_t k = audio_pos + i;
+        dst[i] = k < have ? audio[static_cast<size_t>(k)] : 0.0f;  // pad past the end
+      }
+      aframe->pts = audio_pos;
+      audio_pos += n;
+      err = avcodec_send_frame(aenc.get(), aframe.get());
+      if (err < 0) return Internal("AAC encoder: " + AvError(err));
+      HW_RETURN_IF_ERROR(WritePackets(aenc.get(), ast));
+    }
+    if (final) {
+      const int err = avcodec_send_frame(aenc.get(), nullptr);
+      if (err < 0) return Internal("AAC flush: " + AvError(err));
+      HW_RETURN_IF_ERROR(WritePackets(aenc.get(), ast));
+    }
+    return Status::Ok();
+  }
+
+  Status EncodeFrame(const ImageU8& image) {
+    HW_RETURN_IF_ERROR(EncodeVideo(&image));
+    return EncodeAudioUpTo(AudioSamplesFor(video_encoded), /*final=*/false);
+  }
+
+  void Run() {
+    for (;;) {
+      ImageU8 image;
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        not_empty.wait(lock, [&] { return !queue.empty() || closing; });
+        if (abort || queue.empty()) return;
+        image = std::move(queue.front());
+        queue.pop_front();
+      }
+      not_full.notify_one();
+      bool skip;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        skip = failed;
+      }
+      Status s = skip ? Status::Ok() : EncodeFrame(image);
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        free_frames.push_back(std::move(image));
+        if (!s.ok() && !failed) {
+          failed = true;
+          error = s;
+        }
+      }
+      not_full.notify_one();
+    }
+  }
+};
+
+Result<std::unique_ptr<Mp4Writer>> Mp4Writer::Create(const std::filesystem::path& final_path,
+                                                     const Mp4Options& options,
+                                                     const Waveform* audio) {
+  internal::InitFfmpegLogging();
+  const std::string name = final_path.string();
+  const Mp4Options& o = options;
+  if (o.width <= 0 || o.height <= 0 || o.width % 2 != 0 || o.height % 2 != 0 || o.width > 16384 ||
+      o.height > 16384) {
+    return InvalidInput(name,
+                        "video size " + std::to_string(o.width) + "x" + std::to_string(o.height) +
+                            " is not allowed: yuv420p needs positive even width and height",
+                        "use an even size such as 1280x720");
+  }
+  if (!std::isfinite(o.fps) || o.fps <= 0 || o.fps > 1000) {
+    return InvalidInput(name, "frame rate must be in (0, 1000] fps", "use e.g. 25");
+  }
+  if (o.crf < 0 || o.crf > 51) return InvalidInput(name, "crf must be in 0..51", "use e.g. 20");
+  if (o.threads < 0) return InvalidInput(name, "threads must be >= 0 (0 = auto)");
+  if (o.queue_frames < 1) return InvalidInput(name, "queue_frames must be >= 1");
+  if (audio != nullptr && o.audio_bitrate <= 0) {
+    return InvalidInput(name, "audio bitrate must be positive", "use e.g. 192000");
+  }
+
+  auto impl = std::make_unique<Impl>();
+  impl->name = name;
+  impl->opt = o;
+  impl->fps_q = av_d2q(o.fps, 100000);
+  if (impl->fps_q.num <= 0 || impl->fps_q.den <= 0) {
+    return InvalidInput(name, "frame rate cannot be represented", "use e.g. 25");
+  }
+
+  // Audio first: bad samples must fail before any file exists.
+  if (audio != nullptr) {
+    for (size_t i = 0; i < audio->samples.size(); ++i) {
+      if (!std::isfinite(audio->samples[i])) {
+        std::ostringstream s;
+        s << "audio sample " << i << " (t = " << static_cast<double>(i) / audio->sample_rate_hz
+          << " s) is not finite (NaN or infinity)";
+        return InvalidInput(name, s.str(), "check the audio given to the writer");
+      }
+    }
+    const AVCodec* aac = avcodec_find_encoder(AV_CODEC_ID_AAC);
+    if (aac == nullptr) return Unsupported(name, "this FFmpeg build has no AAC encoder");
+    double rate = o.audio_rate_hz > 0 ? o.audio_rate_hz : audio->sample_rate_hz;
+    bool supported = false;
+    int next_above = 0;
+    for (const int* r = aac->supported_samplerates; r && *r; ++r) {
+      if (std::fabs(*r - rate) < 1e-6) supported = true;
+      if (*r > rate && (next_above == 0 || *r < next_above)) next_above = *r;
+    }
+    if (!supported) {
+      if (o.audio_rate_hz > 0 || next_above == 0) {
+        return InvalidInput(name, "AAC cannot encode audio at " + std::to_string(rate) + " Hz",
+                            "use 16000, 22050, 24000, 32000, 44100 or 48000 Hz");
+      }
+      LogInfo(name + ": AAC has no " + std::to_string(rate) + " Hz mode; audio resampled to " +
+              std::to_string(next_above) + " Hz");
+      rate = next_above;
+    }
+    impl->audio_rate = static_cast<int>(std::lround(rate));
+    if (std::fabs(audio->sample_rate_hz - impl->audio_rate) > 1e-6) {
+      HW_ASSIGN_OR_RETURN(Waveform resampled, ResampleAudio(*audio, impl->audio_rate));
+      impl->audio = std::move(resampled.samples);
+    } else {
+      impl->audio = audio->samples;
+    }
+  }
+
+  std::error_code ec;
+  if (final_path.has_parent_path()) {
+    std::filesystem::create_directories(final_path.parent_path(), ec);
+    if (ec) {
+      return IoError(name, "cannot create the output directory: " + ec.message(),
+                     "check the path and permissions");
+    }
+  }
+  if (std::filesystem::is_directory(final_path, ec)) {
+    return InvalidInput(name, "is a directory", "give a file name ending in .mp4");
+  }
+  impl->part_path = PartPath(final_path);
+  const std::string part = impl->part_path.string();
+
+  AVFormatContext* raw_oc = nullptr;
+  int err = avformat_alloc_output_context2(&raw_oc, nullptr, "mp4", part.c_str());
+  if (err < 0 || raw_oc == nullptr) return Internal("mp4 muxer: " + AvError(err));
+  impl->oc.reset(raw_oc);
+  AVFormatContext* oc = raw_oc;
+  const bool global_header = (oc->oformat->flags & AVFMT_GLOBALHEADER) != 0;
+
+  // Video: libx264, yuv420p, BT.709 (tagged, and the matrix swscale uses).
+  const AVCodec* x264 = avcodec_find_encoder_by_name("libx264");
+  if (x264 == nullptr) {
+    return Unsupported(name, "this FFmpeg build has no libx264 encoder",
+                       "install Debian's libavcodec59 with x264 (scripts/install-deps.sh)");
+  }
+  impl->venc.reset(avcodec_alloc_context3(x264));
+  AVCodecContext* v = impl->venc.get();
+  v->width = o.width;
+  v->height = o.height;
+  v->pix_fmt = AV_PIX_FMT_YUV420P;
+  v->time_base = av_inv_q(impl->fps_q);
+  v->framerate = impl->fps_q;
+  v->sample_aspect_ratio = AVRational{1, 1};
+  v->colorspace = AVCOL_SPC_BT709;
+  v->color_primaries = AVCOL_PRI_BT709;
+  v->color_trc = AVCOL_TRC_BT709;
+  v->color_range = AVCOL_RANGE_MPEG;
+  v->chroma_sample_location = AVCHROMA_LOC_LEFT;
+  v->thread_count = o.threads;
+  if (global_header) v->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+  AVDictionary* vopts = nullptr;
+  av_dict_set(&vopts, "preset", o.preset.c_str(), 0);
+  av_dict_set(&vopts, "crf", std::to_string(o.crf).c_str(), 0);
+  err = avcodec_open2(v, x264, &vopts);
+  av_dict_free(&vopts);
+  if (err < 0) {
+    return InvalidInput(name,
+                        "libx264 refused the settings (preset '" + o.preset + "', crf " +
+                            std::to_string(o.crf) + "): " + AvError(err),
+                        "use a preset from ultrafast .. veryslow");
+  }
+  impl->vst = avformat_new_stream(oc, nullptr);
+  if (impl->vst == nullptr) return Internal("avformat_new_stream failed");
+  err = avcodec_parameters_from_context(impl->vst->codecpar, v);
+  if (err < 0) return Internal("avcodec_parameters_from_context: " + AvError(err));
+  impl->vst->time_base = v->time_base;
+  impl->vst->avg_frame_rate = impl->fps_q;
+  impl->vst->r_frame_rate = impl->fps_q;
+
+  impl->sws.reset(sws_getContext(o.width, o.height, AV_PIX_FMT_RGB24, o.width, o.height,
+                                 AV_PIX_FMT_YUV420P, SWS_BICUBIC, nullptr, nullptr, nullptr));
+  if (!impl->sws) return Internal("sws_getContext failed");
+  // inv_table describes the (unused) source YUV space; table the output: BT.709, limited range.
+  sws_setColorspaceDetails(impl->sws.get(), sws_getCoefficients(SWS_CS_DEFAULT), 1,
+                           sws_getCoefficients(SWS_CS_ITU709), 0, 0, 1 << 16, 1 << 16);
+  impl->vframe = internal::MakeFrame();
+  impl->vframe->format = AV_PIX_FMT_YUV420P;
+  impl->vframe->width = o.width;
+  impl->vframe->height = o.height;
+  impl->vframe->colorspace = AVCOL_SPC_BT709;
+  impl->vframe->color_primaries = AVCOL_PRI_BT709;
+  impl->vframe->color_trc = AVCOL_TRC_BT709;
+  impl->vframe->color_range = AVCOL_RANGE_MPEG;
+  err = av_frame_get_buffer(impl->vframe.get(), 0);
+  if (err < 0) return Internal("av_frame_get_buffer: " + AvError(err));
+
+  // Audio: the native AAC encoder, mono, float planar.
+  if (audio != nullptr) {
+    const AVCodec* aac = avcodec_find_encoder(AV_CODEC_ID_AAC);
+    impl->aenc.reset(avcodec_alloc_context3(aac));
+    AVCodecContext* a = impl->aenc.get();
+    a->sample_fmt = AV_SAMPLE_FMT_FLTP;
+    a->sample_rate = impl->audio_rate;
+    AVChannelLayout mono = AV_CHANNEL_LAYOUT_MONO;
+    av_channel_layout_copy(&a->ch_layout, &mono);
+    a->bit_rate = o.audio_bitrate;
+    a->time_base = AVRational{1, impl->audio_rate};
+    if (global_header) a->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+    err = avcodec_open2(a, aac, nullptr);
+    if (err < 0) return InvalidInput(name, "the AAC encoder refused the settings: " + AvError(err));
+    if (a->frame_size != kAacFrameSamples) {
+      return Internal("unexpected AAC frame size " + std::to_string(a->frame_size));
+    }
+    impl->ast = avformat_new_stream(oc, nullptr);
+    if (impl->ast == nullptr) return Internal("avformat_new_stream failed");
+    err = avcodec_parameters_from_context(impl->ast->codecpar, a);
+    if (err < 0) return Internal("avcodec_parameters_from_context: " + AvError(err));
+    impl->ast->time_base = a->time_base;
+    impl->aframe = internal::MakeFrame();
+    impl->aframe->format = AV_SAMPLE_FMT_FLTP;
+    impl->aframe->sample_rate = impl->audio_rate;
+    av_channel_layout_copy(&impl->aframe->ch_layout, &mono);
+    impl->aframe->nb_samples = kAacFrameSamples;
+    err = av_frame_get_buffer(impl->aframe.get(), 0);
+    if (err < 0) return Internal("av_frame_get_buffer: " + AvError(err));
+  }
+  impl->packet = internal::MakePacket();
+
+  err = avio_open(&oc->pb, part.c_str(), AVIO_FLAG_WRITE);
+  if (err < 0) {
+    return IoError(part, "cannot open for writing (" + AvError(err) + ")",
+                   "check that the directory is writable");
+  }
+  AVDictionary* mux_opts = nullptr;
+  av_dict_set(&mux_opts, "movflags", "+faststart", 0);
+  err = avformat_write_header(oc, &mux_opts);
+  av_dict_free(&mux_opts);
+  if (err < 0) return IoError(part, "cannot write the mp4 header (" + AvError(err) + ")");
+
+  std::unique_ptr<Mp4Writer> writer(new Mp4Writer());
+  writer->final_path_ = final_path;
+  Impl* p = impl.get();
+  impl->thread = std::thread([p] { p->Run(); });
+  writer->impl_ = std::move(impl);
+  return writer;
+}
+
+Mp4Writer::~Mp4Writer() = default;
+
+Status Mp4Writer::AddFrame(const ImageU8& frame) {
+  Impl& m = *impl_;
+  if (finished_) return Internal("Mp4Writer::AddFrame called after Finish()");
+  if (frame.width != m.opt.width || frame.height != m.opt.height ||
+      frame.data.size() != static_cast<size_t>(frame.width) * frame.height * 3) {
+    return InvalidInput(m.name,
+                        "frame " + std::to_string(frames_added_) + " is " +
+                            std::to_string(frame.width) + "x" + std::to_string(frame.height) +
+                            ", the video is " + std::to_string(m.opt.width) + "x" +
+                            std::to_string(m.opt.height),
+                        "render every frame at the video size");
+  }
+  ImageU8 slot;
+  {
+    std::unique_lock<std::mutex> lock(m.mu);
+    m.not_full.wait(
+        lock, [&] { return static_cast<int>(m.queue.size()) < m.opt.queue_frames || m.failed; });
+    if (m.failed) return m.error;
+    if (!m.free_frames.empty()) {
+      slot = std::move(m.free_frames.back());
+      m.free_frames.pop_back();
+    }
+  }
+  // Copy outside the lock: the encoder thread keeps working meanwhile.
+  slot.width = frame.width;
+  slot.height = frame.height;
+  slot.data = frame.data;
+  {
+    std::lock_guard<std::mutex> lock(m.mu);
+    m.queue.push_back(std::move(slot));
+  }
+  m.not_empty.notify_one();
+  ++frames_added_;
+  return Status::Ok();
+}
+
+Status Mp4Writer::Finish() {
+  if (finished_) return Internal("Mp4Writer::Finish called twice");
+  finished_ = true;
+  Impl& m = *impl_;
+  m.StopThread(/*abort_now=*/false);  // encodes what is queued, then returns
+  if (m.failed) return m.error;
+  if (frames_added_ == 0) {
+    return InvalidInput(m.name, "no frames were added", "add at least one frame before Finish()");
+  }
+  HW_RETURN_IF_ERROR(m.EncodeVideo(nullptr));
+  HW_RETURN_IF_ERROR(m.EncodeAudioUpTo(m.AudioSamplesFor(m.video_encoded), /*final=*/true));
+  int err = av_write_trailer(m.oc.get());
+  if (err < 0) {
+    return IoError(m.name, "finishing the mp4 failed (" + AvError(err) + ")",
+                   "check free disk space");
+  }
+  err = avio_closep(&m.oc->pb);
+  if (err < 0) return IoError(m.name, "closing the file failed (" + AvError(err) + ")");
+  std::error_code ec;
+  std::filesystem::rename(m.part_path, final_path_, ec);
+  if (ec) {
+    return IoError(m.name, "cannot rename " + m.part_path.string() + ": " + ec.message(),
+                   "check permissions of the output directory");
+  }
+  m.committed = true;
+  return Status::Ok();
+}
+
+}  // namespace headwarp::media
