@@ -1,0 +1,91 @@
+// The study file: what a researcher writes to describe a subjective A/B test.
+//
+// A study file (JSON) lists the systems to compare, the stories (audio, optional motion
+// capture, which segments to use), the design and its size. LoadStudySpec reads and checks it
+// completely before anything is planned or rendered: unknown or misspelled keys, missing story
+// files, duplicate ids and designs that cannot be balanced are errors naming the file, the key
+// and the fix. Relative paths are resolved against the study file's folder.
+//
+//   {
+//     "name": "braude2013", "seed": 7, "design": "paper",
+//     "participants": 14, "comparisons_per_participant": 10, "segment_duration_s": 60,
+//     "systems": [{"id": "natural", "source": "mocap"}, {"id": "template"}, {"id": "framewise"}],
+//     "paper_extra_pair": ["natural", "template"],
+//     "stories": [{"id": "s01", "audio": "s01.wav", "mocap": "s01.bvh", "duration_s": 600}]
+//   }
+//
+// Designs (docs/study.md has the reasoning):
+//  - "paper" (§3.3 of the paper): three systems; each participant makes 3k+1 comparisons, the
+//    `paper_extra_pair` once more than each of the other two pairings (k = 3: 4 + 3 + 3 = 10);
+//    both orders of every pairing and every system's sides balanced over pairs of participants.
+//  - "all_pairs": every pairing of two systems in both orders, assigned to segments by a
+//    cyclic Latin square so that each participant sees each story once where possible.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/status.h"
+
+namespace headwarp::study {
+
+enum class Design { kPaper, kAllPairs };
+std::string_view DesignName(Design d);
+
+// How the videos are cut: `kSeparate` renders one video per (segment, system) and the page
+// plays two of them side by side (HEMVIP does the same); `kSideBySide` renders one composite
+// video per trial (left and right halves), e.g. for labs that show a single file.
+enum class Layout { kSeparate, kSideBySide };
+std::string_view LayoutName(Layout l);
+
+struct SystemSpec {
+  std::string id;               // [A-Za-z0-9_-]+, unique; never shown to participants
+  std::string label;            // for figures and tables (default: id)
+  std::string source;           // "mocap" (natural motion), "template", "framewise"
+  std::filesystem::path model;  // optional model file for synthesising systems
+};
+
+struct StorySpec {
+  std::string id;
+  std::filesystem::path audio;  // absolute after loading
+  std::filesystem::path mocap;  // absolute after loading; empty when none
+  // Start times of the segments to use, seconds. From "segments_s", or cut from "duration_s"
+  // into floor(duration_s / segment_duration_s) consecutive segments.
+  std::vector<double> segment_starts_s;
+};
+
+struct StudySpec {
+  std::string name = "study";
+  uint64_t seed = 1;
+  Design design = Design::kPaper;
+  Layout layout = Layout::kSeparate;
+  std::vector<SystemSpec> systems;
+  std::vector<StorySpec> stories;
+  double segment_duration_s = 60.0;
+  int participants = 0;
+  int comparisons_per_participant = 10;
+  int attention_checks = 0;            // per participant, named attn_check_<n> in the key
+  bool allow_equal = false;            // offer "they are equal" on the page
+  bool allow_repeat_segments = false;  // may a participant see one segment twice?
+  // When true (default), a design whose counts cannot balance exactly is an error; when
+  // false it is planned as evenly as possible with a warning.
+  bool strict_balance = true;
+  std::vector<std::string> paper_extra_pair;  // design "paper": the pairing shown once more
+  int max_failed_attention_checks = 0;        // analysis: more failures exclude a participant
+  std::string question = "In which video does the head motion look more natural?";
+  double fps = 25.0;  // passed to the renderer
+};
+
+// Parses and validates a study file's text. `path` is used in messages; relative paths in the
+// file are resolved against `base_dir`. Story files must exist.
+Result<StudySpec> ParseStudySpec(std::string_view json_text, const std::string& path,
+                                 const std::filesystem::path& base_dir);
+Result<StudySpec> LoadStudySpec(const std::filesystem::path& path);
+
+// The checks ParseStudySpec runs after parsing, for specs built in code.
+Status ValidateStudySpec(const StudySpec& spec, const std::string& path);
+
+}  // namespace headwarp::study

@@ -1,0 +1,304 @@
+#include "study/plan.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+#include <set>
+
+#include "core/log.h"
+#include "tests/common/test_support.h"
+#include "tests/study/study_test_util.h"
+
+namespace headwarp::study {
+namespace {
+
+using headwarp::testing::TempDir;
+using testing::kThreeSystems;
+using testing::WriteStories;
+
+StudySpec Spec(const TempDir& dir, const std::string& body, int stories, int segments) {
+  const std::string json = "{" + body + ",\"systems\":" + kThreeSystems +
+                           ",\"stories\":" + WriteStories(dir.path(), stories, segments) + "}";
+  auto spec = ParseStudySpec(json, "study.json", dir.path());
+  EXPECT_TRUE(spec.ok()) << spec.status().ToString();
+  return spec.ok() ? *spec : StudySpec{};
+}
+
+using Ordered = std::pair<std::string, std::string>;
+
+struct Counts {
+  std::map<Ordered, int> ordered;
+  std::map<std::string, int> left, right;
+};
+
+Counts Count(const std::vector<Trial>& trials) {
+  Counts c;
+  for (const auto& t : trials) {
+    if (!t.attention_check.empty()) continue;
+    ++c.ordered[{t.left_system, t.right_system}];
+    ++c.left[t.left_system];
+    ++c.right[t.right_system];
+  }
+  return c;
+}
+
+// The paper's design (§3.3), for many seeds: per participant 10 comparisons, natural vs
+// template 4 times and each against frame-wise 3 times; no segment twice; over the study every
+// ordered pairing as often as its reverse and every system as often left as right.
+TEST(PlanTest, PaperDesignIsBalancedForManySeeds) {
+  TempDir dir;
+  for (uint64_t seed = 1; seed <= 60; ++seed) {
+    StudySpec spec =
+        Spec(dir,
+             "\"design\":\"paper\",\"participants\":" + std::to_string(2 * (1 + seed % 8)) +
+                 ",\"seed\":" + std::to_string(seed) + ",\"attention_checks\":2",
+             4, 3);
+    auto plan = MakePlan(spec);
+    ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+    ASSERT_EQ(plan->participants.size(), static_cast<size_t>(spec.participants));
+    std::vector<Trial> all;
+    for (const auto& p : plan->participants) {
+      ASSERT_EQ(p.trials.size(), 12u) << "10 comparisons + 2 attention checks";
+      std::set<std::pair<std::string, int>> segments;
+      std::map<std::set<std::string>, int> pairings;
+      for (const auto& t : p.trials) {
+        all.push_back(t);
+        if (!t.attention_check.empty()) continue;
+        EXPECT_NE(t.left_system, t.right_system);
+        EXPECT_TRUE(segments.insert({t.story_id, t.segment_index}).second)
+            << "seed " << seed << ": " << p.id << " sees " << t.story_id << "/" << t.segment_index
+            << " twice";
+        ++pairings[{t.left_system, t.right_system}];
+      }
+      EXPECT_EQ((pairings[{"natural", "template"}]), 4) << "seed " << seed << " " << p.id;
+      EXPECT_EQ((pairings[{"natural", "framewise"}]), 3);
+      EXPECT_EQ((pairings[{"framewise", "template"}]), 3);
+      // Within one participant, sides are as even as odd counts allow.
+      const Counts c = Count(p.trials);
+      for (const auto& s : spec.systems) {
+        EXPECT_LE(std::abs(c.left.count(s.id) ? c.left.at(s.id) - c.right.at(s.id) : 99), 1)
+            << "seed " << seed << " " << p.id << " " << s.id;
+      }
+    }
+    const Counts c = Count(all);
+    for (const auto& [o, n] : c.ordered) {
+      EXPECT_EQ(n, (c.ordered.at({o.second, o.first})))
+          << "seed " << seed << ": " << o.first << " left of " << o.second;
+    }
+    for (const auto& s : spec.systems) {
+      EXPECT_EQ(c.left.at(s.id), c.right.at(s.id)) << "seed " << seed << " " << s.id;
+    }
+  }
+}
+
+TEST(PlanTest, AllPairsLatinSquareBalancesOrdersAndStories) {
+  TempDir dir;
+  for (uint64_t seed = 1; seed <= 40; ++seed) {
+    // 6 stories, 6 comparisons: each participant sees each story once and each of the
+    // 6 ordered pairings once.
+    StudySpec spec =
+        Spec(dir,
+             "\"design\":\"all_pairs\",\"participants\":" + std::to_string(1 + seed % 7) +
+                 ",\"seed\":" + std::to_string(seed) + ",\"comparisons_per_participant\":6",
+             6, 2);
+    auto plan = MakePlan(spec);
+    ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+    std::vector<Trial> all;
+    for (const auto& p : plan->participants) {
+      std::set<std::string> stories;
+      std::set<Ordered> orders;
+      for (const auto& t : p.trials) {
+        all.push_back(t);
+        EXPECT_TRUE(stories.insert(t.story_id).second)
+            << "seed " << seed << ": " << p.id << " sees story " << t.story_id << " twice";
+        EXPECT_TRUE(orders.insert({t.left_system, t.right_system}).second)
+            << "seed " << seed << ": " << p.id << " sees an ordered pairing twice";
+      }
+    }
+    const Counts c = Count(all);
+    EXPECT_EQ(c.ordered.size(), 6u);
+    for (const auto& [o, n] : c.ordered) {
+      EXPECT_EQ(n, spec.participants) << o.first << " vs " << o.second;
+    }
+    // Over 6 participants (a full square) each story meets each ordered pairing exactly once.
+    if (spec.participants == 6) {
+      std::set<std::pair<std::string, Ordered>> cells;
+      for (const auto& t : all) cells.insert({t.story_id, {t.left_system, t.right_system}});
+      EXPECT_EQ(cells.size(), 36u) << "seed " << seed;
+    }
+  }
+}
+
+TEST(PlanTest, FourSystemsAllPairsVisitsEveryOrderedPairing) {
+  TempDir dir;
+  const std::string four =
+      "[{\"id\":\"a\",\"source\":\"template\"},{\"id\":\"b\",\"source\":\"template\"},"
+      "{\"id\":\"c\",\"source\":\"framewise\"},{\"id\":\"d\",\"source\":\"framewise\"}]";
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    const std::string json =
+        "{\"design\":\"all_pairs\",\"participants\":4,\"comparisons_per_participant\":6,"
+        "\"seed\":" +
+        std::to_string(seed) + ",\"systems\":" + four +
+        ",\"stories\":" + WriteStories(dir.path(), 6, 2) + "}";
+    auto spec = ParseStudySpec(json, "study.json", dir.path());
+    ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+    auto plan = MakePlan(*spec);
+    ASSERT_TRUE(plan.ok());
+    std::vector<Trial> all;
+    for (const auto& p : plan->participants) {
+      std::map<Ordered, int> mine;
+      for (const auto& t : p.trials) {
+        all.push_back(t);
+        EXPECT_LE((++mine[{t.left_system, t.right_system}]), 1);
+      }
+    }
+    const Counts c = Count(all);
+    ASSERT_EQ(c.ordered.size(), 12u);
+    for (const auto& [o, n] : c.ordered) EXPECT_EQ(n, 2) << o.first << " vs " << o.second;
+    for (const char* s : {"a", "b", "c", "d"}) EXPECT_EQ(c.left.at(s), c.right.at(s));
+  }
+}
+
+TEST(PlanTest, DeterministicOpaqueAndShuffledPerParticipant) {
+  TempDir dir;
+  StudySpec spec = Spec(dir, "\"design\":\"paper\",\"participants\":8,\"seed\":11", 4, 3);
+  auto a = MakePlan(spec);
+  auto b = MakePlan(spec);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(KeyCsv(*a), KeyCsv(*b));
+  EXPECT_EQ(PlanJson(*a), PlanJson(*b));
+  spec.seed = 12;
+  auto c = MakePlan(spec);
+  ASSERT_TRUE(c.ok());
+  EXPECT_NE(KeyCsv(*a), KeyCsv(*c));
+  // Orders differ between participants: the sequence of stories seen is not all the same.
+  std::set<std::string> sequences;
+  for (const auto& p : a->participants) {
+    std::string seq;
+    for (const auto& t : p.trials) seq += t.left_system + t.right_system + "|";
+    sequences.insert(seq);
+  }
+  EXPECT_GT(sequences.size(), 4u);
+  // Nothing participant-facing names a system or a story.
+  const std::string page = PageDataJs(*a);
+  for (const char* hidden : {"natural", "template", "framewise", "s0", "s1"}) {
+    for (const auto& p : a->participants) {
+      for (const auto& t : p.trials) {
+        EXPECT_EQ(t.trial_id.find(hidden), std::string::npos);
+        EXPECT_EQ(t.left_video.find(hidden), std::string::npos);
+      }
+    }
+    EXPECT_EQ(page.find(std::string("\"") + hidden), std::string::npos) << hidden;
+  }
+  // Separate layout: one job per (segment, system) used, shared by the trials showing it.
+  std::set<std::string> videos;
+  for (const auto& p : a->participants) {
+    for (const auto& t : p.trials) {
+      videos.insert(t.left_video);
+      videos.insert(t.right_video);
+    }
+  }
+  EXPECT_EQ(videos.size(), a->jobs.size());
+  for (const auto& j : a->jobs) {
+    EXPECT_TRUE(j.right_system.empty());
+    EXPECT_EQ(j.output_path, std::filesystem::path("videos") / (j.id + ".mp4"));
+  }
+  // The same segment has the same synthesis seed in every video that shows it.
+  std::map<std::pair<std::string, double>, uint64_t> seeds;
+  for (const auto& j : a->jobs) {
+    auto [it, fresh] = seeds.emplace(std::make_pair(j.story_id, j.start_s), j.seed);
+    EXPECT_EQ(it->second, j.seed);
+  }
+}
+
+TEST(PlanTest, AttentionChecksFollowHemvipNaming) {
+  TempDir dir;
+  StudySpec spec =
+      Spec(dir, "\"design\":\"paper\",\"participants\":6,\"attention_checks\":3", 4, 3);
+  auto plan = MakePlan(spec);
+  ASSERT_TRUE(plan.ok());
+  for (const auto& p : plan->participants) {
+    std::set<std::string> names;
+    for (const auto& t : p.trials) {
+      if (t.attention_check.empty()) continue;
+      names.insert(t.attention_check);
+      EXPECT_GT(t.position, 0) << "an attention check is never the first page";
+      EXPECT_TRUE(t.expected_answer == "left" || t.expected_answer == "right");
+      // The video on the expected side carries the instruction.
+      const std::string& expected_video =
+          t.expected_answer == "left" ? t.left_video : t.right_video;
+      bool found = false;
+      for (const auto& j : plan->jobs) {
+        if (j.id + ".mp4" == expected_video) found = !j.overlay_text.empty();
+      }
+      EXPECT_TRUE(found) << t.attention_check;
+    }
+    EXPECT_EQ(names, (std::set<std::string>{"attn_check_1", "attn_check_2", "attn_check_3"}));
+  }
+  const std::string hemvip = HemvipConfigJson(*plan, plan->participants[0]);
+  EXPECT_NE(hemvip.find("\"attn_check_1_t"), std::string::npos);
+  EXPECT_NE(hemvip.find("\"videopc\""), std::string::npos);
+}
+
+TEST(PlanTest, WritePlanOutputsAndKeyRoundTrip) {
+  TempDir dir;
+  StudySpec spec =
+      Spec(dir, "\"design\":\"paper\",\"participants\":2,\"attention_checks\":1", 4, 3);
+  auto plan = MakePlan(spec);
+  ASSERT_TRUE(plan.ok());
+  const auto out = dir / "plan";
+  ASSERT_TRUE(WritePlan(*plan, out).ok());
+  for (const char* f : {"plan.json", "key.json", "key.csv", "participants/P01.csv",
+                        "participants/P02.csv", "hemvip/P01.json", "page/index.html", "page/app.js",
+                        "page/style.css", "page/study_data.js", "render_array.sbatch"}) {
+    EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+  }
+  auto jobs = LoadJobs(out);
+  ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
+  ASSERT_EQ(jobs->size(), plan->jobs.size());
+  EXPECT_EQ((*jobs)[3].output_path, out / "videos" / ((*jobs)[3].id + ".mp4"));
+  EXPECT_EQ((*jobs)[3].seed, plan->jobs[3].seed);
+  for (const char* name : {"key.json", "key.csv"}) {
+    auto key = ReadKey(out / name);
+    ASSERT_TRUE(key.ok()) << key.status().ToString();
+    ASSERT_EQ(key->trials.size(), 22u);
+    EXPECT_EQ(key->trials[5].trial_id, plan->participants[0].trials[5].trial_id);
+    EXPECT_EQ(key->trials[5].left_system, plan->participants[0].trials[5].left_system);
+    EXPECT_EQ(key->systems.size(), 3u);
+  }
+  const std::string slurm = SlurmArrayScript(*plan);
+  EXPECT_NE(slurm.find("#SBATCH --array=0-" + std::to_string(plan->jobs.size() - 1)),
+            std::string::npos);
+  EXPECT_NE(slurm.find("--job \"$SLURM_ARRAY_TASK_ID\""), std::string::npos);
+  // Same plan again: fine. A different plan into the same folder: refused.
+  EXPECT_TRUE(WritePlan(*plan, out).ok());
+  spec.seed = 99;
+  auto other = MakePlan(spec);
+  ASSERT_TRUE(other.ok());
+  Status s = WritePlan(*other, out);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("different plan"), std::string::npos);
+  EXPECT_TRUE(WritePlan(*other, out, /*overwrite=*/true).ok());
+}
+
+TEST(PlanTest, SideBySideLayoutMakesOneCompositePerTrial) {
+  TempDir dir;
+  StudySpec spec =
+      Spec(dir, "\"design\":\"paper\",\"participants\":2,\"layout\":\"side_by_side\"", 4, 3);
+  auto plan = MakePlan(spec);
+  ASSERT_TRUE(plan.ok());
+  for (const auto& p : plan->participants) {
+    for (const auto& t : p.trials) {
+      EXPECT_TRUE(t.left_video.empty());
+      ASSERT_FALSE(t.video.empty());
+      for (const auto& j : plan->jobs) {
+        if (j.id + ".mp4" != t.video) continue;
+        EXPECT_EQ(j.left_system, t.left_system);
+        EXPECT_EQ(j.right_system, t.right_system);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace headwarp::study
