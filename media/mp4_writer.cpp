@@ -1,9 +1,11 @@
 // Mp4Writer (media/mp4_writer.h): libx264 + native AAC into mp4, with an encoder thread.
 #include "media/mp4_writer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <condition_variable>
 #include <deque>
+#include <iterator>
 #include <mutex>
 #include <sstream>
 #include <system_error>
@@ -202,6 +204,14 @@ Result<std::unique_ptr<Mp4Writer>> Mp4Writer::Create(const std::filesystem::path
   if (!std::isfinite(o.fps) || o.fps <= 0 || o.fps > 1000) {
     return InvalidInput(name, "frame rate must be in (0, 1000] fps", "use e.g. 25");
   }
+  static constexpr const char* kPresets[] = {"ultrafast", "superfast", "veryfast", "faster",
+                                             "fast",      "medium",    "slow",     "slower",
+                                             "veryslow",  "placebo"};
+  if (std::find(std::begin(kPresets), std::end(kPresets), o.preset) == std::end(kPresets)) {
+    return InvalidInput(name, "unknown libx264 preset '" + o.preset + "'",
+                        "use one of ultrafast, superfast, veryfast, faster, fast, medium, slow, "
+                        "slower, veryslow, placebo");
+  }
   if (o.crf < 0 || o.crf > 51) return InvalidInput(name, "crf must be in 0..51", "use e.g. 20");
   if (o.threads < 0) return InvalidInput(name, "threads must be >= 0 (0 = auto)");
   if (o.queue_frames < 1) return InvalidInput(name, "queue_frames must be >= 1");
@@ -241,8 +251,10 @@ Result<std::unique_ptr<Mp4Writer>> Mp4Writer::Create(const std::filesystem::path
         return InvalidInput(name, "AAC cannot encode audio at " + std::to_string(rate) + " Hz",
                             "use 16000, 22050, 24000, 32000, 44100 or 48000 Hz");
       }
-      LogInfo(name + ": AAC has no " + std::to_string(rate) + " Hz mode; audio resampled to " +
-              std::to_string(next_above) + " Hz");
+      std::ostringstream msg;
+      msg << name << ": AAC has no " << rate << " Hz mode; the audio is resampled to " << next_above
+          << " Hz";
+      LogInfo(msg.str());
       rate = next_above;
     }
     impl->audio_rate = static_cast<int>(std::lround(rate));

@@ -1,0 +1,270 @@
+// Mp4Writer round trips, read back with ProbeMedia / ReadVideoFrames / DecodeAudio.
+#include "media/mp4_writer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <numbers>
+
+#include "media/audio.h"
+#include "media/video_reader.h"
+#include "tests/common/test_support.h"
+#include "tests/media/media_test_util.h"
+
+namespace headwarp::media {
+namespace {
+
+using headwarp::testing::TempDir;
+
+// A gradient with a white 16x16 square at x = 4 * i: each frame differs, and its index can be
+// read back from the square's position.
+ImageU8 TestFrame(int w, int h, int i) {
+  ImageU8 f(w, h);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      uint8_t* p = f.at(x, y);
+      p[0] = static_cast<uint8_t>(40 + 150 * x / w);
+      p[1] = static_cast<uint8_t>(60 + 120 * y / h);
+      p[2] = 90;
+    }
+  }
+  const int x0 = (4 * i) % (w - 16), y0 = h / 2 - 8;
+  for (int y = y0; y < y0 + 16; ++y) {
+    for (int x = x0; x < x0 + 16; ++x) {
+      uint8_t* p = f.at(x, y);
+      p[0] = p[1] = p[2] = 250;
+    }
+  }
+  return f;
+}
+
+// Speech-like test audio: three partials with a 3 Hz amplitude modulation (a pure tone would
+// correlate well at the wrong lag too).
+Waveform TestAudio(double rate_hz, double duration_s) {
+  Waveform w;
+  w.sample_rate_hz = rate_hz;
+  const auto n = static_cast<int64_t>(std::llround(rate_hz * duration_s));
+  w.samples.resize(static_cast<size_t>(n));
+  for (int64_t i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i) / rate_hz;
+    const double env = 0.5 + 0.4 * std::sin(2 * std::numbers::pi * 3.0 * t);
+    w.samples[i] =
+        static_cast<float>(env * (0.3 * std::sin(2 * std::numbers::pi * 220.0 * t) +
+                                  0.15 * std::sin(2 * std::numbers::pi * 710.0 * t + 1.0) +
+                                  0.08 * std::sin(2 * std::numbers::pi * 1830.0 * t + 2.0)));
+  }
+  return w;
+}
+
+Status WriteVideo(const std::filesystem::path& path, const Mp4Options& opt, const Waveform* audio,
+                  int frames) {
+  HW_ASSIGN_OR_RETURN(auto writer, Mp4Writer::Create(path, opt, audio));
+  for (int i = 0; i < frames; ++i)
+    HW_RETURN_IF_ERROR(writer->AddFrame(TestFrame(opt.width, opt.height, i)));
+  return writer->Finish();
+}
+
+bool Exists(const std::filesystem::path& p) { return std::filesystem::exists(p); }
+
+TEST(Mp4Writer, RoundTripTwoSecondsOfFramesAndAudio) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 320;
+  opt.height = 240;
+  opt.fps = 25;
+  const Waveform audio = TestAudio(48000, 2.0);
+  const auto path = dir / "out" / "a.mp4";  // parent directory is created
+  ASSERT_TRUE(WriteVideo(path, opt, &audio, 50).ok());
+  EXPECT_TRUE(Exists(path));
+  EXPECT_FALSE(Exists(path.string() + ".part"));
+
+  auto info = ProbeMedia(path);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  EXPECT_TRUE(info->faststart);
+  const StreamInfo* v = info->FirstOf(StreamType::kVideo);
+  const StreamInfo* a = info->FirstOf(StreamType::kAudio);
+  ASSERT_NE(v, nullptr);
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(v->codec, "h264");
+  EXPECT_EQ(v->pixel_format, "yuv420p");
+  EXPECT_EQ(v->color_space, "bt709");
+  EXPECT_EQ(v->width, 320);
+  EXPECT_EQ(v->height, 240);
+  EXPECT_DOUBLE_EQ(v->frame_rate_hz, 25.0);
+  EXPECT_EQ(v->frame_count, 50);
+  EXPECT_NEAR(v->duration_s, 2.0, 1e-6);
+  EXPECT_EQ(a->codec, "aac");
+  EXPECT_EQ(a->sample_rate_hz, 48000.0);
+  EXPECT_EQ(a->channels, 1);
+  EXPECT_NEAR(a->duration_s, v->duration_s, 1.0 / 25.0);
+
+  // Frames come back in order and close to what went in (CRF 20 on flat content).
+  int count = 0;
+  Status s = ReadVideoFrames(path, [&](int i, const ImageU8& f) -> Status {
+    EXPECT_EQ(i, count);
+    ++count;
+    const ImageU8 ref = TestFrame(320, 240, i);
+    EXPECT_EQ(f.width, 320);
+    EXPECT_EQ(f.height, 240);
+    double err = 0;
+    for (size_t k = 0; k < f.data.size(); ++k) err += std::abs(int(f.data[k]) - int(ref.data[k]));
+    EXPECT_LT(err / static_cast<double>(f.data.size()), 3.0) << "frame " << i;
+    // The square's centre pixel is white: this frame is frame i, not a neighbour.
+    const int x0 = (4 * i) % (320 - 16);
+    EXPECT_GT(f.at(x0 + 8, 120)[0], 220) << "frame " << i;
+    EXPECT_LT(f.at((x0 + 8 + 160) % 300, 100)[0], 200);
+    return Status::Ok();
+  });
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_EQ(count, 50);
+
+  // The audio matches the input after the encoder delay (the edit list removes the priming,
+  // so the best lag is at or near zero).
+  auto back = DecodeAudio(path, 0.0);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->wave.sample_rate_hz, 48000.0);
+  EXPECT_NEAR(static_cast<double>(back->wave.size()), 96000.0, 1024.0);
+  double best = -1;
+  int64_t best_lag = 0;
+  for (int64_t lag = -2048; lag <= 2048; ++lag) {
+    const double c = testing::Correlation(audio.samples, back->wave.samples, lag);
+    if (c > best) {
+      best = c;
+      best_lag = lag;
+    }
+  }
+  EXPECT_GT(best, 0.99);
+  EXPECT_LE(std::abs(best_lag), 2) << "audio is shifted by " << best_lag << " samples";
+}
+
+TEST(Mp4Writer, AudioIsCutOrPaddedToTheVideoDuration) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 64;
+  opt.height = 64;
+  opt.fps = 25;
+  for (const double audio_s : {0.4, 3.0}) {
+    const Waveform audio = TestAudio(44100, audio_s);
+    const auto path = dir / ("cut" + std::to_string(audio_s) + ".mp4");
+    ASSERT_TRUE(WriteVideo(path, opt, &audio, 25).ok());  // 1 s of video
+    auto info = ProbeMedia(path);
+    ASSERT_TRUE(info.ok());
+    const double vd = info->FirstOf(StreamType::kVideo)->duration_s;
+    const double ad = info->FirstOf(StreamType::kAudio)->duration_s;
+    EXPECT_NEAR(vd, 1.0, 1e-6);
+    EXPECT_NEAR(ad, vd, 1.0 / 25.0) << "audio of " << audio_s << " s";
+    auto back = DecodeAudio(path, 0.0);
+    ASSERT_TRUE(back.ok());
+    EXPECT_NEAR(back->info.duration_s, 1.0, 1024.0 / 44100.0);
+    if (audio_s < 1.0) {
+      // Padded with silence after 0.4 s.
+      double e = 0;
+      for (int64_t i = 22050; i < 44100 && i < back->wave.size(); ++i) {
+        e += back->wave.samples[i] * back->wave.samples[i];
+      }
+      EXPECT_LT(e, 1e-3);
+    }
+  }
+}
+
+TEST(Mp4Writer, ResamplesRatesAacCannotEncodeAndHandlesFractionalFps) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 96;
+  opt.height = 64;
+  opt.fps = 30000.0 / 1001.0;
+  const Waveform audio = TestAudio(20000, 1.0);  // the FDA recordings' rate
+  ASSERT_TRUE(WriteVideo(dir / "b.mp4", opt, &audio, 30).ok());
+  auto info = ProbeMedia(dir / "b.mp4");
+  ASSERT_TRUE(info.ok());
+  const StreamInfo* v = info->FirstOf(StreamType::kVideo);
+  const StreamInfo* a = info->FirstOf(StreamType::kAudio);
+  EXPECT_EQ(a->sample_rate_hz, 22050.0);
+  EXPECT_NEAR(v->frame_rate_hz, 29.97, 0.001);
+  EXPECT_EQ(v->frame_count, 30);
+  EXPECT_NEAR(v->duration_s, 30 * 1001.0 / 30000.0, 1e-3);
+  EXPECT_NEAR(a->duration_s, v->duration_s, 1001.0 / 30000.0);
+}
+
+TEST(Mp4Writer, OddSizeIsRejectedWithoutAFile) {
+  TempDir dir;
+  for (const auto& [w, h] : {std::pair{321, 240}, std::pair{320, 241}, std::pair{0, 240}}) {
+    Mp4Options opt;
+    opt.width = w;
+    opt.height = h;
+    auto r = Mp4Writer::Create(dir / "odd.mp4", opt, nullptr);
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidInput);
+    EXPECT_NE(r.status().message().find("even"), std::string::npos);
+    EXPECT_FALSE(Exists(dir / "odd.mp4"));
+    EXPECT_FALSE(Exists(dir / "odd.mp4.part"));
+  }
+}
+
+TEST(Mp4Writer, NanAudioIsRejectedWithoutAFile) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 64;
+  opt.height = 64;
+  Waveform audio = TestAudio(16000, 1.0);
+  audio.samples[4000] = std::nanf("");
+  auto r = Mp4Writer::Create(dir / "nan.mp4", opt, &audio);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidInput);
+  EXPECT_NE(r.status().message().find("sample 4000"), std::string::npos) << r.status().ToString();
+  EXPECT_FALSE(Exists(dir / "nan.mp4"));
+  EXPECT_FALSE(Exists(dir / "nan.mp4.part"));
+}
+
+TEST(Mp4Writer, DestroyedWithoutFinishLeavesNothingAndKeepsAnOldFile) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 64;
+  opt.height = 64;
+  const Waveform audio = TestAudio(16000, 1.0);
+  {
+    auto w = Mp4Writer::Create(dir / "gone.mp4", opt, &audio);
+    ASSERT_TRUE(w.ok());
+    for (int i = 0; i < 10; ++i) ASSERT_TRUE((*w)->AddFrame(TestFrame(64, 64, i)).ok());
+    EXPECT_TRUE(Exists(dir / "gone.mp4.part"));
+  }
+  EXPECT_FALSE(Exists(dir / "gone.mp4"));
+  EXPECT_FALSE(Exists(dir / "gone.mp4.part"));
+
+  headwarp::testing::WriteText(dir / "old.mp4", "previous run");
+  {
+    auto w = Mp4Writer::Create(dir / "old.mp4", opt, nullptr);
+    ASSERT_TRUE(w.ok());
+    ASSERT_TRUE((*w)->AddFrame(TestFrame(64, 64, 0)).ok());
+  }
+  std::ifstream in(dir / "old.mp4");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, "previous run");
+}
+
+TEST(Mp4Writer, MisuseGivesErrors) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 64;
+  opt.height = 64;
+  auto w = Mp4Writer::Create(dir / "m.mp4", opt, nullptr);
+  ASSERT_TRUE(w.ok());
+  const Status wrong = (*w)->AddFrame(TestFrame(64, 32, 0));
+  EXPECT_EQ(wrong.code(), StatusCode::kInvalidInput);
+  EXPECT_NE(wrong.message().find("64x32"), std::string::npos);
+  // No frames: Finish fails and leaves nothing.
+  EXPECT_EQ((*w)->Finish().code(), StatusCode::kInvalidInput);
+  EXPECT_FALSE(Exists(dir / "m.mp4"));
+  EXPECT_EQ((*w)->Finish().code(), StatusCode::kInternal);
+  EXPECT_EQ((*w)->AddFrame(TestFrame(64, 64, 0)).code(), StatusCode::kInternal);
+
+  opt.preset = "warp-speed";
+  auto bad = Mp4Writer::Create(dir / "p.mp4", opt, nullptr);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("warp-speed"), std::string::npos);
+  EXPECT_FALSE(Exists(dir / "p.mp4.part"));
+}
+
+}  // namespace
+}  // namespace headwarp::media
