@@ -24,7 +24,17 @@ double BinomialTwoSidedP(int k, int n, double p0) {
     const int lo = std::min(k, n - k);
     if (2 * lo == n) return 1.0;
     double tail = 0;
-    for (int i = 0; i <= lo; ++i) tail += BinomialPmf(i, n, 0.5);
+    if (n <= 1000) {
+      // C(n, i) / 2^n by the recurrence t_{i+1} = t_i (n - i) / (i + 1) from the exact
+      // t_0 = 2^-n: exact while the coefficients fit in 53 bits, a few ulps beyond.
+      double t = std::ldexp(1.0, -n);
+      for (int i = 0; i <= lo; ++i) {
+        tail += t;
+        t = t * (n - i) / (i + 1);
+      }
+    } else {
+      for (int i = 0; i <= lo; ++i) tail += BinomialPmf(i, n, 0.5);
+    }
     return std::min(1.0, 2.0 * tail);
   }
   // Outcomes no more likely than the observed one; the relative slack absorbs rounding so that
@@ -46,7 +56,8 @@ Interval WilsonInterval(int k, int n, double z) {
   const double denom = 1 + z2 / nn;
   const double centre = (p + z2 / (2 * nn)) / denom;
   const double half = z / denom * std::sqrt(p * (1 - p) / nn + z2 / (4 * nn * nn));
-  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+  // At k = 0 (k = n) the bound is exactly 0 (1); rounding would leave ~1e-17.
+  return {k == 0 ? 0.0 : std::max(0.0, centre - half), k == n ? 1.0 : std::min(1.0, centre + half)};
 }
 
 BradleyTerryFit BradleyTerry(const std::vector<std::vector<double>>& wins_in, double prior_wins,
