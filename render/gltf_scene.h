@@ -1,0 +1,95 @@
+// glTF 2.0 loading (tinygltf behind one narrow, validating reader) into flat triangle data.
+//
+// Reads `.gltf` + `.bin`, embedded base64 buffers and `.glb`. Stages:
+//   parse (tinygltf) -> pick the default scene (`scene`, else scenes[0]) -> walk the node
+//   hierarchy (TRS or `matrix`; cycles and shared children are errors) -> for every mesh
+//   primitive: read accessors (byteStride, normalised integers, sparse accessors densified,
+//   every range checked against its buffer), convert strips and fans to triangle lists, skip
+//   points and lines with a warning, check indices and finite positions, compute smooth
+//   normals when missing (or unusable, with a warning) -> materials (base colour factor,
+//   base colour texture in sRGB with its sampler's wrap modes, texcoord 0) -> textures
+//   decoded to linear RGB.
+// Positions stay in the primitive's local frame; `world` places them (column vectors).
+// Files must not require extensions this reader does not implement (an error says which).
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+
+namespace headwarp::render {
+
+enum class WrapMode { kRepeat, kClampToEdge, kMirroredRepeat };
+
+struct Texture {
+  int width = 0;
+  int height = 0;
+  std::vector<float> rgb;  // linear, row-major, top row first
+  WrapMode wrap_s = WrapMode::kRepeat;
+  WrapMode wrap_t = WrapMode::kRepeat;
+  std::string source;  // image name or uri, for messages
+};
+
+struct Material {
+  std::string name;
+  Eigen::Vector4f base_color{1, 1, 1, 1};  // linear RGBA factor
+  int base_color_texture = -1;             // index into LoadedScene::textures, or -1
+  float metallic = 1.0f;
+  float roughness = 1.0f;
+};
+
+struct Primitive {
+  int node = -1;      // index into LoadedScene::nodes
+  int material = -1;  // index into LoadedScene::materials, or -1 (default white)
+  Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
+  std::vector<float> positions;   // xyz per vertex, local frame
+  std::vector<float> normals;     // xyz per vertex (always filled)
+  std::vector<float> uvs;         // uv per vertex (TEXCOORD_0), empty when absent
+  std::vector<uint32_t> indices;  // 3 per triangle, all < vertex count
+  size_t num_vertices() const { return positions.size() / 3; }
+  size_t num_triangles() const { return indices.size() / 3; }
+};
+
+struct Node {
+  std::string name;
+  int parent = -1;  // -1 for a root of the rendered scene
+};
+
+struct LoadedScene {
+  std::filesystem::path path;
+  std::vector<Node> nodes;  // every node of the file (parent set for the rendered ones)
+  std::vector<Primitive> primitives;
+  std::vector<Material> materials;
+  std::vector<Texture> textures;
+
+  // Index of the node named `name`, or -1.
+  int FindNode(const std::string& name) const;
+  // True when `node` is `ancestor` or below it.
+  bool IsUnder(int node, int ancestor) const;
+};
+
+Result<LoadedScene> LoadGltf(const std::filesystem::path& path);
+
+// Decodes an image file (PNG, JPEG, ...) into a linear-light texture (sRGB decoded).
+Result<Texture> LoadTextureFile(const std::filesystem::path& path);
+
+// Writing, for generated assets: each mesh becomes one node (named `name`, children of the
+// node named `parent` when not empty) with one indexed triangle primitive and its own
+// material. Written as `.glb` or `.gltf` (embedded buffer) by extension.
+struct MeshToWrite {
+  std::string name;
+  std::string parent;                    // "" for a root node
+  Eigen::Vector3d translation{0, 0, 0};  // node translation
+  std::vector<float> positions;          // xyz, node-local
+  std::vector<float> normals;            // xyz, unit
+  std::vector<uint32_t> indices;
+  Eigen::Vector4f base_color{0.8f, 0.8f, 0.8f, 1.0f};  // linear
+  float roughness = 0.6f;
+};
+Status WriteGltf(const std::filesystem::path& path, const std::vector<MeshToWrite>& meshes,
+                 const std::string& generator);
+
+}  // namespace headwarp::render
