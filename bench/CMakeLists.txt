@@ -1,1 +1,15 @@
 # Benchmarks: Google Benchmark programs and whole-process timing scripts.
+
+# features (issue 3): speed of the full feature set, and F0 accuracy on FDA-UE.
+add_executable(features_bench features_bench.cpp)
+target_link_libraries(features_bench PRIVATE headwarp::features benchmark::benchmark)
+headwarp_set_warnings(features_bench)
+add_executable(f0_eval f0_eval.cpp)
+target_link_libraries(f0_eval PRIVATE headwarp::features CLI11::CLI11)
+headwarp_set_warnings(f0_eval)
+
+# render (issue 7): ms per 640x720 frame of the default head against a bare primary-ray loop.
+add_executable(render_bench render_bench.cpp)
+target_link_libraries(render_bench PRIVATE headwarp::render benchmark::benchmark)
+target_compile_definitions(render_bench PRIVATE HEADWARP_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+headwarp_set_warnings(render_bench)
