@@ -1,0 +1,297 @@
+#include "synth/baseline/framewise.h"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <limits>
+
+#include "core/check.h"
+#include "core/log.h"
+
+namespace headwarp::baseline {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093454836;
+
+double LogDetFromLlt(const SmallMat& l) {
+  double s = 0.0;
+  for (int i = 0; i < l.rows(); ++i) s += std::log(l(i, i));
+  return 2.0 * s;
+}
+
+}  // namespace
+
+std::string_view VariantName(FramewiseVariant v) {
+  return v == FramewiseVariant::kJoint ? "joint" : "le2012";
+}
+std::string_view UnvoicedPolicyName(UnvoicedPolicy p) {
+  return p == UnvoicedPolicy::kSeparateModel ? "separate_model" : "hold";
+}
+Result<FramewiseVariant> ParseVariant(std::string_view name) {
+  if (name == "joint") return FramewiseVariant::kJoint;
+  if (name == "le2012") return FramewiseVariant::kLe2012;
+  return InvalidInput("", "unknown frame-wise variant '" + std::string(name) + "'",
+                      "use 'joint' (the paper's Eq. 19) or 'le2012' (Le et al.'s original)");
+}
+Result<UnvoicedPolicy> ParseUnvoicedPolicy(std::string_view name) {
+  if (name == "separate_model") return UnvoicedPolicy::kSeparateModel;
+  if (name == "hold") return UnvoicedPolicy::kHold;
+  return InvalidInput("", "unknown unvoiced policy '" + std::string(name) + "'",
+                      "use 'separate_model' or 'hold'");
+}
+
+Result<AcousticFrames> MakeAcousticFrames(const features::FeatureTrack& track,
+                                          const FeatureConfig& config, std::string_view what) {
+  const std::vector<double>& loud =
+      config.smoothed_loudness ? track.loudness_smooth : track.loudness;
+  const size_t n = track.f0_hz.size();
+  if (loud.size() != n) {
+    return InvalidInput(what,
+                        "feature track has " + std::to_string(n) + " F0 frames but " +
+                            std::to_string(loud.size()) + " loudness frames",
+                        "extract the features again with `headwarp features`");
+  }
+  AcousticFrames out;
+  out.f.resize(n);
+  out.voiced.resize(n);
+  double f0_sum = 0.0, f0_ss = 0.0, l_sum = 0.0, l_ss = 0.0;
+  int64_t num_voiced = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(track.f0_hz[i]) || track.f0_hz[i] < 0.0 || !std::isfinite(loud[i])) {
+      return InvalidInput(what,
+                          "non-finite or negative feature value at frame " + std::to_string(i),
+                          "extract the features again");
+    }
+    out.voiced[i] = track.f0_hz[i] > 0.0;
+    out.f[i][0] =
+        out.voiced[i] ? std::log(track.f0_hz[i]) : std::numeric_limits<double>::quiet_NaN();
+    out.f[i][1] = loud[i];
+    if (out.voiced[i]) {
+      f0_sum += out.f[i][0];
+      ++num_voiced;
+    }
+    l_sum += loud[i];
+  }
+  if (!config.normalise_per_file || n == 0) return out;
+  // Two-pass z-normalisation; a constant channel (silence) gets sd 1, i.e. z = 0.
+  const double f0_mean = num_voiced > 0 ? f0_sum / static_cast<double>(num_voiced) : 0.0;
+  const double l_mean = l_sum / static_cast<double>(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (out.voiced[i]) f0_ss += (out.f[i][0] - f0_mean) * (out.f[i][0] - f0_mean);
+    l_ss += (out.f[i][1] - l_mean) * (out.f[i][1] - l_mean);
+  }
+  double f0_sd = num_voiced > 1 ? std::sqrt(f0_ss / static_cast<double>(num_voiced)) : 0.0;
+  double l_sd = std::sqrt(l_ss / static_cast<double>(n));
+  if (!(f0_sd > 1e-9)) f0_sd = 1.0;
+  if (!(l_sd > 1e-12 * std::max(1.0, std::abs(l_mean)))) l_sd = 1.0;
+  for (size_t i = 0; i < n; ++i) {
+    if (out.voiced[i]) out.f[i][0] = (out.f[i][0] - f0_mean) / f0_sd;
+    out.f[i][1] = (out.f[i][1] - l_mean) / l_sd;
+  }
+  return out;
+}
+
+FrameObjective::FrameObjective(const FramewiseModel& model, bool voiced)
+    : voiced_(voiced), eps_(model.speed_epsilon_rad) {
+  const std::vector<FramewiseTerm>& terms = voiced ? model.voiced_terms : model.unvoiced_terms;
+  const int g_dims = voiced ? 2 : 1;
+  for (const FramewiseTerm& t : terms) {
+    const int m = static_cast<int>(t.motion_dims.size());
+    HW_CHECK_EQ(t.gmm.dims(), m + g_dims) << "term " << t.name;
+    Term term;
+    term.motion_dims = t.motion_dims;
+    term.weight = t.weight;
+    for (int k = 0; k < t.gmm.num_components(); ++k) {
+      const Eigen::MatrixXd& s = t.gmm.covariances()[k];
+      const Eigen::VectorXd& mu = t.gmm.means()[k];
+      Component c;
+      c.mu_x = mu.head(m);
+      c.mu_g = mu.tail(g_dims);
+      const SmallMat sxx = s.topLeftCorner(m, m);
+      const SmallMat sxg = s.topRightCorner(m, g_dims);
+      const SmallMat sgg = s.bottomRightCorner(g_dims, g_dims);
+      Eigen::LLT<SmallMat> llt_g(sgg);
+      HW_CHECK(llt_g.info() == Eigen::Success) << "term " << t.name << " component " << k;
+      c.chol_gg = llt_g.matrixL();
+      c.gain = llt_g.solve(sxg.transpose()).transpose();
+      SmallMat cond = sxx - c.gain * sxg.transpose();
+      cond = 0.5 * (cond + cond.transpose());
+      Eigen::LLT<SmallMat> llt_c(cond);
+      HW_CHECK(llt_c.info() == Eigen::Success) << "term " << t.name << " component " << k;
+      const SmallMat lc = llt_c.matrixL();
+      c.precision = llt_c.solve(SmallMat::Identity(m, m));
+      c.log_weight_norm =
+          std::log(t.gmm.weights()[k]) - 0.5 * (g_dims * kLog2Pi + LogDetFromLlt(c.chol_gg));
+      c.log_cond_norm = -0.5 * (m * kLog2Pi + LogDetFromLlt(lc));
+      term.comps.push_back(std::move(c));
+    }
+    term.log_w.assign(term.comps.size(), 0.0);
+    term.mean.resize(term.comps.size());
+    for (size_t k = 0; k < term.comps.size(); ++k) term.mean[k] = term.comps[k].mu_x;
+    terms_.push_back(std::move(term));
+  }
+}
+
+void FrameObjective::SetFrame(const Vec3& r1, const Vec3& r2, const std::array<double, 2>& f) {
+  r1_ = r1;
+  r2_ = r2;
+  SmallVec g(voiced_ ? 2 : 1);
+  if (voiced_) {
+    g << f[0], f[1];
+  } else {
+    g << f[1];
+  }
+  for (Term& term : terms_) {
+    double max_lw = -std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < term.comps.size(); ++k) {
+      const Component& c = term.comps[k];
+      const SmallVec diff = g - c.mu_g;
+      const SmallVec z = c.chol_gg.triangularView<Eigen::Lower>().solve(diff);
+      term.log_w[k] = c.log_weight_norm - 0.5 * z.squaredNorm();
+      term.mean[k] = c.mu_x + c.gain * diff;
+      max_lw = std::max(max_lw, term.log_w[k]);
+    }
+    double sum = 0.0;
+    for (double lw : term.log_w) sum += std::exp(lw - max_lw);
+    const double lse = max_lw + std::log(sum);
+    for (double& lw : term.log_w) lw -= lse;  // p(k | f): the objective is -log p(y | f)
+  }
+}
+
+double FrameObjective::Evaluate(const Vec3& r, Vec3* gradient, Mat3* hessian) const {
+  // Eq. 19 variables: pose, smoothed speed and acceleration magnitudes.
+  const Vec3 d1 = r - r1_;
+  const Vec3 d2 = r - 2.0 * r1_ + r2_;
+  const double n1 = std::sqrt(d1.squaredNorm() + eps_ * eps_);
+  const double n2 = std::sqrt(d2.squaredNorm() + eps_ * eps_);
+  Eigen::Matrix<double, 5, 1> y;
+  y << r, n1 - eps_, n2 - eps_;
+  Eigen::Matrix<double, 5, 1> dj_dy = Eigen::Matrix<double, 5, 1>::Zero();
+  Eigen::Matrix<double, 5, 5> h_y = Eigen::Matrix<double, 5, 5>::Zero();
+  const bool want_grad = gradient != nullptr || hessian != nullptr;
+  double j = 0.0;
+  std::vector<double> lp_big;
+  std::vector<SmallVec> q_big;
+  for (const Term& term : terms_) {
+    const int m = static_cast<int>(term.motion_dims.size());
+    const size_t nk = term.comps.size();
+    SmallVec yt(m);
+    for (int i = 0; i < m; ++i) yt[i] = y[term.motion_dims[static_cast<size_t>(i)]];
+    // Component log densities, then log-sum-exp; q_k = P_k e_k for the derivatives.
+    std::array<double, 64> lp_small{};
+    std::array<SmallVec, 64> q_small;
+    double* lp = lp_small.data();
+    SmallVec* q = q_small.data();
+    if (nk > lp_small.size()) {
+      lp_big.resize(nk);
+      q_big.resize(nk);
+      lp = lp_big.data();
+      q = q_big.data();
+    }
+    double max_lp = -std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < nk; ++k) {
+      const Component& c = term.comps[k];
+      const SmallVec e = yt - term.mean[k];
+      q[k] = c.precision * e;
+      lp[k] = term.log_w[k] + c.log_cond_norm - 0.5 * e.dot(q[k]);
+      max_lp = std::max(max_lp, lp[k]);
+    }
+    double sum = 0.0;
+    for (size_t k = 0; k < nk; ++k) sum += std::exp(lp[k] - max_lp);
+    const double log_p = max_lp + std::log(sum);
+    j -= term.weight * log_p;
+    if (!want_grad) continue;
+    // d(-log p)/dy = sum_k g_k q_k;  d2(-log p)/dy2 = sum_k g_k (P_k - q_k q_k^T) + qbar qbar^T.
+    SmallVec qbar = SmallVec::Zero(m);
+    SmallMat hm = SmallMat::Zero(m, m);
+    for (size_t k = 0; k < nk; ++k) {
+      const double gamma = std::exp(lp[k] - log_p);
+      if (gamma < 1e-300) continue;
+      qbar += gamma * q[k];
+      if (hessian != nullptr) hm += gamma * (term.comps[k].precision - q[k] * q[k].transpose());
+    }
+    if (hessian != nullptr) hm += qbar * qbar.transpose();
+    for (int a = 0; a < m; ++a) {
+      const int da = term.motion_dims[static_cast<size_t>(a)];
+      dj_dy[da] += term.weight * qbar[a];
+      if (hessian == nullptr) continue;
+      for (int b = 0; b < m; ++b) {
+        h_y(da, term.motion_dims[static_cast<size_t>(b)]) += term.weight * hm(a, b);
+      }
+    }
+  }
+  if (!want_grad) return j;
+  // Chain rule through y(r): Jacobian rows e_0..e_2, u1^T, u2^T with u = d / n.
+  const Vec3 u1 = d1 / n1, u2 = d2 / n2;
+  if (gradient != nullptr) *gradient = dj_dy.head<3>() + dj_dy[3] * u1 + dj_dy[4] * u2;
+  if (hessian != nullptr) {
+    Eigen::Matrix<double, 5, 3> jac;
+    jac.topRows<3>().setIdentity();
+    jac.row(3) = u1.transpose();
+    jac.row(4) = u2.transpose();
+    *hessian = jac.transpose() * h_y * jac +
+               dj_dy[3] * (Mat3::Identity() - u1 * u1.transpose()) / n1 +
+               dj_dy[4] * (Mat3::Identity() - u2 * u2.transpose()) / n2;
+  }
+  return j;
+}
+
+Result<RotationCurve> FramewiseModel::Synthesize(const features::FeatureTrack& track,
+                                                 const FramewiseSynthOptions& options,
+                                                 FramewiseSynthStats* stats) const {
+  if (std::abs(track.rate_hz - rate_hz) > 1e-9 * rate_hz) {
+    return InvalidInput("",
+                        "feature track is at " + std::to_string(track.rate_hz) +
+                            " Hz but the frame-wise model works at " + std::to_string(rate_hz) +
+                            " Hz",
+                        "extract features with the default 10 ms hop");
+  }
+  HW_ASSIGN_OR_RETURN(AcousticFrames af, MakeAcousticFrames(track, features, "feature track"));
+  if (voiced_terms.empty()) return Internal("frame-wise model has no voiced GMMs");
+  FrameObjective voiced(*this, true);
+  const bool use_unvoiced_model = unvoiced_policy == UnvoicedPolicy::kSeparateModel &&
+                                  !unvoiced_terms.empty() && !options.force_hold_unvoiced;
+  FrameObjective unvoiced(*this, false);
+
+  FramewiseSynthStats st;
+  RotationCurve out;
+  out.rate_hz = rate_hz;
+  const int64_t n = track.size();
+  out.r.reserve(static_cast<size_t>(n));
+  const Vec3 start = options.start_pose_rad.cwiseMax(lower_rad).cwiseMin(upper_rad);
+  Vec3 r1 = start, r2 = start;
+  for (int64_t t = 0; t < n; ++t) {
+    const auto ti = static_cast<size_t>(t);
+    Vec3 r = r1;
+    const bool is_voiced = af.voiced[ti] != 0;
+    st.voiced_frames += is_voiced;
+    if (is_voiced || use_unvoiced_model) {
+      FrameObjective& obj = is_voiced ? voiced : unvoiced;
+      obj.SetFrame(r1, r2, af.f[ti]);
+      const BoxResult<3> res =
+          MinimizeBoxNewton<3>(obj, r1, lower_rad, upper_rad, options.minimizer);
+      r = res.x;
+      st.optimiser_iterations += res.iterations;
+      st.optimiser_evaluations += res.evaluations;
+      for (int i = 0; i < 3; ++i) {
+        if (r[i] <= lower_rad[i] || r[i] >= upper_rad[i]) {
+          ++st.frames_at_limit;
+          break;
+        }
+      }
+    } else {
+      ++st.held_frames;  // kHold: the pose of the previous frame
+    }
+    out.r.push_back(r);
+    r2 = r1;
+    r1 = r;
+  }
+  st.frames = n;
+  if (n > 0 && st.voiced_frames == 0) {
+    LogWarning("no voiced frame in the input; the frame-wise baseline ran on loudness only" +
+               std::string(use_unvoiced_model ? "" : " (held the start pose)"));
+  }
+  if (stats != nullptr) *stats = st;
+  return out;
+}
+
+}  // namespace headwarp::baseline

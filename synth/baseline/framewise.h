@@ -1,0 +1,193 @@
+// The frame-wise baseline (paper §3, Eq. 19, after Le, Ma & Deng 2012): head rotation chosen
+// frame by frame as the most probable pose given the speech features of that frame and the
+// two previous poses.
+//
+// Per 100 Hz frame t the pose r_t = (alpha, beta, gamma) (rotation-vector components,
+// radians, each training clip centred on its mean pose) enters the model through
+//   y_t = (alpha, beta, gamma, v_t, a_t),  v_t = |r_t - r_{t-1}|,  a_t = |r_t - 2 r_{t-1} +
+//   r_{t-2}|
+// (radians per frame and per frame^2), together with the acoustic vector f_t = (log F0,
+// loudness), each z-normalised over the file it comes from (so neither the recording level nor
+// the speaker's pitch range matters; documented in docs/baseline.md). Two variants:
+//   - kJoint (the paper, Eq. 19): one full-covariance GMM over (y_t, f_t); per frame
+//       r_t* = argmax_r log p(alpha, beta, gamma, v(r), a(r), F0_t, L_t);
+//   - kLe2012 (Le et al.'s original, as in the public VisualProsody re-implementation): one
+//       GMM per angle over (angle, f_t), one over (v, f_t), one over (a, f_t); per frame
+//       r_t* = argmin_r -sum_angles log p - 1/8 log p(v, f) - 1/16 log p(a, f).
+// Stages of Synthesize, in order:
+//   1. features -> per-frame acoustic vectors (the model's FeatureConfig);
+//   2. per frame, each GMM conditioned on f_t (component weights and conditional means; the
+//      conditional covariances are precomputed once);
+//   3. maximise over r with MinimizeBoxNewton (analytic gradients and Hessians through v(r) and
+//   a(r), which use
+//      the smoothed norm sqrt(|d|^2 + eps^2) - eps, eps = speed_epsilon_rad), warm-started at
+//      r_{t-1}, inside the pose limits recorded in the model;
+//   4. unvoiced frames (F0 = 0): kSeparateModel uses GMMs trained on unvoiced frames over
+//      (y, loudness) (motion goes on through pauses), kHold repeats r_{t-1} (Le et al.,
+//      VisualProsody). Either way every frame of the audio gets a pose.
+// The output covers the whole track: one pose per feature frame, 100 Hz, deterministic (no
+// randomness; a pure function of the features and the model).
+//
+//   HW_ASSIGN_OR_RETURN(FramewiseModel m, FramewiseModel::Load("models/framewise.json"));
+//   HW_ASSIGN_OR_RETURN(RotationCurve c, m.Synthesize(track));
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/curve.h"
+#include "core/status.h"
+#include "synth/baseline/box_minimizer.h"
+#include "synth/features/feature_track.h"
+#include "synth/gmm/gmm.h"
+
+namespace headwarp::baseline {
+
+inline constexpr int kFramewiseModelVersion = 1;
+
+// Vectors and matrices of at most 8 entries per side, on the stack (no heap allocation in the
+// per-frame loop).
+using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1>;
+using SmallMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 8, 8>;
+
+enum class FramewiseVariant { kJoint, kLe2012 };
+enum class UnvoicedPolicy { kSeparateModel, kHold };
+
+std::string_view VariantName(FramewiseVariant v);       // "joint", "le2012"
+std::string_view UnvoicedPolicyName(UnvoicedPolicy p);  // "separate_model", "hold"
+Result<FramewiseVariant> ParseVariant(std::string_view name);
+Result<UnvoicedPolicy> ParseUnvoicedPolicy(std::string_view name);
+
+// How a FeatureTrack becomes acoustic vectors; stored in the model, applied identically at
+// training and synthesis.
+struct FeatureConfig {
+  bool normalise_per_file = true;  // z-score ln F0 (over voiced frames) and loudness per file
+  bool smoothed_loudness = false;  // the 13-frame loudness_smooth instead of raw loudness
+};
+
+// One GMM of the objective: over the motion dims listed (indices into y: 0..2 angles,
+// 3 speed, 4 acceleration) followed by the acoustic dims (ln F0 z, loudness z when voiced;
+// loudness z only for the unvoiced model).
+struct FramewiseTerm {
+  std::string name;  // "joint", "alpha", "speed", ...
+  std::vector<int> motion_dims;
+  double weight = 1.0;  // multiplies -log p in the objective
+  gmm::Gmm gmm;
+  // Held-out selection of the number of components (recorded in the model file).
+  std::vector<int> candidates;
+  std::vector<double> heldout_mean_loglik;  // per candidate, nats per frame
+  int train_frames = 0;
+  int heldout_frames = 0;
+};
+
+struct ProvenanceItem {
+  std::string name;
+  std::string audio;  // as given (relative paths stay relative)
+  std::string audio_sha256;
+  std::string motion;
+  std::string motion_sha256;
+  int64_t frames = 0;  // 100 Hz frames used
+};
+
+struct Provenance {
+  std::string software_version;
+  std::string git_revision;
+  std::string corpus;  // corpus file, if any
+  std::string corpus_sha256;
+  std::string training_command;
+  std::string licence_note;
+  std::vector<ProvenanceItem> items;
+};
+
+struct FramewiseSynthOptions {
+  Vec3 start_pose_rad = Vec3::Zero();  // r_{-1} = r_{-2} (the training mean pose is 0)
+  bool force_hold_unvoiced = false;    // kHold even when the model has unvoiced GMMs
+  BoxMinimizerOptions minimizer;
+};
+
+// Per-frame diagnostics of Synthesize (optional).
+struct FramewiseSynthStats {
+  int64_t frames = 0;
+  int64_t voiced_frames = 0;
+  int64_t held_frames = 0;
+  int64_t optimiser_iterations = 0;
+  int64_t optimiser_evaluations = 0;
+  int64_t frames_at_limit = 0;  // some angle ended on a pose limit
+};
+
+class FramewiseModel {
+ public:
+  FramewiseVariant variant = FramewiseVariant::kJoint;
+  UnvoicedPolicy unvoiced_policy = UnvoicedPolicy::kSeparateModel;
+  FeatureConfig features;
+  double rate_hz = 100.0;
+  double speed_epsilon_rad = 1e-5;
+  Vec3 lower_rad = Vec3::Constant(-DegToRad(90));
+  Vec3 upper_rad = Vec3::Constant(DegToRad(90));
+  std::vector<FramewiseTerm> voiced_terms;
+  std::vector<FramewiseTerm> unvoiced_terms;  // empty with kHold
+  Provenance provenance;
+
+  // Versioned JSON (kFramewiseModelVersion). Load rejects other versions, missing or unknown
+  // fields, non-finite numbers and non-positive-definite covariances, naming file and field.
+  static Result<FramewiseModel> Load(const std::filesystem::path& path);
+  static Result<FramewiseModel> FromJson(std::string_view text, std::string_view what);
+  std::string ToJson() const;
+  Status Save(const std::filesystem::path& path) const;  // atomic
+
+  // One pose per frame of `track` (rate must equal rate_hz). Errors: a track with
+  // inconsistent channel lengths or non-finite values.
+  Result<RotationCurve> Synthesize(const features::FeatureTrack& track,
+                                   const FramewiseSynthOptions& options = {},
+                                   FramewiseSynthStats* stats = nullptr) const;
+};
+
+// Acoustic vectors per frame (stage 1): column 0 ln F0 (z), column 1 loudness (z); ln F0 is
+// NaN on unvoiced frames. Exposed for training and tests.
+struct AcousticFrames {
+  std::vector<std::array<double, 2>> f;
+  std::vector<uint8_t> voiced;
+};
+Result<AcousticFrames> MakeAcousticFrames(const features::FeatureTrack& track,
+                                          const FeatureConfig& config, std::string_view what);
+
+// The objective of stage 3 at one frame, exposed for gradient tests: -sum_terms weight log p
+// for pose r with previous poses r1, r2 and acoustic vector f (voiced or not).
+class FrameObjective {
+ public:
+  FrameObjective(const FramewiseModel& model, bool voiced);
+  void SetFrame(const Vec3& r1, const Vec3& r2, const std::array<double, 2>& f);
+  double operator()(const Vec3& r, Vec3* gradient) const { return Evaluate(r, gradient, nullptr); }
+  double operator()(const Vec3& r, Vec3* gradient, Mat3* hessian) const {
+    return Evaluate(r, gradient, hessian);
+  }
+  // Value, gradient and Hessian (each output optional) of the objective at r.
+  double Evaluate(const Vec3& r, Vec3* gradient, Mat3* hessian) const;
+
+ private:
+  struct Component {
+    double log_weight_norm;  // log w_k - 1/2 log det(2 pi S_gg)
+    SmallVec mu_x, mu_g;
+    SmallMat chol_gg;      // lower Cholesky of S_gg
+    SmallMat gain;         // S_xg S_gg^-1
+    SmallMat precision;    // conditional precision (S_xx - S_xg S_gg^-1 S_gx)^-1
+    double log_cond_norm;  // -1/2 log det(2 pi S_cond)
+  };
+  struct Term {
+    std::vector<int> motion_dims;
+    double weight;
+    std::vector<Component> comps;
+    // Per frame:
+    std::vector<double> log_w;   // conditional component log weights
+    std::vector<SmallVec> mean;  // conditional means
+  };
+  std::vector<Term> terms_;
+  bool voiced_;
+  double eps_;
+  Vec3 r1_ = Vec3::Zero(), r2_ = Vec3::Zero();
+};
+
+}  // namespace headwarp::baseline

@@ -1,0 +1,379 @@
+// FramewiseModel <-> versioned JSON. The only file of headwarp::baseline that includes
+// nlohmann-json. Doubles are written with 17 significant digits by nlohmann (round trip),
+// so a saved and loaded model synthesises exactly the same curve.
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <set>
+
+#include "core/file_util.h"
+#include "synth/baseline/framewise.h"
+
+namespace headwarp::baseline {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kFormat = "headwarp-framewise-model";
+
+json GmmToJson(const gmm::Gmm& g) {
+  json j;
+  j["weights"] = g.weights();
+  json means = json::array(), covs = json::array();
+  for (int k = 0; k < g.num_components(); ++k) {
+    means.push_back(std::vector<double>(g.means()[k].data(), g.means()[k].data() + g.dims()));
+    json rows = json::array();
+    for (int r = 0; r < g.dims(); ++r) {
+      std::vector<double> row(static_cast<size_t>(g.dims()));
+      for (int c = 0; c < g.dims(); ++c) row[static_cast<size_t>(c)] = g.covariances()[k](r, c);
+      rows.push_back(row);
+    }
+    covs.push_back(rows);
+  }
+  j["means"] = means;
+  j["covariances"] = covs;
+  return j;
+}
+
+json TermToJson(const FramewiseTerm& t, bool voiced) {
+  json j;
+  j["name"] = t.name;
+  j["motion_dims"] = t.motion_dims;
+  j["acoustic_dims"] = voiced ? std::vector<std::string>{"log_f0_z", "loudness_z"}
+                              : std::vector<std::string>{"loudness_z"};
+  j["weight"] = t.weight;
+  j["num_components"] = t.gmm.num_components();
+  j["selection"] = {{"method", "held-out mean log-likelihood (nats/frame), last part of each clip"},
+                    {"candidates", t.candidates},
+                    {"heldout_mean_loglik", t.heldout_mean_loglik},
+                    {"train_frames", t.train_frames},
+                    {"heldout_frames", t.heldout_frames}};
+  j["gmm"] = GmmToJson(t.gmm);
+  return j;
+}
+
+// A small strict reader: every access names the field; unknown keys are errors.
+class Reader {
+ public:
+  explicit Reader(std::string what) : what_(std::move(what)) {}
+  Status Keys(const json& j, const std::string& where, const std::set<std::string>& allowed) {
+    if (!j.is_object()) return Bad(where, "is not an object");
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      if (!allowed.count(it.key())) return Bad(where + "." + it.key(), "is not a known field");
+    }
+    return Status::Ok();
+  }
+  Result<const json*> Field(const json& j, const std::string& where, const std::string& key) {
+    if (!j.is_object() || !j.contains(key)) return Bad(where + "." + key, "is missing");
+    return &j.at(key);
+  }
+  Result<double> Number(const json& j, const std::string& where, const std::string& key) {
+    HW_ASSIGN_OR_RETURN(const json* v, Field(j, where, key));
+    if (!v->is_number()) return Bad(where + "." + key, "is not a number");
+    const double d = v->get<double>();
+    if (!std::isfinite(d)) return Bad(where + "." + key, "is not finite");
+    return d;
+  }
+  Result<std::string> String(const json& j, const std::string& where, const std::string& key) {
+    HW_ASSIGN_OR_RETURN(const json* v, Field(j, where, key));
+    if (!v->is_string()) return Bad(where + "." + key, "is not a string");
+    return v->get<std::string>();
+  }
+  Result<bool> Bool(const json& j, const std::string& where, const std::string& key) {
+    HW_ASSIGN_OR_RETURN(const json* v, Field(j, where, key));
+    if (!v->is_boolean()) return Bad(where + "." + key, "is not true/false");
+    return v->get<bool>();
+  }
+  Result<std::vector<double>> Numbers(const json& v, const std::string& where) {
+    if (!v.is_array()) return Bad(where, "is not an array of numbers");
+    std::vector<double> out;
+    for (size_t i = 0; i < v.size(); ++i) {
+      if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
+        return Bad(where + "[" + std::to_string(i) + "]", "is not a finite number");
+      }
+      out.push_back(v[i].get<double>());
+    }
+    return out;
+  }
+  Status Bad(const std::string& where, const std::string& problem) const {
+    return InvalidInput(what_, "field '" + where + "' " + problem,
+                        "regenerate the model with `headwarp train --system framewise`");
+  }
+  const std::string& what() const { return what_; }
+
+ private:
+  std::string what_;
+};
+
+Result<gmm::Gmm> GmmFromJson(Reader& rd, const json& j, const std::string& where, int dims) {
+  HW_RETURN_IF_ERROR(rd.Keys(j, where, {"weights", "means", "covariances"}));
+  HW_ASSIGN_OR_RETURN(const json* w, rd.Field(j, where, "weights"));
+  HW_ASSIGN_OR_RETURN(std::vector<double> weights, rd.Numbers(*w, where + ".weights"));
+  HW_ASSIGN_OR_RETURN(const json* m, rd.Field(j, where, "means"));
+  HW_ASSIGN_OR_RETURN(const json* c, rd.Field(j, where, "covariances"));
+  if (!m->is_array() || m->size() != weights.size() || !c->is_array() ||
+      c->size() != weights.size() || weights.empty()) {
+    return rd.Bad(where, "needs equally many (> 0) weights, means and covariances");
+  }
+  std::vector<Eigen::VectorXd> means;
+  std::vector<Eigen::MatrixXd> covs;
+  for (size_t k = 0; k < weights.size(); ++k) {
+    const std::string wk = where + ".means[" + std::to_string(k) + "]";
+    HW_ASSIGN_OR_RETURN(std::vector<double> mu, rd.Numbers((*m)[k], wk));
+    if (static_cast<int>(mu.size()) != dims) return rd.Bad(wk, "has the wrong length");
+    means.push_back(Eigen::Map<Eigen::VectorXd>(mu.data(), dims));
+    const std::string ck = where + ".covariances[" + std::to_string(k) + "]";
+    const json& rows = (*c)[k];
+    if (!rows.is_array() || static_cast<int>(rows.size()) != dims) {
+      return rd.Bad(ck,
+                    "is not a " + std::to_string(dims) + "x" + std::to_string(dims) + " matrix");
+    }
+    Eigen::MatrixXd s(dims, dims);
+    for (int r = 0; r < dims; ++r) {
+      HW_ASSIGN_OR_RETURN(std::vector<double> row, rd.Numbers(rows[static_cast<size_t>(r)],
+                                                              ck + "[" + std::to_string(r) + "]"));
+      if (static_cast<int>(row.size()) != dims) return rd.Bad(ck, "has a row of the wrong length");
+      for (int cc = 0; cc < dims; ++cc) s(r, cc) = row[static_cast<size_t>(cc)];
+    }
+    covs.push_back(s);
+  }
+  return gmm::Gmm::Create(std::move(weights), std::move(means), std::move(covs),
+                          rd.what() + " " + where);
+}
+
+Result<FramewiseTerm> TermFromJson(Reader& rd, const json& j, const std::string& where,
+                                   bool voiced) {
+  HW_RETURN_IF_ERROR(rd.Keys(
+      j, where,
+      {"name", "motion_dims", "acoustic_dims", "weight", "num_components", "selection", "gmm"}));
+  FramewiseTerm t;
+  HW_ASSIGN_OR_RETURN(t.name, rd.String(j, where, "name"));
+  HW_ASSIGN_OR_RETURN(const json* md, rd.Field(j, where, "motion_dims"));
+  HW_ASSIGN_OR_RETURN(std::vector<double> dims, rd.Numbers(*md, where + ".motion_dims"));
+  if (dims.empty() || dims.size() > 5)
+    return rd.Bad(where + ".motion_dims", "needs 1 to 5 entries");
+  std::set<int> seen;
+  for (double d : dims) {
+    const int di = static_cast<int>(d);
+    if (di != d || di < 0 || di > 4 || !seen.insert(di).second) {
+      return rd.Bad(where + ".motion_dims", "must be distinct integers in 0..4");
+    }
+    t.motion_dims.push_back(di);
+  }
+  HW_ASSIGN_OR_RETURN(const json* ad, rd.Field(j, where, "acoustic_dims"));
+  const size_t want_acoustic = voiced ? 2 : 1;
+  if (!ad->is_array() || ad->size() != want_acoustic) {
+    return rd.Bad(where + ".acoustic_dims", voiced ? "must list 2 dims (log_f0_z, loudness_z)"
+                                                   : "must list 1 dim (loudness_z)");
+  }
+  HW_ASSIGN_OR_RETURN(t.weight, rd.Number(j, where, "weight"));
+  if (!(t.weight > 0.0)) return rd.Bad(where + ".weight", "must be positive");
+  HW_ASSIGN_OR_RETURN(const json* sel, rd.Field(j, where, "selection"));
+  HW_RETURN_IF_ERROR(
+      rd.Keys(*sel, where + ".selection",
+              {"method", "candidates", "heldout_mean_loglik", "train_frames", "heldout_frames"}));
+  if (sel->contains("candidates")) {
+    HW_ASSIGN_OR_RETURN(std::vector<double> c,
+                        rd.Numbers(sel->at("candidates"), where + ".selection.candidates"));
+    for (double v : c) t.candidates.push_back(static_cast<int>(v));
+  }
+  if (sel->contains("heldout_mean_loglik")) {
+    HW_ASSIGN_OR_RETURN(
+        t.heldout_mean_loglik,
+        rd.Numbers(sel->at("heldout_mean_loglik"), where + ".selection.heldout_mean_loglik"));
+  }
+  if (sel->contains("train_frames")) {
+    HW_ASSIGN_OR_RETURN(double v, rd.Number(*sel, where + ".selection", "train_frames"));
+    t.train_frames = static_cast<int>(v);
+  }
+  if (sel->contains("heldout_frames")) {
+    HW_ASSIGN_OR_RETURN(double v, rd.Number(*sel, where + ".selection", "heldout_frames"));
+    t.heldout_frames = static_cast<int>(v);
+  }
+  HW_ASSIGN_OR_RETURN(const json* g, rd.Field(j, where, "gmm"));
+  const int total = static_cast<int>(t.motion_dims.size() + want_acoustic);
+  HW_ASSIGN_OR_RETURN(t.gmm, GmmFromJson(rd, *g, where + ".gmm", total));
+  HW_ASSIGN_OR_RETURN(double nc, rd.Number(j, where, "num_components"));
+  if (static_cast<int>(nc) != t.gmm.num_components()) {
+    return rd.Bad(where + ".num_components", "disagrees with the GMM's component count");
+  }
+  return t;
+}
+
+}  // namespace
+
+std::string FramewiseModel::ToJson() const {
+  json j;
+  j["format"] = kFormat;
+  j["version"] = kFramewiseModelVersion;
+  j["description"] =
+      "Frame-wise GMM head-motion baseline (Braude et al. Eq. 19, after Le, Ma & Deng 2012). "
+      "Motion dims: 0 alpha, 1 beta, 2 gamma (rotation-vector components, rad, per-clip "
+      "centred), 3 speed |r_t - r_t-1| (rad/frame), 4 acceleration |r_t - 2r_t-1 + r_t-2| "
+      "(rad/frame^2), at rate_hz.";
+  j["variant"] = std::string(VariantName(variant));
+  j["unvoiced_policy"] = std::string(UnvoicedPolicyName(unvoiced_policy));
+  j["rate_hz"] = rate_hz;
+  j["speed_epsilon_rad"] = speed_epsilon_rad;
+  j["features"] = {{"normalise_per_file", features.normalise_per_file},
+                   {"smoothed_loudness", features.smoothed_loudness}};
+  j["limits"] = {{"lower_rad", std::vector<double>{lower_rad[0], lower_rad[1], lower_rad[2]}},
+                 {"upper_rad", std::vector<double>{upper_rad[0], upper_rad[1], upper_rad[2]}}};
+  json vt = json::array(), ut = json::array();
+  for (const FramewiseTerm& t : voiced_terms) vt.push_back(TermToJson(t, true));
+  for (const FramewiseTerm& t : unvoiced_terms) ut.push_back(TermToJson(t, false));
+  j["voiced_terms"] = vt;
+  j["unvoiced_terms"] = ut;
+  json items = json::array();
+  for (const ProvenanceItem& it : provenance.items) {
+    items.push_back({{"name", it.name},
+                     {"audio", it.audio},
+                     {"audio_sha256", it.audio_sha256},
+                     {"motion", it.motion},
+                     {"motion_sha256", it.motion_sha256},
+                     {"frames", it.frames}});
+  }
+  j["provenance"] = {{"software_version", provenance.software_version},
+                     {"git_revision", provenance.git_revision},
+                     {"corpus", provenance.corpus},
+                     {"corpus_sha256", provenance.corpus_sha256},
+                     {"training_command", provenance.training_command},
+                     {"licence_note", provenance.licence_note},
+                     {"items", items}};
+  return j.dump(1) + "\n";
+}
+
+Status FramewiseModel::Save(const std::filesystem::path& path) const {
+  return WriteFileAtomic(path, ToJson());
+}
+
+Result<FramewiseModel> FramewiseModel::Load(const std::filesystem::path& path) {
+  HW_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+  return FromJson(text, path.string());
+}
+
+Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::string_view what) {
+  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  Reader rd{std::string(what)};
+  if (j.is_discarded()) {
+    return InvalidInput(what, "is not valid JSON", "check that it is a frame-wise model file");
+  }
+  HW_RETURN_IF_ERROR(rd.Keys(
+      j, "model",
+      {"format", "version", "description", "variant", "unvoiced_policy", "rate_hz",
+       "speed_epsilon_rad", "features", "limits", "voiced_terms", "unvoiced_terms", "provenance"}));
+  HW_ASSIGN_OR_RETURN(std::string format, rd.String(j, "model", "format"));
+  if (format != kFormat) {
+    return InvalidInput(what, "format is '" + format + "', not '" + kFormat + "'",
+                        "pass a frame-wise model (the template model goes with --system template)");
+  }
+  HW_ASSIGN_OR_RETURN(double version, rd.Number(j, "model", "version"));
+  if (version != kFramewiseModelVersion) {
+    return Unsupported(what,
+                       "model version " + std::to_string(static_cast<int>(version)) +
+                           " is not supported (this software reads version " +
+                           std::to_string(kFramewiseModelVersion) + ")",
+                       "retrain the model with this version of headwarp");
+  }
+  FramewiseModel m;
+  HW_ASSIGN_OR_RETURN(std::string variant, rd.String(j, "model", "variant"));
+  {
+    auto v = ParseVariant(variant);
+    if (!v.ok()) return rd.Bad("model.variant", "is '" + variant + "' (use joint or le2012)");
+    m.variant = *v;
+  }
+  HW_ASSIGN_OR_RETURN(std::string policy, rd.String(j, "model", "unvoiced_policy"));
+  {
+    auto p = ParseUnvoicedPolicy(policy);
+    if (!p.ok())
+      return rd.Bad("model.unvoiced_policy", "is '" + policy + "' (use separate_model or hold)");
+    m.unvoiced_policy = *p;
+  }
+  HW_ASSIGN_OR_RETURN(m.rate_hz, rd.Number(j, "model", "rate_hz"));
+  if (!(m.rate_hz > 0)) return rd.Bad("model.rate_hz", "must be positive");
+  HW_ASSIGN_OR_RETURN(m.speed_epsilon_rad, rd.Number(j, "model", "speed_epsilon_rad"));
+  if (!(m.speed_epsilon_rad > 0)) return rd.Bad("model.speed_epsilon_rad", "must be positive");
+  HW_ASSIGN_OR_RETURN(const json* feats, rd.Field(j, "model", "features"));
+  HW_RETURN_IF_ERROR(
+      rd.Keys(*feats, "model.features", {"normalise_per_file", "smoothed_loudness"}));
+  HW_ASSIGN_OR_RETURN(m.features.normalise_per_file,
+                      rd.Bool(*feats, "model.features", "normalise_per_file"));
+  HW_ASSIGN_OR_RETURN(m.features.smoothed_loudness,
+                      rd.Bool(*feats, "model.features", "smoothed_loudness"));
+  HW_ASSIGN_OR_RETURN(const json* lim, rd.Field(j, "model", "limits"));
+  HW_RETURN_IF_ERROR(rd.Keys(*lim, "model.limits", {"lower_rad", "upper_rad"}));
+  HW_ASSIGN_OR_RETURN(const json* lo, rd.Field(*lim, "model.limits", "lower_rad"));
+  HW_ASSIGN_OR_RETURN(const json* hi, rd.Field(*lim, "model.limits", "upper_rad"));
+  HW_ASSIGN_OR_RETURN(std::vector<double> lov, rd.Numbers(*lo, "model.limits.lower_rad"));
+  HW_ASSIGN_OR_RETURN(std::vector<double> hiv, rd.Numbers(*hi, "model.limits.upper_rad"));
+  if (lov.size() != 3 || hiv.size() != 3)
+    return rd.Bad("model.limits", "needs 3 lower and 3 upper values");
+  for (int i = 0; i < 3; ++i) {
+    m.lower_rad[i] = lov[static_cast<size_t>(i)];
+    m.upper_rad[i] = hiv[static_cast<size_t>(i)];
+    if (!(m.lower_rad[i] < m.upper_rad[i]))
+      return rd.Bad("model.limits", "lower must be below upper");
+  }
+  for (const bool voiced : {true, false}) {
+    const std::string key = voiced ? "voiced_terms" : "unvoiced_terms";
+    HW_ASSIGN_OR_RETURN(const json* terms, rd.Field(j, "model", key));
+    if (!terms->is_array()) return rd.Bad("model." + key, "is not an array");
+    for (size_t i = 0; i < terms->size(); ++i) {
+      HW_ASSIGN_OR_RETURN(
+          FramewiseTerm t,
+          TermFromJson(rd, (*terms)[i], "model." + key + "[" + std::to_string(i) + "]", voiced));
+      (voiced ? m.voiced_terms : m.unvoiced_terms).push_back(std::move(t));
+    }
+  }
+  if (m.voiced_terms.empty()) return rd.Bad("model.voiced_terms", "is empty");
+  if (m.unvoiced_policy == UnvoicedPolicy::kSeparateModel && m.unvoiced_terms.empty()) {
+    return rd.Bad("model.unvoiced_terms", "is empty although unvoiced_policy is separate_model");
+  }
+  HW_ASSIGN_OR_RETURN(const json* prov, rd.Field(j, "model", "provenance"));
+  HW_RETURN_IF_ERROR(rd.Keys(*prov, "model.provenance",
+                             {"software_version", "git_revision", "corpus", "corpus_sha256",
+                              "training_command", "licence_note", "items"}));
+  auto str = [&](const char* key, std::string* out) -> Status {
+    if (!prov->contains(key)) return Status::Ok();
+    HW_ASSIGN_OR_RETURN(*out, rd.String(*prov, "model.provenance", key));
+    return Status::Ok();
+  };
+  HW_RETURN_IF_ERROR(str("software_version", &m.provenance.software_version));
+  HW_RETURN_IF_ERROR(str("git_revision", &m.provenance.git_revision));
+  HW_RETURN_IF_ERROR(str("corpus", &m.provenance.corpus));
+  HW_RETURN_IF_ERROR(str("corpus_sha256", &m.provenance.corpus_sha256));
+  HW_RETURN_IF_ERROR(str("training_command", &m.provenance.training_command));
+  HW_RETURN_IF_ERROR(str("licence_note", &m.provenance.licence_note));
+  if (prov->contains("items")) {
+    const json& items = prov->at("items");
+    if (!items.is_array()) return rd.Bad("model.provenance.items", "is not an array");
+    for (size_t i = 0; i < items.size(); ++i) {
+      const std::string w = "model.provenance.items[" + std::to_string(i) + "]";
+      HW_RETURN_IF_ERROR(rd.Keys(
+          items[i], w, {"name", "audio", "audio_sha256", "motion", "motion_sha256", "frames"}));
+      ProvenanceItem it;
+      HW_ASSIGN_OR_RETURN(it.name, rd.String(items[i], w, "name"));
+      HW_ASSIGN_OR_RETURN(it.audio, rd.String(items[i], w, "audio"));
+      HW_ASSIGN_OR_RETURN(it.audio_sha256, rd.String(items[i], w, "audio_sha256"));
+      HW_ASSIGN_OR_RETURN(it.motion, rd.String(items[i], w, "motion"));
+      HW_ASSIGN_OR_RETURN(it.motion_sha256, rd.String(items[i], w, "motion_sha256"));
+      HW_ASSIGN_OR_RETURN(double frames, rd.Number(items[i], w, "frames"));
+      it.frames = static_cast<int64_t>(frames);
+      m.provenance.items.push_back(std::move(it));
+    }
+  }
+  // The synthesis code relies on these shapes; check them so a hand-edited file cannot crash it.
+  for (const bool voiced : {true, false}) {
+    for (const FramewiseTerm& t : voiced ? m.voiced_terms : m.unvoiced_terms) {
+      const int g = voiced ? 2 : 1;
+      if (t.gmm.dims() != static_cast<int>(t.motion_dims.size()) + g) {
+        return rd.Bad("model terms", "term '" + t.name + "' has GMM dims that do not match");
+      }
+      if (t.gmm.num_components() > 256)
+        return rd.Bad("model terms", "has more than 256 components");
+    }
+  }
+  return m;
+}
+
+}  // namespace headwarp::baseline

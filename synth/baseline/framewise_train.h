@@ -1,0 +1,61 @@
+// Training the frame-wise baseline (synth/baseline/framewise.h) from clips of speech
+// features and natural head motion on the same 100 Hz clock.
+//
+// Stages, in order:
+//   1. per clip: the first min(feature frames, motion frames) frames; the pose centred on the
+//      clip's mean rotation vector (tracked and captured data have arbitrary rest poses);
+//      acoustic vectors as the model's FeatureConfig says (MakeAcousticFrames);
+//   2. per frame t >= 2: y_t = (alpha, beta, gamma, |r_t - r_t-1|, |r_t - 2 r_t-1 + r_t-2|);
+//      voiced frames (F0 > 0) give rows (y_t, ln F0 z, loudness z), unvoiced frames rows
+//      (y_t, loudness z) for the separate unvoiced model;
+//   3. hold-out split: the last `heldout_fraction` of every clip (a contiguous block, because
+//      neighbouring frames are nearly identical and a random split would overstate fit);
+//   4. per GMM of the variant (kJoint: one over all of y; kLe2012: alpha, beta, gamma, speed
+//      (weight 1/8), acceleration (1/16)): EM fits with every candidate component count on the
+//      training part, the count with the best held-out mean log-likelihood kept, then refit
+//      on all frames with that count; the scores are stored in the model;
+//   5. pose limits: the training range of each angle widened by limit_margin_fraction of its
+//      span on both sides, within +-90 degrees (Le et al.'s box).
+// Deterministic for a given seed.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/curve.h"
+#include "core/status.h"
+#include "synth/baseline/framewise.h"
+#include "synth/features/feature_track.h"
+#include "synth/gmm/gmm.h"
+
+namespace headwarp::baseline {
+
+struct TrainingClip {
+  std::string name;
+  features::FeatureTrack track;
+  RotationCurve motion;  // at the model rate (100 Hz)
+  ProvenanceItem provenance;
+};
+
+struct FramewiseTrainOptions {
+  FramewiseVariant variant = FramewiseVariant::kJoint;
+  UnvoicedPolicy unvoiced = UnvoicedPolicy::kSeparateModel;
+  FeatureConfig features;
+  std::vector<int> candidate_components = {1, 2, 4, 6, 8, 12, 16};
+  double heldout_fraction = 0.2;
+  double limit_margin_fraction = 0.1;
+  double speed_epsilon_rad = 1e-5;
+  gmm::GmmFitOptions fit{.num_components = 1,
+                         .max_iterations = 200,
+                         .tolerance = 1e-6,
+                         .restarts = 2};  // num_components is set per candidate
+};
+
+// Errors: no clips, a clip with fewer than 3 usable frames, motion not at 100 Hz, no voiced
+// frame at all, non-finite values.
+Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
+                                      const FramewiseTrainOptions& options,
+                                      Provenance provenance = {});
+
+}  // namespace headwarp::baseline

@@ -1,0 +1,314 @@
+#include "synth/baseline/framewise.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "core/log.h"
+#include "synth/baseline/framewise_train.h"
+#include "tests/common/test_support.h"
+
+namespace headwarp::baseline {
+namespace {
+
+// Speech-like features: 0.4 s syllable bursts (voiced, rising then falling F0) with pauses,
+// and head motion that nods with loudness and sways slowly.
+TrainingClip SyntheticClip(int frames, double phase) {
+  TrainingClip clip;
+  clip.name = "synthetic" + std::to_string(phase);
+  features::FeatureTrack& tr = clip.track;
+  clip.motion.rate_hz = 100.0;
+  for (int i = 0; i < frames; ++i) {
+    const double t = i / 100.0;
+    const double env = std::max(0.0, std::sin(2 * kPi * 1.3 * t + phase));
+    const bool voiced = env > 0.2;
+    tr.f0_hz.push_back(voiced ? 120.0 + 40.0 * std::sin(2 * kPi * 0.7 * t) : 0.0);
+    tr.loudness.push_back(0.05 + env);
+    tr.loudness_smooth.push_back(0.05 + env);
+    clip.motion.r.push_back(Vec3(0.05 * env + 0.02 * std::sin(2 * kPi * 0.3 * t),
+                                 0.12 * std::sin(2 * kPi * 0.25 * t + phase),
+                                 0.03 * std::sin(2 * kPi * 0.6 * t)));
+  }
+  return clip;
+}
+
+FramewiseTrainOptions FastOptions(FramewiseVariant variant) {
+  FramewiseTrainOptions o;
+  o.variant = variant;
+  o.candidate_components = {1, 2, 3};
+  o.fit.max_iterations = 60;
+  o.fit.restarts = 1;
+  return o;
+}
+
+const FramewiseModel& JointModel() {
+  static const FramewiseModel* m = [] {
+    ScopedLogCapture quiet;
+    auto r = TrainFramewise({SyntheticClip(1500, 0.0), SyntheticClip(1200, 1.0)},
+                            FastOptions(FramewiseVariant::kJoint));
+    HW_CHECK(r.ok()) << r.status().ToString();
+    return new FramewiseModel(std::move(r).value());
+  }();
+  return *m;
+}
+
+const FramewiseModel& LeModel() {
+  static const FramewiseModel* m = [] {
+    ScopedLogCapture quiet;
+    auto r = TrainFramewise({SyntheticClip(1500, 0.0), SyntheticClip(1200, 1.0)},
+                            FastOptions(FramewiseVariant::kLe2012));
+    HW_CHECK(r.ok()) << r.status().ToString();
+    return new FramewiseModel(std::move(r).value());
+  }();
+  return *m;
+}
+
+TEST(FramewiseTrainTest, RecordsSelectionAndLimits) {
+  const FramewiseModel& m = JointModel();
+  ASSERT_EQ(m.voiced_terms.size(), 1u);
+  ASSERT_EQ(m.unvoiced_terms.size(), 1u);
+  const FramewiseTerm& t = m.voiced_terms[0];
+  EXPECT_EQ(t.gmm.dims(), 7);
+  EXPECT_EQ(t.candidates.size(), t.heldout_mean_loglik.size());
+  ASSERT_FALSE(t.candidates.empty());
+  // The chosen count is the candidate with the best held-out score.
+  size_t best = 0;
+  for (size_t i = 0; i < t.candidates.size(); ++i) {
+    if (t.heldout_mean_loglik[i] > t.heldout_mean_loglik[best]) best = i;
+  }
+  EXPECT_EQ(t.gmm.num_components(), t.candidates[best]);
+  EXPECT_GT(t.train_frames, 3 * t.heldout_frames);
+  // Yaw spans about +-0.12 rad around the clip mean; limits are that widened by 10 %.
+  EXPECT_LT(m.lower_rad[1], -0.11);
+  EXPECT_GT(m.upper_rad[1], 0.11);
+  EXPECT_GT(m.lower_rad[1], -0.16);
+  const FramewiseModel& le = LeModel();
+  ASSERT_EQ(le.voiced_terms.size(), 5u);
+  EXPECT_DOUBLE_EQ(le.voiced_terms[3].weight, 1.0 / 8.0);
+  EXPECT_DOUBLE_EQ(le.voiced_terms[4].weight, 1.0 / 16.0);
+  EXPECT_EQ(le.voiced_terms[0].gmm.dims(), 3);
+}
+
+void ExpectGradientMatchesFiniteDifferences(const FramewiseModel& m, bool voiced) {
+  FrameObjective obj(m, voiced);
+  const Vec3 r1(0.01, -0.03, 0.005), r2(0.008, -0.031, 0.004);
+  for (const std::array<double, 2>& f :
+       {std::array<double, 2>{0.3, 1.1}, std::array<double, 2>{-1.2, -0.4}}) {
+    obj.SetFrame(r1, r2, f);
+    for (const Vec3& r :
+         {Vec3(0.02, -0.02, 0.0), Vec3(0.012, -0.029, 0.006), Vec3(-0.05, 0.08, 0.02)}) {
+      Vec3 g;
+      const double j = obj(r, &g);
+      ASSERT_TRUE(std::isfinite(j));
+      for (int i = 0; i < 3; ++i) {
+        const double h = 1e-7;
+        Vec3 rp = r, rm = r;
+        rp[i] += h;
+        rm[i] -= h;
+        const double fd = (obj(rp, nullptr) - obj(rm, nullptr)) / (2 * h);
+        EXPECT_NEAR(g[i], fd, 1e-5 * std::max(1.0, std::abs(fd)))
+            << "voiced " << voiced << " dim " << i << " at " << r.transpose();
+      }
+      // Hessian against central differences of the analytic gradient.
+      Vec3 g2;
+      Mat3 h;
+      EXPECT_DOUBLE_EQ(obj.Evaluate(r, &g2, &h), j);
+      EXPECT_EQ(g2, g);
+      for (int i = 0; i < 3; ++i) {
+        const double step = 1e-7;
+        Vec3 rp = r, rm = r, gp, gm;
+        rp[i] += step;
+        rm[i] -= step;
+        obj(rp, &gp);
+        obj(rm, &gm);
+        const Vec3 fd = (gp - gm) / (2 * step);
+        for (int k = 0; k < 3; ++k) {
+          EXPECT_NEAR(h(k, i), fd[k], 1e-4 * std::max(1.0, std::abs(fd[k])))
+              << "voiced " << voiced << " H(" << k << "," << i << ") at " << r.transpose();
+        }
+      }
+    }
+  }
+}
+
+TEST(FrameObjectiveTest, AnalyticGradientMatchesFiniteDifferences) {
+  ExpectGradientMatchesFiniteDifferences(JointModel(), true);
+  ExpectGradientMatchesFiniteDifferences(JointModel(), false);
+  ExpectGradientMatchesFiniteDifferences(LeModel(), true);
+  ExpectGradientMatchesFiniteDifferences(LeModel(), false);
+}
+
+TEST(FrameObjectiveTest, SynthesisReachesALocalMaximum) {
+  // After Synthesize, each voiced frame's pose is a constrained stationary point: a small
+  // step in any direction inside the box does not lower the objective.
+  const FramewiseModel& m = JointModel();
+  const TrainingClip clip = SyntheticClip(300, 0.5);
+  FramewiseSynthStats stats;
+  auto curve = m.Synthesize(clip.track, {}, &stats);
+  ASSERT_TRUE(curve.ok()) << curve.status().ToString();
+  auto af = MakeAcousticFrames(clip.track, m.features, "t");
+  ASSERT_TRUE(af.ok());
+  FrameObjective obj(m, true);
+  int checked = 0;
+  for (int t = 2; t < 300; t += 7) {
+    if (!af->voiced[static_cast<size_t>(t)]) continue;
+    obj.SetFrame(curve->r[t - 1], curve->r[t - 2], af->f[static_cast<size_t>(t)]);
+    const Vec3 r = curve->r[t];
+    const double j = obj(r, nullptr);
+    for (int i = 0; i < 3; ++i) {
+      for (double s : {-1e-4, 1e-4}) {
+        Vec3 q = r;
+        q[i] = std::clamp(q[i] + s, m.lower_rad[i], m.upper_rad[i]);
+        EXPECT_GE(obj(q, nullptr), j - 1e-6)
+            << "frame " << t << " dim " << i << " step " << s << " r " << r.transpose() << " r1 "
+            << curve->r[t - 1].transpose();
+        if (obj(q, nullptr) < j - 1e-6) {
+          const BoxResult<3> res =
+              MinimizeBoxNewton<3>(obj, curve->r[t - 1], m.lower_rad, m.upper_rad);
+          ADD_FAILURE() << "rerun: x " << res.x.transpose() << " f " << res.value << " it "
+                        << res.iterations << " ev " << res.evaluations << " conv " << res.converged
+                        << " g " << res.gradient.transpose();
+        }
+      }
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);
+  EXPECT_EQ(stats.frames, 300);
+  EXPECT_GT(stats.optimiser_iterations, 0);
+}
+
+features::FeatureTrack TrackFrom(std::vector<double> f0, std::vector<double> loud) {
+  features::FeatureTrack t;
+  t.f0_hz = std::move(f0);
+  t.loudness_smooth = loud;
+  t.loudness = std::move(loud);
+  return t;
+}
+
+void ExpectFiniteDeterministicFullLength(const FramewiseModel& m,
+                                         const features::FeatureTrack& track) {
+  ScopedLogCapture quiet;
+  auto a = m.Synthesize(track);
+  auto b = m.Synthesize(track);
+  ASSERT_TRUE(a.ok()) << a.status().ToString();
+  ASSERT_TRUE(b.ok());
+  ASSERT_EQ(a->size(), track.size());
+  EXPECT_TRUE(ValidateCurve(*a, "framewise").ok());
+  EXPECT_EQ(0, std::memcmp(a->r.data(), b->r.data(), sizeof(Vec3) * a->r.size()));
+  for (const Vec3& r : a->r) {
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_GE(r[i], m.lower_rad[i]);
+      EXPECT_LE(r[i], m.upper_rad[i]);
+    }
+  }
+}
+
+TEST(FramewiseSynthTest, SilenceNoiseAndClippedFeaturesGiveFiniteDeterministicCurves) {
+  const int n = 800;
+  // Silence: unvoiced, loudness 0 everywhere.
+  const features::FeatureTrack silence =
+      TrackFrom(std::vector<double>(n, 0.0), std::vector<double>(n, 0.0));
+  // Noise: random loudness, scattered spurious voicing with wild F0.
+  std::vector<double> f0(n), loud(n);
+  uint64_t s = 12345;
+  for (int i = 0; i < n; ++i) {
+    s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+    const double u = static_cast<double>(s >> 11) * 0x1.0p-53;
+    loud[i] = 2.0 * u;
+    f0[i] = u > 0.9 ? 60.0 + 4000.0 * (u - 0.9) : 0.0;
+  }
+  const features::FeatureTrack noise = TrackFrom(f0, loud);
+  // Clipped speech: loudness saturated at a constant ceiling while voiced.
+  std::vector<double> cf0(n), cl(n);
+  for (int i = 0; i < n; ++i) {
+    const bool v = (i / 40) % 2 == 0;
+    cf0[i] = v ? 110.0 + i % 30 : 0.0;
+    cl[i] = v ? 9.5 : 0.3;
+  }
+  const features::FeatureTrack clipped = TrackFrom(cf0, cl);
+  for (const FramewiseModel* m : {&JointModel(), &LeModel()}) {
+    ExpectFiniteDeterministicFullLength(*m, silence);
+    ExpectFiniteDeterministicFullLength(*m, noise);
+    ExpectFiniteDeterministicFullLength(*m, clipped);
+  }
+  // Hold: unvoiced frames repeat the previous pose exactly.
+  FramewiseSynthOptions hold;
+  hold.force_hold_unvoiced = true;
+  auto c = JointModel().Synthesize(clipped, hold);
+  ASSERT_TRUE(c.ok());
+  for (int i = 1; i < n; ++i) {
+    if (cf0[static_cast<size_t>(i)] == 0.0) {
+      EXPECT_EQ(c->r[i], c->r[i - 1]) << i;
+    }
+  }
+  // Empty input: empty curve.
+  auto e = JointModel().Synthesize(features::FeatureTrack{});
+  ASSERT_TRUE(e.ok());
+  EXPECT_TRUE(e->empty());
+}
+
+TEST(FramewiseSynthTest, RejectsBadTracks) {
+  features::FeatureTrack t = TrackFrom({100, 0, 110}, {1, 2});
+  EXPECT_FALSE(JointModel().Synthesize(t).ok());
+  t = TrackFrom({100, NAN, 110}, {1, 2, 3});
+  EXPECT_FALSE(JointModel().Synthesize(t).ok());
+  t = TrackFrom({100, 0, 110}, {1, 2, 3});
+  t.rate_hz = 50;
+  EXPECT_FALSE(JointModel().Synthesize(t).ok());
+}
+
+TEST(FramewiseIoTest, SavedAndLoadedModelGivesTheSameCurve) {
+  testing::TempDir dir;
+  const TrainingClip clip = SyntheticClip(600, 2.0);
+  for (const FramewiseModel* m : {&JointModel(), &LeModel()}) {
+    ASSERT_TRUE(m->Save(dir / "m.json").ok());
+    auto loaded = FramewiseModel::Load(dir / "m.json");
+    ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+    const std::string a_json = m->ToJson(), b_json = loaded->ToJson();
+    size_t at = 0;
+    while (at < a_json.size() && at < b_json.size() && a_json[at] == b_json[at]) ++at;
+    EXPECT_EQ(a_json.size(), b_json.size());
+    EXPECT_EQ(at, a_json.size()) << "first difference: ..."
+                                 << a_json.substr(at > 80 ? at - 80 : 0, 260) << "\nvs\n"
+                                 << b_json.substr(at > 80 ? at - 80 : 0, 260);
+    auto a = m->Synthesize(clip.track);
+    auto b = loaded->Synthesize(clip.track);
+    ASSERT_TRUE(a.ok() && b.ok());
+    ASSERT_EQ(a->size(), b->size());
+    EXPECT_EQ(0, std::memcmp(a->r.data(), b->r.data(), sizeof(Vec3) * a->r.size()));
+  }
+}
+
+TEST(FramewiseIoTest, LoadRejectsBrokenFiles) {
+  const std::string good = JointModel().ToJson();
+  auto expect_error = [](const std::string& text, const std::string& needle) {
+    auto r = FramewiseModel::FromJson(text, "m.json");
+    ASSERT_FALSE(r.ok()) << needle;
+    EXPECT_NE(r.status().message().find(needle), std::string::npos) << r.status().ToString();
+    EXPECT_NE(r.status().message().find("m.json"), std::string::npos);
+  };
+  auto replace = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    const size_t p = s.find(from);
+    HW_CHECK(p != std::string::npos) << from;
+    return s.replace(p, from.size(), to);
+  };
+  expect_error("{not json", "not valid JSON");
+  expect_error(replace("\"version\": 1", "\"version\": 7"), "version 7");
+  expect_error(replace("\"rate_hz\"", "\"rate_hz_typo\""), "rate_hz_typo");
+  expect_error(replace("\"variant\": \"joint\"", "\"variant\": \"other\""), "other");
+  expect_error(replace("\"weights\": [", "\"weights\": [\"x\","), "weights");
+  // A covariance that is not positive definite: a huge off-diagonal entry.
+  const size_t cov = good.find("\"covariances\"");
+  ASSERT_NE(cov, std::string::npos);
+  std::string bad = good;
+  const size_t first_row = bad.find("[", bad.find("[", bad.find("[", cov) + 1) + 1);
+  const size_t comma = bad.find(",", first_row);
+  bad.replace(comma + 1, bad.find(",", comma + 1) - comma - 1, "1e6");
+  EXPECT_FALSE(FramewiseModel::FromJson(bad, "m.json").ok());
+}
+
+}  // namespace
+}  // namespace headwarp::baseline
