@@ -37,6 +37,7 @@ add_subdirectory(synth/baseline)
 add_subdirectory(synth/eval)
 add_subdirectory(render)
 add_subdirectory(study)
+add_subdirectory(pipeline)
 add_subdirectory(cli)
 
 if(HEADWARP_BUILD_TESTS)

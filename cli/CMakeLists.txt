@@ -2,7 +2,28 @@
 # registered in main.cpp; commands call one library entry point each.
 add_executable(headwarp
   main.cpp
-  audio_info_command.cpp)
+  audio_info_command.cpp
+  train_command.cpp
+  synth_command.cpp
+  evaluate_command.cpp
+  convert_motion_command.cpp
+  analyze_motion_command.cpp
+  render_command.cpp
+  render_compare_command.cpp
+  stimuli_command.cpp
+  analyze_command.cpp
+  framewise_command.cpp)
 target_include_directories(headwarp PRIVATE "${PROJECT_SOURCE_DIR}")
-target_link_libraries(headwarp PRIVATE headwarp::core headwarp::media CLI11::CLI11)
+target_link_libraries(headwarp PRIVATE headwarp::core headwarp::media headwarp::render CLI11::CLI11)
 headwarp_set_warnings(headwarp)
+target_link_libraries(headwarp PRIVATE headwarp::model headwarp::features)
+target_link_libraries(headwarp PRIVATE headwarp::motion)
+target_link_libraries(headwarp PRIVATE headwarp::pipeline)
+target_link_libraries(headwarp PRIVATE headwarp::study)
+target_link_libraries(headwarp PRIVATE headwarp::baseline headwarp::eval)
+
+# The user's main job as its own executable: render-compare STORY (same as the subcommand).
+add_executable(render-compare render_compare_main.cpp render_compare_command.cpp)
+target_include_directories(render-compare PRIVATE "${PROJECT_SOURCE_DIR}")
+target_link_libraries(render-compare PRIVATE headwarp::core headwarp::pipeline CLI11::CLI11)
+headwarp_set_warnings(render-compare)

@@ -4,9 +4,15 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <Eigen/Core>
 #include <functional>
+#include <string>
 
 #include "core/status.h"
+
+namespace headwarp::motion {
+struct MotionReadOptions;
+}  // namespace headwarp::motion
 
 namespace headwarp::cli {
 
@@ -15,5 +21,29 @@ using CommandAction = std::function<Status()>;
 void SetAction(CommandAction action);
 
 void AddAudioInfoCommand(CLI::App& app);
+// The template-warping model (synth/model): train, synth, evaluate.
+void AddTrainCommand(CLI::App& app);
+void AddSynthCommand(CLI::App& app);
+void AddEvaluateCommand(CLI::App& app);
+void AddRenderCommand(CLI::App& app);
+void AddRenderCompareCommand(CLI::App& app);
+// Perception study: `stimuli plan|render` and `analyze` (study/, docs/study.md).
+void AddStimuliCommand(CLI::App& app);
+void AddAnalyzeCommand(CLI::App& app);
+// The render-compare options on any CLI11 app (the subcommand and the standalone executable).
+void AddRenderCompareOptions(CLI::App& cmd);
+
+void AddConvertMotionCommand(CLI::App& app);
+void AddAnalyzeMotionCommand(CLI::App& app);
+// The motion-import options (joints, rate, CSV Euler order, markers, low-pass) on a command.
+void AddMotionReadOptions(CLI::App& cmd, motion::MotionReadOptions& options);
+
+// The frame-wise baseline (synth/baseline, cli/framewise_command.cpp): train-framewise,
+// evaluate-motion (every system through synth/eval's measures), and the body of
+// `synth --system framewise`. start_pose_rad: pitch, yaw, roll rotation-vector components.
+void AddTrainFramewiseCommand(CLI::App& app);
+void AddEvaluateMotionCommand(CLI::App& app);
+Status RunSynthFramewise(const std::string& input, const std::string& model_path,
+                         const std::string& output, const Eigen::Vector3d& start_pose_rad);
 
 }  // namespace headwarp::cli

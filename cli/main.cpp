@@ -27,6 +27,17 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "Print warnings and errors only");
 
   AddAudioInfoCommand(app);
+  AddTrainCommand(app);
+  AddSynthCommand(app);
+  AddEvaluateCommand(app);
+  AddConvertMotionCommand(app);
+  AddAnalyzeMotionCommand(app);
+  AddRenderCommand(app);
+  AddRenderCompareCommand(app);
+  AddStimuliCommand(app);
+  AddAnalyzeCommand(app);
+  AddTrainFramewiseCommand(app);
+  AddEvaluateMotionCommand(app);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,127 @@
+// render-compare: the study's stimuli from one story (paper §3.3). Everything joins here:
+//
+//   story audio --DecodeAudio (original rate)--> features::Extract (16 kHz, 100 Hz track)
+//     -> one RotationCurve per system over the whole story (template model, frame-wise
+//        baseline, natural motion from --mocap), each computed once
+//     -> segments: the first `segment_s` from `start_s` and every later FULL one, cut at the
+//        same sample-exact boundaries for every system
+//     -> per segment and video frame j (t = start + j / fps, poses by slerp): each needed
+//        system rendered ONCE (render::Renderer) and fed to every file that shows it: one
+//        single-head MP4 per system and side-by-side MP4s for every pairing in both left/right
+//        orders (media::Mp4Writer encodes on its own thread while the next frame renders)
+//     -> curves/<system>.csv (100 Hz, the segment re-timed to 0) and manifest.json.
+//
+// Memory is flat in the story length (frames stream from curve to encoder). Outputs are
+// atomic (`.part`, rename when complete): existing files are kept unless `force`, so a
+// re-run after an interruption completes what is missing; a manifest made with other
+// settings is an error rather than a silent mix. Everything that can be checked before
+// rendering (audio, scene, models, mocap length, output folder) is checked first.
+//
+//   RenderCompareOptions o;  o.story = "story.wav";
+//   HW_ASSIGN_OR_RETURN(RenderCompareReport r, RenderCompare(o));
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/status.h"
+
+namespace headwarp::pipeline {
+
+enum class System { kTemplate, kFramewise, kNatural };
+std::string_view SystemName(System s);  // "template", "framewise", "natural"
+Result<System> ParseSystem(std::string_view name);
+// "template,framewise" -> systems, in order, no duplicates.
+Result<std::vector<System>> ParseSystemList(std::string_view comma_separated);
+
+// Where the committed resources (models/, scenes/) are: $HEADWARP_HOME when set, else the
+// source tree this binary was built from.
+std::filesystem::path ResourceRoot();
+
+struct RenderCompareOptions {
+  std::filesystem::path story;  // audio, any format FFmpeg decodes
+  std::filesystem::path mocap;  // natural motion aligned with the audio; empty: none
+  std::vector<System> systems{System::kTemplate, System::kFramewise};
+  double segment_s = 60.0;
+  double start_s = 0.0;
+  std::filesystem::path out_dir;  // empty: out/<story file stem>
+  uint64_t seed = 1;
+  std::filesystem::path scene;           // empty: scenes/default.json
+  std::filesystem::path model;           // empty: models/default.json
+  std::filesystem::path baseline_model;  // empty: models/framewise.json
+  double fps = 25.0;
+  int width_px = 640;  // one head; side-by-side files are twice as wide
+  int height_px = 720;
+  bool labels = false;  // burn the system name into each head (the test is blind by default)
+  bool force = false;   // re-make files that exist
+  bool pad = false;     // hold the last natural pose when the mocap ends before a segment
+  int threads = 0;      // renderer threads; 0 = all cores
+  int crf = 18;         // H.264 quality of the stimuli
+  std::string x264_preset = "veryfast";
+  // Single-system MP4s and side-by-side MP4s to make (a study plan may want only pairs).
+  bool make_single = true;
+  bool make_pairs = true;
+};
+
+struct SegmentPlan {
+  int index = 0;
+  double start_s = 0;
+  double duration_s = 0;     // num_samples / sample rate
+  int64_t first_sample = 0;  // in the story's original audio
+  int64_t num_samples = 0;
+  int64_t num_frames = 0;  // ceil(duration_s * fps)
+  std::string name;        // "segment_000"
+};
+
+// The first segment from start_s (shortened when the story ends sooner) and every later
+// full one, on sample-exact boundaries round((start_s + k * segment_s) * rate).
+std::vector<SegmentPlan> PlanSegments(int64_t total_samples, double sample_rate_hz, double start_s,
+                                      double segment_s, double fps);
+
+struct OutputFile {
+  std::string path;                  // relative to out_dir
+  std::string kind;                  // "single", "side_by_side", "curve", "manifest"
+  std::vector<std::string> systems;  // left first for side_by_side
+  bool made = false;                 // false: it existed and was kept
+};
+
+struct RenderCompareReport {
+  std::filesystem::path out_dir;
+  std::vector<SegmentPlan> segments;
+  std::vector<OutputFile> files;
+  double audio_duration_s = 0;
+  int64_t frames_rendered = 0;  // per system
+  // Wall seconds by stage.
+  double decode_s = 0, features_s = 0, synthesis_s = 0, render_s = 0, encode_wait_s = 0,
+         total_s = 0;
+};
+
+// Ask a running RenderCompare to stop at the next frame (signal-safe: sets a flag). The
+// files being written are removed; finished files stay.
+void RequestCancel();
+bool CancelRequested();
+
+Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options);
+
+// One video of a study plan: the segment [start_s, start_s + duration_s) of `story`, either
+// a single system (right empty) or `left` and `right` side by side, written to `output`.
+struct StimulusRequest {
+  std::filesystem::path story;
+  std::filesystem::path mocap;
+  double start_s = 0;
+  double duration_s = 60;
+  std::string left_system;
+  std::string right_system;  // empty: single head
+  std::string overlay_text;  // burnt in (attention checks); empty: none
+  std::filesystem::path output;
+  uint64_t seed = 1;
+  double fps = 25;
+  int threads = 0;
+};
+Status RenderStimulus(const StimulusRequest& request);
+
+}  // namespace headwarp::pipeline
