@@ -13,3 +13,20 @@ add_executable(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE headwarp::render benchmark::benchmark)
 target_compile_definitions(render_bench PRIVATE HEADWARP_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 headwarp_set_warnings(render_bench)
+
+# media (issue 2): DecodeAudio / ResampleAudio / Mp4Writer; whole-process timings against the
+# ffmpeg CLI in bench/media_timing.sh.
+add_executable(media_bench media_bench.cpp)
+target_link_libraries(media_bench PRIVATE headwarp::media benchmark::benchmark)
+headwarp_set_warnings(media_bench)
+
+# gmm + model (issue 5): EM / density / conditional sampling; one hour of synthesis and
+# training on 4.4 min of motion against motion::Reconstruct of the same frames. Whole-process
+# training on the real data: bench/model_timing.sh.
+add_executable(gmm_bench gmm_bench.cpp)
+target_link_libraries(gmm_bench PRIVATE headwarp::gmm benchmark::benchmark)
+headwarp_set_warnings(gmm_bench)
+add_executable(model_bench model_bench.cpp)
+target_include_directories(model_bench PRIVATE "${PROJECT_SOURCE_DIR}")
+target_link_libraries(model_bench PRIVATE headwarp::model headwarp::motion benchmark::benchmark)
+headwarp_set_warnings(model_bench)

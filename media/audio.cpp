@@ -1,6 +1,7 @@
 // DecodeAudio / ProbeAudio / ResampleAudio (media/audio.h).
 #include "media/audio.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <sstream>
@@ -227,7 +228,22 @@ Status ZeroSamplesError(const std::string& name) {
                       "give a recording that contains audio");
 }
 
+// Non-finite samples are an error; samples beyond [-1, 1] (float sources) are a warning.
 Status CheckFinite(const std::vector<float>& samples, double rate_hz, std::string_view name) {
+  float peak = 0.0f;
+  bool all_finite = true;
+  for (const float x : samples) {
+    all_finite &= std::isfinite(x);
+    peak = std::max(peak, std::fabs(x));
+  }
+  if (all_finite) {
+    if (peak > 1.0f + 1e-6f) {
+      std::ostringstream s;
+      s << name << ": samples exceed [-1, 1] (peak " << peak << "); kept unclipped";
+      LogWarning(s.str());
+    }
+    return Status::Ok();
+  }
   for (size_t i = 0; i < samples.size(); ++i) {
     if (!std::isfinite(samples[i])) {
       std::ostringstream s;

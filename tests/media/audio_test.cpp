@@ -338,6 +338,16 @@ TEST(DecodeAudioBadInput, NanSamplesInFloatWav) {
   EXPECT_NE(d.status().message().find("0.5"), std::string::npos) << d.status().ToString();
 }
 
+TEST(DecodeAudio, WarnsAboutFloatSamplesBeyondFullScale) {
+  TempDir dir;
+  WriteWav(dir / "loud.wav", WavFormat::kF32, 16000, 1, Tone(100, 1.5, 16000, 1600));
+  ScopedLogCapture log;
+  auto d = DecodeAudio(dir / "loud.wav", 0.0);
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  EXPECT_TRUE(log.Contains(LogLevel::kWarning, "exceed [-1, 1]"));
+  EXPECT_NEAR(*std::max_element(d->wave.samples.begin(), d->wave.samples.end()), 1.5, 1e-3);
+}
+
 TEST(DecodeAudioBadInput, BadTargetRate) {
   TempDir dir;
   WriteWav(dir / "a.wav", WavFormat::kS16, 16000, 1, Tone(100, 0.5, 16000, 100));
