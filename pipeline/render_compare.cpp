@@ -316,6 +316,122 @@ Status WriteCurveCsv(const fs::path& path, const RotationCurve& curve) {
   return WriteFileAtomic(path, text);
 }
 
+// Stage 3: features of the whole story and one curve per system, each computed once.
+Result<std::map<System, RotationCurve>> ComputeCurves(const RenderCompareOptions& o,
+                                                      const Inputs& in,
+                                                      RenderCompareReport& report) {
+  const Waveform& wave = in.audio.wave;
+  features::FeatureTrack track;
+  {
+    StageTimer t(&report.features_s);
+    features::FeatureOptions fo;
+    fo.source_name = o.story.string();
+    HW_ASSIGN_OR_RETURN(track, features::Extract(wave, fo));
+  }
+  if (track.size() == 0) {
+    return InvalidInput(o.story.string(),
+                        "is too short to analyse (shorter than one 25 ms window)");
+  }
+  std::map<System, RotationCurve> curves;
+  StageTimer t(&report.synthesis_s);
+  for (System s : o.systems) {
+    switch (s) {
+      case System::kTemplate: {
+        model::SynthesisOptions so;
+        so.seed = o.seed;
+        HW_ASSIGN_OR_RETURN(curves[s], in.template_model->Synthesize(track, so));
+        break;
+      }
+      case System::kFramewise: {
+        HW_ASSIGN_OR_RETURN(curves[s], in.framewise_model->Synthesize(track));
+        break;
+      }
+      case System::kNatural:
+        curves[s] = *in.natural;  // At() holds the last pose beyond its end (--pad)
+        break;
+    }
+    HW_RETURN_IF_ERROR(ValidateCurve(curves[s], std::string(SystemName(s)) + " curve"));
+  }
+  return curves;
+}
+
+// Stage 4 for one segment: the files of `files` whose `made` is set, under `out_dir`. Each
+// system they show is rendered once per frame; every writer that shows it gets the frame.
+Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, render::Renderer& renderer,
+                    std::map<System, RotationCurve>& curves, const SegmentPlan& seg,
+                    const std::vector<PlannedFile>& files, const fs::path& out_dir,
+                    const std::string& overlay, ProgressReporter& progress,
+                    RenderCompareReport& report) {
+  render::LabelStyle label_style;
+  Waveform seg_audio;
+  seg_audio.sample_rate_hz = wave.sample_rate_hz;
+  seg_audio.samples.assign(wave.samples.begin() + seg.first_sample,
+                           wave.samples.begin() + seg.first_sample + seg.num_samples);
+
+  std::set<System> needed;
+  std::vector<std::pair<const PlannedFile*, std::unique_ptr<media::Mp4Writer>>> writers;
+  for (const PlannedFile& f : files) {
+    if (!f.file.made) continue;
+    media::Mp4Options mo;
+    mo.width = o.width_px * static_cast<int>(f.shows.size());
+    mo.height = o.height_px;
+    mo.fps = o.fps;
+    mo.crf = o.crf;
+    mo.preset = o.x264_preset;
+    // A fixed thread count keeps the encoded bytes the same on every machine.
+    mo.threads = 2;
+    mo.audio_rate_hz = (wave.sample_rate_hz == 44100 || wave.sample_rate_hz == 48000)
+                           ? wave.sample_rate_hz
+                           : 48000.0;
+    mo.audio_bitrate = 192000;
+    HW_ASSIGN_OR_RETURN(auto writer,
+                        media::Mp4Writer::Create(out_dir / f.file.path, mo, &seg_audio));
+    writers.emplace_back(&f, std::move(writer));
+    for (System s : f.shows) needed.insert(s);
+  }
+
+  std::map<System, ImageU8> frames;
+  ImageU8 pair_frame;
+  for (int64_t j = 0; j < seg.num_frames; ++j) {
+    if (CancelRequested()) {
+      return Status(StatusCode::kIo,
+                    "interrupted; files being written were removed, "
+                    "finished files were kept (re-run to complete)");
+    }
+    const double t = seg.start_s + FrameTime(j, o.fps);
+    {
+      StageTimer timer(&report.render_s);
+      for (System s : needed) {
+        HW_RETURN_IF_ERROR(renderer.Render(curves[s].At(t), &frames[s]));
+        if (o.labels) {
+          const std::string name(SystemName(s));
+          render::DrawLabel(frames[s], name,
+                            (o.width_px - render::LabelWidthPx(name, label_style)) / 2,
+                            o.height_px - 2 * render::LabelHeightPx(label_style), label_style);
+        }
+      }
+    }
+    StageTimer timer(&report.encode_wait_s);
+    for (auto& [file, writer] : writers) {
+      pair_frame = file->shows.size() == 1
+                       ? frames[file->shows[0]]
+                       : render::SideBySide(frames[file->shows[0]], frames[file->shows[1]]);
+      if (!overlay.empty()) {  // attention checks: an instruction across the top
+        render::DrawLabel(pair_frame, overlay,
+                          (pair_frame.width - render::LabelWidthPx(overlay, label_style)) / 2,
+                          render::LabelHeightPx(label_style), label_style);
+      }
+      HW_RETURN_IF_ERROR(writer->AddFrame(pair_frame));
+    }
+    progress.Add(1);
+  }
+  {
+    StageTimer timer(&report.encode_wait_s);
+    for (auto& [file, writer] : writers) HW_RETURN_IF_ERROR(writer->Finish());
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
@@ -373,39 +489,7 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
   }
 
   // 3. Features and one curve per system over the whole story.
-  features::FeatureTrack track;
-  {
-    StageTimer t(&report.features_s);
-    features::FeatureOptions fo;
-    fo.source_name = o.story.string();
-    HW_ASSIGN_OR_RETURN(track, features::Extract(wave, fo));
-  }
-  if (track.size() == 0) {
-    return InvalidInput(o.story.string(),
-                        "is too short to analyse (shorter than one 25 ms window)");
-  }
-  std::map<System, RotationCurve> curves;
-  {
-    StageTimer t(&report.synthesis_s);
-    for (System s : o.systems) {
-      switch (s) {
-        case System::kTemplate: {
-          model::SynthesisOptions so;
-          so.seed = o.seed;
-          HW_ASSIGN_OR_RETURN(curves[s], in.template_model->Synthesize(track, so));
-          break;
-        }
-        case System::kFramewise: {
-          HW_ASSIGN_OR_RETURN(curves[s], in.framewise_model->Synthesize(track));
-          break;
-        }
-        case System::kNatural:
-          curves[s] = *in.natural;  // At() holds the last pose beyond its end (--pad)
-          break;
-      }
-      HW_RETURN_IF_ERROR(ValidateCurve(curves[s], std::string(SystemName(s)) + " curve"));
-    }
-  }
+  HW_ASSIGN_OR_RETURN(auto curves, ComputeCurves(o, in, report));
 
   // 4. Segments: render each system once per frame, feed every file that shows it.
   int64_t total_frames = 0;
@@ -413,7 +497,6 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
     if (w.any_missing) total_frames += w.seg.num_frames;
   }
   ProgressReporter progress("render-compare", total_frames, "frames");
-  render::LabelStyle label_style;
   for (SegmentWork& w : work) {
     const SegmentPlan& seg = w.seg;
     const fs::path seg_dir = o.out_dir / seg.name;
@@ -422,69 +505,8 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
       LogInfo("render-compare: " + seg_dir.string() + " is complete; kept (use --force to redo)");
       continue;
     }
-    Waveform seg_audio;
-    seg_audio.sample_rate_hz = wave.sample_rate_hz;
-    seg_audio.samples.assign(wave.samples.begin() + seg.first_sample,
-                             wave.samples.begin() + seg.first_sample + seg.num_samples);
-
-    std::set<System> needed;
-    std::vector<std::pair<const PlannedFile*, std::unique_ptr<media::Mp4Writer>>> writers;
-    for (const PlannedFile& f : w.files) {
-      if (!f.file.made) continue;
-      media::Mp4Options mo;
-      mo.width = o.width_px * static_cast<int>(f.shows.size());
-      mo.height = o.height_px;
-      mo.fps = o.fps;
-      mo.crf = o.crf;
-      mo.preset = o.x264_preset;
-      // A fixed thread count keeps the encoded bytes the same on every machine.
-      mo.threads = 2;
-      mo.audio_rate_hz = (wave.sample_rate_hz == 44100 || wave.sample_rate_hz == 48000)
-                             ? wave.sample_rate_hz
-                             : 48000.0;
-      mo.audio_bitrate = 192000;
-      HW_ASSIGN_OR_RETURN(auto writer,
-                          media::Mp4Writer::Create(o.out_dir / f.file.path, mo, &seg_audio));
-      writers.emplace_back(&f, std::move(writer));
-      for (System s : f.shows) needed.insert(s);
-    }
-
-    std::map<System, ImageU8> frames;
-    ImageU8 pair_frame;
-    for (int64_t j = 0; j < seg.num_frames; ++j) {
-      if (CancelRequested()) {
-        return Status(StatusCode::kIo,
-                      "interrupted; files being written were removed, "
-                      "finished files were kept (re-run to complete)");
-      }
-      const double t = seg.start_s + FrameTime(j, o.fps);
-      {
-        StageTimer timer(&report.render_s);
-        for (System s : needed) {
-          HW_RETURN_IF_ERROR(renderer->Render(curves[s].At(t), &frames[s]));
-          if (o.labels) {
-            const std::string name(SystemName(s));
-            render::DrawLabel(frames[s], name,
-                              (o.width_px - render::LabelWidthPx(name, label_style)) / 2,
-                              o.height_px - 2 * render::LabelHeightPx(label_style), label_style);
-          }
-        }
-      }
-      StageTimer timer(&report.encode_wait_s);
-      for (auto& [file, writer] : writers) {
-        if (file->shows.size() == 1) {
-          HW_RETURN_IF_ERROR(writer->AddFrame(frames[file->shows[0]]));
-        } else {
-          pair_frame = render::SideBySide(frames[file->shows[0]], frames[file->shows[1]]);
-          HW_RETURN_IF_ERROR(writer->AddFrame(pair_frame));
-        }
-      }
-      progress.Add(1);
-    }
-    {
-      StageTimer timer(&report.encode_wait_s);
-      for (auto& [file, writer] : writers) HW_RETURN_IF_ERROR(writer->Finish());
-    }
+    HW_RETURN_IF_ERROR(RenderVideos(o, wave, *renderer, curves, seg, w.files, o.out_dir,
+                                    /*overlay=*/"", progress, report));
     report.frames_rendered += seg.num_frames;
 
     // Curves and the manifest last: a manifest means the segment is complete.
@@ -555,8 +577,51 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
 }
 
 Status RenderStimulus(const StimulusRequest& r) {
-  (void)r;
-  return Internal("RenderStimulus is not wired yet");
+  RenderCompareOptions o;
+  o.story = r.story;
+  o.mocap = r.mocap;
+  HW_ASSIGN_OR_RETURN(System left, ParseSystem(r.left_system));
+  o.systems = {left};
+  if (!r.right_system.empty()) {
+    HW_ASSIGN_OR_RETURN(System right, ParseSystem(r.right_system));
+    if (right == left) return InvalidInput({}, "a pair needs two different systems");
+    o.systems.push_back(right);
+  }
+  o.start_s = r.start_s;
+  o.segment_s = r.duration_s;
+  o.seed = r.seed;
+  o.fps = r.fps;
+  o.threads = r.threads;
+  o.out_dir = r.output.parent_path().empty() ? fs::path(".") : r.output.parent_path();
+  HW_RETURN_IF_ERROR(CheckOptions(o));
+  RenderCompareReport report;
+  HW_ASSIGN_OR_RETURN(Inputs in, LoadInputs(o, report));
+  const Waveform& wave = in.audio.wave;
+  auto segments = PlanSegments(wave.size(), wave.sample_rate_hz, o.start_s, o.segment_s, o.fps);
+  if (segments.empty()) {
+    return InvalidInput(o.story.string(),
+                        "is shorter than the stimulus start " + FormatDouble(o.start_s) + " s");
+  }
+  const SegmentPlan seg = segments.front();
+  if (in.natural && in.natural->duration_s() + 1.0 / o.fps < seg.start_s + seg.duration_s) {
+    return InvalidInput(o.mocap.string(), "the motion ends before the stimulus does");
+  }
+  render::RenderOptions ro;
+  ro.width_px = o.width_px;
+  ro.height_px = o.height_px;
+  ro.threads = o.threads;
+  HW_ASSIGN_OR_RETURN(auto renderer, render::Renderer::Create(in.scene, ro));
+  HW_RETURN_IF_ERROR(CheckWritableDir(o.out_dir));
+  HW_ASSIGN_OR_RETURN(auto curves, ComputeCurves(o, in, report));
+  PlannedFile f;
+  f.file.path = r.output.filename().string();
+  f.file.kind = o.systems.size() == 1 ? "single" : "side_by_side";
+  f.file.made = true;
+  f.shows = o.systems;
+  ProgressReporter progress(r.output.filename().string(), seg.num_frames, "frames");
+  progress.set_enabled(false);  // the job pool reports overall progress
+  return RenderVideos(o, wave, *renderer, curves, seg, {f}, o.out_dir, r.overlay_text, progress,
+                      report);
 }
 
 }  // namespace headwarp::pipeline
