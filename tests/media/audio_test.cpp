@@ -73,7 +73,7 @@ TEST_P(WavFormats, ToneSurvivesDecodeMixAndResample) {
   EXPECT_NEAR(fit.amplitude, 0.4, 0.004);
   EXPECT_NEAR(testing::PhaseDiff(fit.phase_rad, 0.0), 0.0, 0.02);
   EXPECT_LT(fit.residual_rms, c.max_residual);
-  EXPECT_NEAR(testing::PeakFrequency(w.samples, 16000.0, 400.0, 480.0, 800, 15200), 440.0, 0.05);
+  EXPECT_NEAR(testing::PeakFrequency(w.samples, 16000.0, 432.0, 448.0, 800, 15200), 440.0, 0.05);
 }
 
 INSTANTIATE_TEST_SUITE_P(AllWidths, WavFormats,

@@ -125,16 +125,18 @@ TEST(Mp4Writer, RoundTripTwoSecondsOfFramesAndAudio) {
   ASSERT_TRUE(back.ok()) << back.status().ToString();
   EXPECT_EQ(back->wave.sample_rate_hz, 48000.0);
   EXPECT_NEAR(static_cast<double>(back->wave.size()), 96000.0, 1024.0);
+  // Find the lag on a 0.2 s excerpt (cheap under ASan), then correlate the whole signal.
+  const std::vector<float> excerpt(audio.samples.begin() + 48000, audio.samples.begin() + 57600);
   double best = -1;
   int64_t best_lag = 0;
   for (int64_t lag = -2048; lag <= 2048; ++lag) {
-    const double c = testing::Correlation(audio.samples, back->wave.samples, lag);
+    const double c = testing::Correlation(excerpt, back->wave.samples, 48000 + lag);
     if (c > best) {
       best = c;
       best_lag = lag;
     }
   }
-  EXPECT_GT(best, 0.99);
+  EXPECT_GT(testing::Correlation(audio.samples, back->wave.samples, best_lag), 0.99);
   EXPECT_LE(std::abs(best_lag), 2) << "audio is shifted by " << best_lag << " samples";
 }
 
