@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# render-compare speed and memory (issue 8), whole-process with /usr/bin/time -v:
+#  1. a one-minute story, default settings (template vs framewise: two single videos and both
+#     side-by-side orders): wall time over the audio duration (target <= 1.0x real time), the
+#     share of each stage (from the command's own report), peak RSS;
+#  2. the encoding floor measured in the same run: the ffmpeg command line encoding the same
+#     frames (decoded back from our files to raw yuv420p first, not timed) with the same
+#     settings (libx264 veryfast, CRF 18, 2 threads);
+#  3. peak RSS for a ten-minute story (flat memory: frames stream from curve to encoder).
+#
+#   bench/render_compare_timing.sh BUILD_DIR [WORK_DIR]
+set -euo pipefail
+build=${1:?usage: render_compare_timing.sh BUILD_DIR [WORK_DIR]}
+work=${2:-$(mktemp -d)}
+here="$(cd "$(dirname "$0")/.." && pwd)"
+rc="$build/cli/render-compare"
+mkdir -p "$work"
+cd "$work"
+
+# The example story of the quickstart, cut to exactly 60 s.
+espeak-ng -s 150 -f "$here/examples/story.txt" -w story_full.wav
+sox story_full.wav story60.wav trim 0 60
+peak_kb() { awk -F: '/Maximum resident set size/ {gsub(/ /, "", $2); print $2}' "$1"; }
+wall_s() { awk -F': ' '/Elapsed \(wall clock\)/ {n = split($2, p, ":"); s = 0;
+  for (i = 1; i <= n; i++) s = s * 60 + p[i]; print s}' "$1"; }
+
+echo "== one-minute story, default settings"
+rm -rf out60
+/usr/bin/time -v "$rc" story60.wav --out out60 --force 2> time60.txt || { cat time60.txt; exit 1; }
+grep "render-compare:" time60.txt || true
+echo "wall $(wall_s time60.txt) s for 60 s of audio; peak RSS $(( $(peak_kb time60.txt) / 1024 )) MiB"
+
+echo "== encoding floor: the ffmpeg CLI on the same frames, same settings"
+floor=0
+for f in template framewise template_vs_framewise framewise_vs_template; do
+  size=$(ffprobe -v error -select_streams v:0 -show_entries stream=width,height -of csv=s=x:p=0 \
+         "out60/segment_000/$f.mp4")
+  ffmpeg -v error -y -i "out60/segment_000/$f.mp4" -f rawvideo -pix_fmt yuv420p "$f.yuv"
+  start=$(date +%s.%N)
+  ffmpeg -v error -y -f rawvideo -pix_fmt yuv420p -s "$size" -r 25 -i "$f.yuv" \
+         -c:v libx264 -preset veryfast -crf 18 -threads 2 -an "$f.floor.mp4"
+  end=$(date +%s.%N)
+  t=$(awk "BEGIN {print $end - $start}")
+  floor=$(awk "BEGIN {print $floor + $t}")
+  rm -f "$f.yuv"
+  echo "  $f ($size): $t s"
+done
+echo "encoding floor (sum of the four files): $floor s"
+
+echo "== ten-minute story (peak memory), 320x360 to keep the run short"
+sox story60.wav story60.wav story60.wav story60.wav story60.wav story60.wav story60.wav \
+    story60.wav story60.wav story60.wav story600.wav
+rm -rf out600
+/usr/bin/time -v "$rc" story600.wav --out out600 --size 320x360 --force 2> time600.txt ||
+  { cat time600.txt; exit 1; }
+grep "render-compare:" time600.txt || true
+echo "ten minutes: wall $(wall_s time600.txt) s; peak RSS $(( $(peak_kb time600.txt) / 1024 )) MiB"
+rm -rf out60/*/framewise.floor.mp4 *.floor.mp4
