@@ -219,8 +219,10 @@ Status Renderer::Impl::Build() {
                     std::to_string(rtcGetDeviceError(nullptr)) + ")");
   rtcSetDeviceErrorFunction(device, EmbreeError, nullptr);
 
-  const int head = scene.FindNode(config.head_node);
-  if (head < 0) {
+  // "*" makes the whole scene the moving part (generic models, tests).
+  const bool all_move = config.head_node == "*";
+  const int head = all_move ? -1 : scene.FindNode(config.head_node);
+  if (head < 0 && !all_move) {
     std::string names;
     for (const Node& n : scene.nodes) {
       if (!n.name.empty()) names += (names.empty() ? "" : ", ") + ("'" + n.name + "'");
@@ -230,7 +232,6 @@ Status Renderer::Impl::Build() {
         "head.node '" + config.head_node + "' is not a node of " + scene.path.string(),
         "use one of its node names: " + (names.empty() ? std::string("(none named)") : names));
   }
-  if (scene.nodes[head].parent < -1) return Internal("bad node parent");
 
   // Materials (+ the scene config's overrides and attached texture).
   int attached = -1;
@@ -262,10 +263,13 @@ Status Renderer::Impl::Build() {
   head_scene = rtcNewScene(device);
   rtcSetSceneBuildQuality(static_scene, RTC_BUILD_QUALITY_HIGH);
   rtcSetSceneBuildQuality(head_scene, RTC_BUILD_QUALITY_HIGH);
+  // Watertight traversal: no primary ray slips between two triangles of a closed mesh.
+  rtcSetSceneFlags(static_scene, RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneFlags(head_scene, RTC_SCENE_FLAG_ROBUST);
   Eigen::AlignedBox3d head_box, all_box;
   for (size_t pi = 0; pi < scene.primitives.size(); ++pi) {
     const Primitive& p = scene.primitives[pi];
-    const bool is_head = scene.IsUnder(p.node, head);
+    const bool is_head = all_move || scene.IsUnder(p.node, head);
     const Eigen::Matrix3d lin = p.world.block<3, 3>(0, 0);
     const Eigen::Matrix3d nrm_m = lin.inverse().transpose();
     if (!nrm_m.allFinite())
@@ -630,8 +634,11 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
       const float a = rough[i] * rough[i];
       const float shin = std::max(1.0f, 2.0f / (a * a) - 2.0f);
       const float vh = std::max(0.0f, view[i].dot(h));
-      const float fres = 0.04f + 0.96f * std::pow(1.0f - vh, 5.0f);
-      const float spec = fres * (shin + 8.0f) / 8.0f * std::pow(nh, shin);
+      const float m1 = 1.0f - vh, m2 = m1 * m1;
+      const float fres = 0.04f + 0.96f * m2 * m2 * m1;  // Schlick's Fresnel
+      // Schlick's rational approximation of nh^shin (no pow in the inner loop).
+      const float lobe = nh / (shin - shin * nh + nh);
+      const float spec = fres * (shin + 8.0f) / 8.0f * lobe;
       const V3 term = (albedo[i] * nl + V3::Constant(spec * nl)).cwiseProduct(l.radiance);
       if (soft) {
         out[i].key_light = term;

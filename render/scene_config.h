@@ -66,7 +66,7 @@ struct LightConfig {
 struct SceneConfig {
   std::filesystem::path config_path;  // for messages
   std::filesystem::path gltf;         // resolved against the config's folder
-  std::string head_node;              // node name; it and its descendants move
+  std::string head_node;              // node name; it and its descendants move ("*": all)
   Vec3 pivot{0, 0, 0};                // world coordinates of the neck pivot
   Mat3 axes = Mat3::Identity();       // project axes -> model axes
   double gain = 1.0;                  // scales the rotation angle
@@ -74,8 +74,8 @@ struct SceneConfig {
   std::vector<LightConfig> lights;
   Rgb ambient_sky{0.18, 0.18, 0.2};         // linear radiance from above (hemisphere light)
   Rgb ambient_ground{0.06, 0.055, 0.05};    // linear radiance from below
-  Rgb background_top{0.42, 0.43, 0.45};     // sRGB [0,1], vertical gradient top
-  Rgb background_bottom{0.30, 0.31, 0.33};  // sRGB [0,1], bottom
+  Rgb background_top{0.42, 0.43, 0.45};     // sRGB [0,1], vertical gradient top ("top_srgb")
+  Rgb background_bottom{0.30, 0.31, 0.33};  // sRGB [0,1], bottom ("bottom_srgb")
   std::optional<std::filesystem::path> base_color_texture;  // attached to untextured materials
   std::optional<Rgb> base_color_override;                   // linear; replaces every material's
   double roughness_override = -1;                           // < 0: keep the file's value
