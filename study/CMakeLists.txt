@@ -16,10 +16,14 @@ foreach(page_file IN LISTS HEADWARP_PAGE_FILES)
   string(APPEND HEADWARP_PAGE_ENTRIES
          "    {\"${page_file}\", R\"hwpage(${page_content})hwpage\"},\n")
 endforeach()
+set(plot_script "${PROJECT_SOURCE_DIR}/scripts/plot_preferences.py")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${plot_script}")
+file(READ "${plot_script}" HEADWARP_PLOT_SCRIPT)
 configure_file(page_assets.cpp.in "${CMAKE_CURRENT_BINARY_DIR}/page_assets.cpp" @ONLY)
 
 headwarp_add_library(study
   SOURCES study_spec.cpp plan.cpp render_jobs.cpp mp4_check.cpp stats.cpp analysis.cpp
+          subprocess.cpp preview_render.cpp
           "${CMAKE_CURRENT_BINARY_DIR}/page_assets.cpp"
   PUBLIC_DEPS headwarp::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json)

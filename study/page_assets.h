@@ -1,4 +1,5 @@
-// The participant test page (study/page/: index.html, app.js, style.css), compiled into the
+// The participant test page (study/page/: index.html, app.js, style.css) and the figure
+// script, compiled into the
 // library so `headwarp stimuli plan` can write it into a plan folder wherever the executable
 // was installed. The files are embedded verbatim at build time (study/CMakeLists.txt).
 #pragma once
@@ -14,5 +15,9 @@ struct PageAsset {
 };
 
 const std::vector<PageAsset>& PageAssets();
+
+// scripts/plot_preferences.py (the Fig. 4-style figure), embedded the same way so that
+// `headwarp analyze` can draw it from an installed executable.
+std::string_view PlotPreferencesScript();
 
 }  // namespace headwarp::study
