@@ -1,0 +1,67 @@
+// headwarp convert-motion IN -o OUT.csv|OUT.bvh: any supported motion file (rotation or
+// Euler CSV, marker CSV, BVH, SMPL-X npz) -> the project's head rotation relative to the
+// torso, resampled to --rate-hz, as CSV (time_s,rx,ry,rz radians) or a minimal BVH.
+#include <cstdio>
+#include <string>
+
+#include "cli/commands.h"
+#include "synth/motion/motion_io.h"
+
+namespace headwarp::cli {
+
+void AddMotionReadOptions(CLI::App& cmd, motion::MotionReadOptions& o) {
+  cmd.add_option("--head-joint", o.head_joint,
+                 "BVH / SMPL-X head joint (default: 'Head' / 'head')");
+  cmd.add_option("--ref-joint", o.ref_joint,
+                 "Torso reference joint, an ancestor of the head (default: BVH the nearest "
+                 "spine/chest joint, SMPL-X 'spine3'; SMPL-X also 'world')");
+  cmd.add_option("--rate-hz", o.rate_hz, "Output rate in Hz, 0 keeps the source rate")
+      ->capture_default_str();
+  cmd.add_option("--forward", o.source_forward,
+                 "BVH / marker data: the axis the subject faces (Y up): +Z, -Z, +X, -X")
+      ->capture_default_str();
+  cmd.add_option("--declared-rate-hz", o.declared_rate_hz,
+                 "CSV / npz: rows are frames at this rate (ignore the time column)");
+  cmd.add_option("--euler-order", o.euler_order,
+                 "CSV pitch/yaw/roll columns: axis order, X pitch Y yaw Z roll; upper case "
+                 "intrinsic (ZYX: R = Rz(roll) Ry(yaw) Rx(pitch)), lower case extrinsic");
+  cmd.add_option("--angle-unit", o.angle_unit,
+                 "CSV Euler angles: rad or deg (default: column suffix)");
+  cmd.add_option("--column-prefix", o.column_prefix,
+                 "CSV rotation-vector columns <prefix>rx,<prefix>ry,<prefix>rz");
+  cmd.add_option("--head-markers", o.head_markers, "Marker CSV: head marker names (>= 3)")
+      ->delimiter(',');
+  cmd.add_option("--body-markers", o.body_markers, "Marker CSV: body marker names (>= 3)")
+      ->delimiter(',');
+  cmd.add_flag("--lowpass", o.lowpass, "Zero-phase low-pass (for jittery tracked data)");
+  cmd.add_option("--lowpass-hz", o.lowpass_cutoff_hz, "Low-pass cutoff in Hz")
+      ->capture_default_str();
+}
+
+namespace {
+
+Status RunConvertMotion(const std::string& in, const std::string& out,
+                        const motion::MotionReadOptions& options) {
+  HW_ASSIGN_OR_RETURN(const RotationCurve curve, motion::ReadMotion(in, options));
+  HW_RETURN_IF_ERROR(motion::WriteMotion(out, curve));
+  std::printf("%s: %lld frames at %g Hz (%.3f s) -> %s\n", in.c_str(),
+              static_cast<long long>(curve.size()), curve.rate_hz, curve.duration_s(), out.c_str());
+  return Status::Ok();
+}
+
+}  // namespace
+
+void AddConvertMotionCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "convert-motion",
+      "Convert motion (CSV, marker CSV, BVH, SMPL-X npz) to the project's head rotation "
+      "(CSV time_s,rx,ry,rz radians, or BVH)");
+  static std::string in, out;
+  static motion::MotionReadOptions options;
+  cmd->add_option("IN", in, "Motion file (.csv, .bvh, .npz)")->required();
+  cmd->add_option("-o,--output", out, "Output .csv or .bvh (written atomically)")->required();
+  AddMotionReadOptions(*cmd, options);
+  cmd->callback([] { SetAction([] { return RunConvertMotion(in, out, options); }); });
+}
+
+}  // namespace headwarp::cli
