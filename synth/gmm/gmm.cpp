@@ -17,6 +17,12 @@ constexpr double kLog2Pi = 1.8378770664093454835606594728112;  // ln(2 pi)
 
 bool AllFinite(const Eigen::MatrixXd& m) { return m.allFinite(); }
 
+// (m + m^T) / 2 into a new matrix: writing it back into m directly would alias the transpose.
+Eigen::MatrixXd Symmetrized(const Eigen::MatrixXd& m) {
+  Eigen::MatrixXd out = 0.5 * (m + m.transpose());
+  return out;
+}
+
 // Lower Cholesky factor of a symmetric matrix, or false when it is not positive definite.
 bool CholeskyLower(const Eigen::MatrixXd& s, Eigen::MatrixXd* l) {
   Eigen::LLT<Eigen::MatrixXd> llt(s);
@@ -78,7 +84,7 @@ Result<Gmm> Gmm::Create(std::vector<double> weights, std::vector<Eigen::VectorXd
     if ((s - s.transpose()).cwiseAbs().maxCoeff() > 1e-8 * std::max(scale, 1e-300)) {
       return InvalidInput(w, comp + " has a covariance that is not symmetric");
     }
-    covariances[k] = 0.5 * (s + s.transpose());
+    covariances[k] = Symmetrized(s);
     Eigen::MatrixXd l;
     if (!CholeskyLower(covariances[k], &l)) {
       return InvalidInput(w, comp + " has a covariance that is not positive definite",
@@ -235,7 +241,7 @@ Gmm Gmm::Conditional(const std::vector<int>& given_dims, const Eigen::VectorXd& 
     const Eigen::MatrixXd gain = llt.solve(s_fg.transpose()).transpose();  // S_fg S_gg^-1
     Eigen::VectorXd mu = mu_f + gain * diff;
     Eigen::MatrixXd s = s_ff - gain * s_fg.transpose();
-    s = 0.5 * (s + s.transpose());
+    s = Symmetrized(s);
     // Guard against rounding making a nearly singular Schur complement indefinite.
     Eigen::MatrixXd lc;
     if (!CholeskyLower(s, &lc)) {
@@ -311,7 +317,7 @@ GmmConditioner::GmmConditioner(const Gmm& gmm, const std::vector<int>& given_dim
       Eigen::LLT<Eigen::MatrixXd> llt(s_gg);
       c.gain = llt.solve(s_fg.transpose()).transpose();
       cond = s_ff - c.gain * s_fg.transpose();
-      cond = 0.5 * (cond + cond.transpose());
+      cond = Symmetrized(cond);
     } else {
       c.gain = Eigen::MatrixXd::Zero(f, 0);
     }
@@ -438,7 +444,7 @@ void MStep(const Eigen::MatrixXd& data, const Eigen::MatrixXd& resp, const Eigen
         centred.transpose() * (centred.array().colwise() * resp.col(k).array()).matrix();
     s.diagonal() += psi;
     st->covs[k] = s / nk_safe;
-    st->covs[k] = 0.5 * (st->covs[k] + st->covs[k].transpose());
+    st->covs[k] = Symmetrized(st->covs[k]);
   }
   double total = 0.0;
   for (double w : st->weights) total += w;

@@ -1,1 +1,8 @@
-# headwarp::model: see docs/ARCHITECTURE.md. Not built yet.
+# headwarp::model: the template-warping IOMM (train, synthesise, save/load, evaluate) and
+# corpus files. nlohmann-json is private to this module.
+headwarp_add_library(model
+  SOURCES template_model.cpp model_io.cpp corpus.cpp evaluate.cpp
+  PUBLIC_DEPS headwarp::core headwarp::gmm headwarp::motion headwarp::features
+  PRIVATE_DEPS headwarp::eval nlohmann_json::nlohmann_json)
+target_compile_definitions(headwarp_model PRIVATE
+  HEADWARP_MODEL_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_evaluation.py")

@@ -1,0 +1,134 @@
+// headwarp train CORPUS.json -o MODEL.json: features + motion of every corpus item ->
+// templates -> training tuples -> the template-warping model (synth/model/template_model.h),
+// saved as a versioned JSON model file with its provenance (docs/model.md).
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "cli/commands.h"
+#include "core/log.h"
+#include "synth/model/corpus.h"
+#include "synth/model/template_model.h"
+
+namespace headwarp::cli {
+namespace {
+
+struct TrainArgs {
+  std::string corpus;
+  std::string output;
+  model::TrainingOptions options;
+  std::string shape;
+  int threads = 2;
+  std::string command_line;
+};
+
+Status RunTrain(TrainArgs args) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!args.shape.empty()) {
+    HW_ASSIGN_OR_RETURN(args.options.shape, motion::ParseTemplateShape(args.shape));
+  }
+  args.options.threads = args.threads;
+  HW_RETURN_IF_ERROR(model::ValidateTrainingOptions(args.options));
+  features::FeatureOptions fo;
+  HW_ASSIGN_OR_RETURN(fo.tracker, features::ParsePitchTracker(args.options.feature_tracker));
+  args.options.feature_tracker = std::string(features::PitchTrackerName(fo.tracker));
+  HW_ASSIGN_OR_RETURN(const model::Corpus corpus, model::LoadCorpus(args.corpus));
+  HW_ASSIGN_OR_RETURN(std::vector<model::LoadedClip> loaded,
+                      model::LoadClips(corpus, fo, args.threads));
+  const auto t1 = std::chrono::steady_clock::now();
+  std::vector<model::TrainingClip> clips;
+  model::Provenance prov;
+  prov.corpus = args.corpus;
+  prov.created_by = args.command_line;
+  double seconds = 0;
+  for (auto& lc : loaded) {
+    seconds += lc.clip.motion.duration_s();
+    prov.items.push_back(lc.provenance);
+    clips.push_back(std::move(lc.clip));
+  }
+  HW_ASSIGN_OR_RETURN(model::TemplateModel m, model::TemplateModel::Train(clips, args.options));
+  const auto t2 = std::chrono::steady_clock::now();
+  m.set_provenance(prov);
+  HW_RETURN_IF_ERROR(m.Save(args.output));
+  std::fprintf(stderr,
+               "trained on %zu clips (%.1f s of motion): thresholds %.3f / %.3f Hz (%s, %s); "
+               "loading %.2f s, fitting %.2f s -> %s\n",
+               clips.size(), seconds, m.thresholds().slow_medium_hz, m.thresholds().medium_fast_hz,
+               m.options().thresholds.c_str(),
+               std::string(motion::TemplateShapeName(m.shape())).c_str(),
+               std::chrono::duration<double>(t1 - t0).count(),
+               std::chrono::duration<double>(t2 - t1).count(), args.output.c_str());
+  for (int a = 0; a < model::kNumAngles; ++a) {
+    const char* names[] = {"pitch", "yaw", "roll"};
+    std::fprintf(stderr, "  %-5s samples slow %lld, medium %lld, fast %lld\n", names[a],
+                 static_cast<long long>(m.angle(a).states[0].samples),
+                 static_cast<long long>(m.angle(a).states[1].samples),
+                 static_cast<long long>(m.angle(a).states[2].samples));
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::string& shape) {
+  cmd.add_option("--seed", o.seed, "Seed of the EM initialisations")->capture_default_str();
+  cmd.add_option("--inputs", o.inputs,
+                 "Model inputs (comma-separated): prev_log_duration, prev_log_amplitude, "
+                 "signed_position, other_log_duration, other_log_amplitude, other_phase, "
+                 "log_energy, d_log_energy, loudness, log_f0, voicing")
+      ->delimiter(',')
+      ->capture_default_str();
+  cmd.add_option("--thresholds", o.thresholds,
+                 "State thresholds: 'fit' (3-component mixture on log frequency) or 'hadar'")
+      ->capture_default_str();
+  cmd.add_option("--shape", shape,
+                 "Template shape: quarter_cosine (Eq. 18), half_cosine, minimum_jerk "
+                 "(default: the motion module's default)");
+  cmd.add_option("--amplitude-components", o.amplitude_components,
+                 "Mixture components of the amplitude model")
+      ->capture_default_str();
+  cmd.add_option("--duration-components", o.duration_components,
+                 "Mixture components of the duration model")
+      ->capture_default_str();
+  cmd.add_option("--input-components", o.input_components,
+                 "Mixture components of the state-selection model p(inputs | state)")
+      ->capture_default_str();
+  cmd.add_option("--shrinkage-samples", o.shrinkage_samples,
+                 "Pseudo-count of the pooled model that sparse states are shrunk towards")
+      ->capture_default_str();
+  cmd.add_option("--tracker", o.feature_tracker, "F0 tracker for the features: default, acf")
+      ->capture_default_str();
+}
+
+void AddTrainCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "train", "Train the template-warping model on a corpus of audio + motion (corpus.json)");
+  static TrainArgs args;
+  static std::string shape;
+  cmd->add_option("CORPUS", args.corpus, "Corpus file (docs/model.md)")->required();
+  cmd->add_option("-o,--output", args.output, "Model file to write (JSON, atomic)")->required();
+  cmd->add_option("--threads", args.threads, "Worker threads (results do not depend on it)")
+      ->capture_default_str();
+  AddModelTrainingOptions(*cmd, args.options, shape);
+  cmd->callback([cmd] {
+    args.shape = shape;
+    // The command line as a user would retype it (recorded in the model's provenance).
+    std::string line = "headwarp train " + args.corpus + " -o " + args.output;
+    for (const CLI::Option* opt : cmd->get_options()) {
+      const std::string name = opt->get_name();
+      if (opt->count() == 0 || name == "CORPUS" || name == "-o,--output" || name == "--threads" ||
+          name == "-h,--help") {
+        continue;
+      }
+      line += " " + opt->get_name(false, true).substr(0, opt->get_name().find(','));
+      std::string vals;
+      for (const auto& r : opt->results()) vals += (vals.empty() ? "" : ",") + r;
+      line += " " + vals;
+    }
+    args.command_line = line;
+    SetAction([] { return RunTrain(args); });
+  });
+}
+
+}  // namespace headwarp::cli

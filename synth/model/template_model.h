@@ -1,0 +1,247 @@
+// The template-warping model (paper §2, Eq. 1-18, §2.1): an input-output Markov model whose
+// hidden state (slow / medium / fast motion) and emissions (template duration and amplitude)
+// are Gaussian mixtures conditioned on the speech and on the current templates of all angles.
+//
+// Training (TemplateModel::Train), stages in order:
+//   1. per clip: motion (RotationCurve, 100 Hz, centred per clip on its mean pose) ->
+//      motion::SegmentCurve -> templates per angle; features (FeatureTrack, 100 Hz) ->
+//      per-clip z-scored acoustic channels (log-energy, log F0, ...; FeatureNormalisation);
+//   2. state thresholds on the template frequency (motion::FitStateThresholds or Hadar's bands);
+//   3. training tuples (Eq. 17): at each change time tau of angle k (the start of each
+//      non-boundary template), the new template (log d, log a), the state of the new template,
+//      and the input vector u = [selected inputs]: the ended template of k (log d, log a), the
+//      signed position of k (the direction of the new move times its start value, so the
+//      model learns to move back towards the mean), the current templates of the other angles,
+//      and the acoustic vector at tau;
+//   4. per angle x state: input model p(u | s) (state selection), duration model
+//      p(log d, u | s) with 1 component and amplitude model p(log a, log d, u | s) with
+//      3 components (gmm::FitGmm); each shrunk towards the pooled Gaussian of the same state
+//      over all angles with weight n / (n + shrinkage_samples), and with fewer mixture
+//      components when there are few samples; a state with no samples at all is the pooled
+//      model (never dropped). Sample counts are kept;
+//   5. per angle: the state prior and the range of natural positions and amplitudes.
+//
+// Synthesis (TemplateModel::Synthesize): event-driven, each angle on its own template clock.
+// At the earliest pending change time tau (ties: lower angle first) that angle only gets a
+// new template: the state is SAMPLED from p(s | u) ∝ prior_s p(u | s) (or, for analysis, the
+// most likely), then log d from the duration model conditioned on u (redrawn until it falls
+// in the state's frequency band, else clamped), then log a from the amplitude model
+// conditioned on (log d, u), clamped to the natural amplitude range and so that the end value
+// stays in the natural position range. The offset follows from continuity (Eq. 4,
+// motion::NextTemplate). Rendering evaluates the chosen template shape at every 100 Hz frame.
+// Results depend only on the inputs and the seed.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/curve.h"
+#include "core/status.h"
+#include "synth/features/feature_track.h"
+#include "synth/gmm/gmm.h"
+#include "synth/motion/states.h"
+#include "synth/motion/templates.h"
+
+namespace headwarp::model {
+
+inline constexpr int kNumAngles = 3;  // rotation-vector components: 0 pitch, 1 yaw, 2 roll
+inline constexpr int kNumStates = 3;  // motion::MotionState slow, medium, fast
+inline constexpr int kModelFormatVersion = 1;
+
+// The names of the inputs a model can condition on (TrainingOptions::inputs):
+//   "prev_log_duration", "prev_log_amplitude"  the template of the same angle that just ended
+//   "signed_position"                          direction of the new move x its start value (rad)
+//   "other_log_duration", "other_log_amplitude" the current templates of the other two angles
+//                                              (two values each, in angle order)
+//   "other_phase"                              elapsed fraction of the other angles' templates
+//   "log_energy", "d_log_energy", "loudness"   smoothed (13-frame) channels, z-scored per clip
+//   "log_f0"                                   log F0 interpolated through unvoiced, z-scored
+//   "voicing"                                  voicing probability (raw, [0, 1])
+const std::vector<std::string>& KnownInputNames();
+std::vector<std::string> DefaultInputs();
+
+struct TrainingOptions {
+  std::optional<motion::TemplateShape> shape;  // empty: motion::DefaultTemplateShape()
+  motion::SegmentationOptions segmentation;
+  // "fit": 3-component mixture on log frequency (motion::FitStateThresholds) of the training
+  // templates; "hadar": Hadar et al.'s bands (1.85 / 3.65 Hz).
+  std::string thresholds = "fit";
+  std::vector<std::string> inputs = DefaultInputs();
+  int duration_components = 1;   // the paper's duration model
+  int amplitude_components = 3;  // the paper's amplitude model
+  int input_components = 1;      // the state-selection model p(u | s)
+  // Pseudo-count of the pooled model in the shrinkage (see the header comment).
+  double shrinkage_samples = 20.0;
+  // A mixture component needs about this many samples; fewer samples use fewer components.
+  int min_samples_per_component = 25;
+  double covariance_floor_relative = 1e-2;
+  uint64_t seed = 1;
+  int threads = 1;  // GMM fits run in parallel; the result does not depend on this
+  // The F0 tracker the features were extracted with (features::PitchTrackerName); synthesis
+  // must extract its input features the same way. Recorded in the model file.
+  std::string feature_tracker = "default";
+};
+
+Status ValidateTrainingOptions(const TrainingOptions& options);
+
+// One training clip: speech features and natural motion on the 100 Hz clock.
+struct TrainingClip {
+  std::string id;
+  features::FeatureTrack features;
+  RotationCurve motion;
+};
+
+// Per-clip normalisation of the acoustic channels (z-scores; F0 over voiced frames only).
+struct FeatureNormalisation {
+  double log_energy_mean = 0, log_energy_sd = 1;
+  double d_log_energy_mean = 0, d_log_energy_sd = 1;
+  double loudness_mean = 0, loudness_sd = 1;
+  double log_f0_mean = 0, log_f0_sd = 1;
+};
+FeatureNormalisation ComputeNormalisation(const features::FeatureTrack& track);
+
+// A training tuple (Eq. 17): one template change of one angle.
+struct ChangeEvent {
+  int angle = 0;
+  double time_s = 0;
+  motion::MotionState state = motion::MotionState::kSlow;
+  double log_duration = 0;
+  double log_amplitude = 0;
+  Eigen::VectorXd inputs;
+};
+
+// The template context of all angles at a change: what the inputs are computed from.
+struct AngleContext {
+  motion::Template current;  // for the changing angle: the template that just ended
+  double phase = 0;          // elapsed fraction of `current` at the change time
+};
+
+// The selected inputs for a change of `angle` at frame `frame` of `track`.
+Eigen::VectorXd ComputeInputs(const std::vector<std::string>& inputs, int angle,
+                              const std::array<AngleContext, kNumAngles>& context,
+                              const features::FeatureTrack& track, const FeatureNormalisation& norm,
+                              int64_t frame, double min_amplitude_rad);
+
+// Templates of a clip's (centred) motion and the change events with their inputs.
+struct ClipEvents {
+  std::array<std::vector<motion::Template>, kNumAngles> templates;
+  std::vector<ChangeEvent> events;  // in time order
+};
+ClipEvents ExtractEvents(const TrainingClip& clip, const std::vector<std::string>& inputs,
+                         motion::TemplateShape shape, const motion::SegmentationOptions& seg,
+                         const motion::StateThresholds& thresholds);
+
+// The clip's motion with each component's mean removed (the model works around 0).
+RotationCurve CentreMotion(const RotationCurve& motion);
+
+struct StateModel {
+  int64_t samples = 0;          // training tuples of this angle and state
+  double shrinkage_weight = 0;  // n / (n + shrinkage_samples): 1 = own data only
+  gmm::Gmm input_model;         // p(u | s)
+  gmm::Gmm duration_model;      // p(log d, u | s)
+  gmm::Gmm amplitude_model;     // p(log a, log d, u | s)
+  double min_log_duration = 0, max_log_duration = 0;  // state band within the natural range
+  double min_log_amplitude = 0, max_log_amplitude = 0;
+};
+
+struct AngleModel {
+  std::array<double, kNumStates> state_prior{};  // training proportions (with +1 smoothing)
+  std::array<StateModel, kNumStates> states;
+  double min_position_rad = 0, max_position_rad = 0;           // natural range of the centred angle
+  double typical_log_duration = 0, typical_log_amplitude = 0;  // medians, for the start
+};
+
+struct ProvenanceItem {
+  std::string id;
+  std::string audio;
+  std::string audio_sha256;
+  std::string motion;
+  std::string motion_sha256;
+};
+
+struct Provenance {
+  std::string corpus;  // the corpus file as given on the command line
+  std::string software_version;
+  std::string git_revision;
+  std::string created_by;  // the command line or test that trained it
+  std::vector<ProvenanceItem> items;
+};
+
+enum class StateSelection {
+  kSample,      // sample p(s | u) ∝ prior_s p(u | s): the paper's choice, the default
+  kMostLikely,  // argmax_s p(u | s), for analysis
+};
+
+struct SynthesisOptions {
+  uint64_t seed = 1;
+  double amplitude_scale = 1.0;        // multiplies every sampled amplitude and the natural range
+  Vec3 start_pose_rad = Vec3::Zero();  // the pose the head starts at and moves around
+  StateSelection state_selection = StateSelection::kSample;
+};
+
+// What synthesis produced, besides the curve: every template, for analysis and tests.
+struct SynthesisTrace {
+  std::array<std::vector<motion::Template>, kNumAngles> templates;
+  std::array<std::vector<motion::MotionState>, kNumAngles> states;
+};
+
+class TemplateModel {
+ public:
+  TemplateModel() = default;
+
+  static Result<TemplateModel> Train(const std::vector<TrainingClip>& clips,
+                                     const TrainingOptions& options);
+
+  // Curve at the track's rate with track.size() frames. The track must be non-empty.
+  Result<RotationCurve> Synthesize(const features::FeatureTrack& track,
+                                   const SynthesisOptions& options,
+                                   SynthesisTrace* trace = nullptr) const;
+
+  // log p(u | s) for each state of `angle` (the state-selection likelihoods).
+  std::array<double, kNumStates> StateLogLikelihoods(int angle, const Eigen::VectorXd& u) const;
+  // The most likely state given u (argmax of StateLogLikelihoods).
+  motion::MotionState MostLikelyState(int angle, const Eigen::VectorXd& u) const;
+  // p(s | u) ∝ prior_s p(u | s).
+  std::array<double, kNumStates> StatePosterior(int angle, const Eigen::VectorXd& u) const;
+
+  // JSON model files (docs/model.md). Save is atomic. Load rejects unknown format versions,
+  // missing fields, non-finite numbers and non-positive-definite covariances.
+  Status Save(const std::filesystem::path& path) const;
+  std::string ToJson() const;
+  static Result<TemplateModel> Load(const std::filesystem::path& path);
+  static Result<TemplateModel> FromJson(std::string_view text, const std::string& what);
+
+  motion::TemplateShape shape() const { return shape_; }
+  const motion::StateThresholds& thresholds() const { return thresholds_; }
+  const std::vector<std::string>& inputs() const { return options_.inputs; }
+  const TrainingOptions& options() const { return options_; }
+  const AngleModel& angle(int a) const { return angles_[a]; }
+  const Provenance& provenance() const { return provenance_; }
+  void set_provenance(Provenance p) { provenance_ = std::move(p); }
+  double min_amplitude_rad() const { return options_.segmentation.min_excursion_rad; }
+
+ private:
+  void BuildConditioners();
+
+  TrainingOptions options_;
+  motion::TemplateShape shape_ = motion::TemplateShape::kHalfCosine;
+  motion::StateThresholds thresholds_;
+  std::array<AngleModel, kNumAngles> angles_;
+  Provenance provenance_;
+  std::array<int64_t, kNumStates> training_state_counts_{};
+
+  // Derived at load/train time (not saved).
+  struct Conditioners {
+    gmm::GmmConditioner duration;   // log d | u
+    gmm::GmmConditioner amplitude;  // log a | log d, u
+  };
+  std::array<std::array<Conditioners, kNumStates>, kNumAngles> conditioners_;
+};
+
+}  // namespace headwarp::model

@@ -1,0 +1,295 @@
+#include "synth/model/template_model.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "synth/motion/motion_io.h"
+#include "tests/model/model_test_util.h"
+
+namespace headwarp::model {
+namespace {
+
+using testing::GenerateKnownMotion;
+using testing::KnownClips;
+using testing::KnownProcess;
+using testing::SyntheticFeatures;
+using testing::TestOptions;
+
+constexpr double kDeg = 0.017453292519943295;
+
+// One model shared by the tests (training takes well under a second).
+const TemplateModel& SharedModel() {
+  static const TemplateModel* m = [] {
+    auto r = TemplateModel::Train(KnownClips(KnownProcess(), 4, 150.0, 5), TestOptions());
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    return new TemplateModel(std::move(r).value());
+  }();
+  return *m;
+}
+
+TEST(TemplateModelTest, RecoversStateProportionsAndStatistics) {
+  const KnownProcess p;
+  const auto clips = KnownClips(p, 4, 150.0, 5);
+  // The truth: the generated templates themselves (non-boundary), per state.
+  std::array<int64_t, 3> count{};
+  std::array<double, 3> sum_log_d{}, sum_log_a{};
+  for (int c = 0; c < 4; ++c) {
+    const auto g = GenerateKnownMotion(p, 150.0, 5 + 17 * c);
+    for (int a = 0; a < 3; ++a) {
+      for (size_t i = 1; i + 1 < g.templates[a].size(); ++i) {
+        const int s = g.states[a][i];
+        ++count[s];
+        sum_log_d[s] += std::log(g.templates[a][i].duration_s);
+        sum_log_a[s] += std::log(g.templates[a][i].amplitude);
+      }
+    }
+  }
+  const TemplateModel& m = SharedModel();
+  std::array<int64_t, 3> got{};
+  for (int a = 0; a < 3; ++a) {
+    for (int s = 0; s < 3; ++s) got[s] += m.angle(a).states[s].samples;
+  }
+  const double total = count[0] + count[1] + count[2];
+  const double got_total = got[0] + got[1] + got[2];
+  EXPECT_NEAR(got_total / total, 1.0, 0.03);  // segmentation finds (almost) every template
+  for (int s = 0; s < 3; ++s) {
+    EXPECT_NEAR(got[s] / got_total, count[s] / total, 0.02) << "state " << s;
+    // Mean log duration and amplitude of the state, pooled over angles, from the models.
+    double md = 0, ma = 0, w = 0;
+    for (int a = 0; a < 3; ++a) {
+      const StateModel& sm = m.angle(a).states[s];
+      md += sm.samples * sm.duration_model.Mean()[0];
+      ma += sm.samples * sm.amplitude_model.Mean()[0];
+      w += sm.samples;
+    }
+    EXPECT_NEAR(md / w, sum_log_d[s] / count[s], 0.06) << "state " << s;
+    EXPECT_NEAR(ma / w, sum_log_a[s] / count[s], 0.08) << "state " << s;
+  }
+}
+
+TEST(TemplateModelTest, SameSeedSameCurveBytes) {
+  const TemplateModel& m = SharedModel();
+  const auto track = SyntheticFeatures(6000, 9);
+  SynthesisOptions so;
+  so.seed = 42;
+  auto a = m.Synthesize(track, so);
+  auto b = m.Synthesize(track, so);
+  so.seed = 43;
+  auto c = m.Synthesize(track, so);
+  ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+  const auto ta = motion::FormatMotion(*a, "csv");
+  const auto tb = motion::FormatMotion(*b, "csv");
+  const auto tc = motion::FormatMotion(*c, "csv");
+  ASSERT_TRUE(ta.ok() && tb.ok() && tc.ok());
+  EXPECT_EQ(*ta, *tb);
+  EXPECT_NE(*ta, *tc);
+}
+
+TEST(TemplateModelTest, TrainingDoesNotDependOnThreads) {
+  const auto clips = KnownClips(KnownProcess(), 3, 60.0, 8);
+  TrainingOptions o = TestOptions();
+  o.threads = 1;
+  auto m1 = TemplateModel::Train(clips, o);
+  o.threads = 2;
+  auto m2 = TemplateModel::Train(clips, o);
+  ASSERT_TRUE(m1.ok() && m2.ok());
+  // The options record no thread count, so the files must be identical byte for byte.
+  EXPECT_EQ(m1->ToJson(), m2->ToJson());
+  const auto track = SyntheticFeatures(3000, 2);
+  SynthesisOptions so;
+  so.seed = 7;
+  auto c1 = m1->Synthesize(track, so);
+  auto c2 = m2->Synthesize(track, so);
+  ASSERT_TRUE(c1.ok() && c2.ok());
+  EXPECT_EQ(*motion::FormatMotion(*c1, "csv"), *motion::FormatMotion(*c2, "csv"));
+}
+
+TEST(TemplateModelTest, ContinuityAtEveryTemplateBoundary) {
+  const TemplateModel& m = SharedModel();
+  const auto track = SyntheticFeatures(12000, 4);
+  SynthesisTrace trace;
+  SynthesisOptions so;
+  so.seed = 3;
+  auto curve = m.Synthesize(track, so, &trace);
+  ASSERT_TRUE(curve.ok());
+  for (int a = 0; a < 3; ++a) {
+    const auto& t = trace.templates[a];
+    ASSERT_GT(t.size(), 50u);
+    for (size_t i = 1; i < t.size(); ++i) {
+      EXPECT_EQ(t[i].start_value, t[i - 1].end_value) << "angle " << a << " template " << i;
+      EXPECT_NEAR(t[i].start_s, t[i - 1].start_s + t[i - 1].duration_s, 1e-9);
+      EXPECT_EQ(t[i].direction, -t[i - 1].direction);
+      EXPECT_GE(t[i].amplitude, 0.0);
+      // The curve at the junction frame is within one frame's movement of the junction value.
+      const int64_t f = static_cast<int64_t>(std::llround(t[i].start_s * 100.0));
+      if (f > 0 && f < curve->size()) {
+        EXPECT_NEAR(curve->r[f][a], t[i].start_value, 0.5 * kDeg);
+      }
+    }
+  }
+  double max_step = 0;
+  for (int64_t i = 1; i < curve->size(); ++i) {
+    max_step = std::max(max_step, (curve->r[i] - curve->r[i - 1]).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(max_step, 1.0 * kDeg);  // no jumps: < 100 deg/s at any frame
+}
+
+TEST(TemplateModelTest, HourLongSynthesisStaysInNaturalRangeWithoutDrift) {
+  const TemplateModel& m = SharedModel();
+  const int64_t frames = 360000;  // one hour at 100 Hz
+  const auto track = SyntheticFeatures(frames, 77);
+  SynthesisOptions so;
+  so.seed = 11;
+  so.start_pose_rad = Vec3(0.05, -0.1, 0.02);
+  auto curve = m.Synthesize(track, so);
+  ASSERT_TRUE(curve.ok());
+  ASSERT_EQ(curve->size(), frames);
+  for (int a = 0; a < 3; ++a) {
+    const double lo = so.start_pose_rad[a] + m.angle(a).min_position_rad;
+    const double hi = so.start_pose_rad[a] + m.angle(a).max_position_rad;
+    double first = 0, last = 0, step = 0;
+    const int64_t window = 60000;  // ten minutes
+    for (int64_t i = 0; i < frames; ++i) {
+      const double v = curve->r[i][a];
+      ASSERT_TRUE(std::isfinite(v));
+      ASSERT_GE(v, lo - 1e-12) << "angle " << a << " frame " << i;
+      ASSERT_LE(v, hi + 1e-12) << "angle " << a << " frame " << i;
+      if (i < window) first += v;
+      if (i >= frames - window) last += v;
+      if (i > 0) step = std::max(step, std::abs(v - curve->r[i - 1][a]));
+    }
+    // No drift: the mean of the last ten minutes is as close to the first ten's as the
+    // natural range allows by chance (well under a quarter of it).
+    EXPECT_LT(std::abs(first - last) / window, 0.25 * (hi - lo)) << "angle " << a;
+    EXPECT_LT(step, 1.0 * kDeg) << "angle " << a;
+  }
+}
+
+TEST(TemplateModelTest, AmplitudeScaleScalesMotion) {
+  const TemplateModel& m = SharedModel();
+  const auto track = SyntheticFeatures(3000, 5);
+  SynthesisOptions so;
+  so.seed = 5;
+  auto one = m.Synthesize(track, so);
+  so.amplitude_scale = 0.5;
+  auto half = m.Synthesize(track, so);
+  ASSERT_TRUE(one.ok() && half.ok());
+  for (int64_t i = 0; i < one->size(); i += 97) {
+    for (int a = 0; a < 3; ++a) EXPECT_NEAR(half->r[i][a], 0.5 * one->r[i][a], 1e-12);
+  }
+}
+
+TEST(TemplateModelTest, StatesAreSampledNotMaximised) {
+  const TemplateModel& m = SharedModel();
+  const auto track = SyntheticFeatures(30000, 6);
+  SynthesisTrace sampled, most_likely;
+  SynthesisOptions so;
+  so.seed = 9;
+  ASSERT_TRUE(m.Synthesize(track, so, &sampled).ok());
+  so.state_selection = StateSelection::kMostLikely;
+  ASSERT_TRUE(m.Synthesize(track, so, &most_likely).ok());
+  std::array<int64_t, 3> count{};
+  for (int a = 0; a < 3; ++a) {
+    for (size_t i = 1; i < sampled.states[a].size(); ++i) {
+      ++count[static_cast<int>(sampled.states[a][i])];
+    }
+  }
+  const double total = count[0] + count[1] + count[2];
+  // Sampling keeps every state, near the training proportions (0.6 / 0.3 / 0.1).
+  EXPECT_NEAR(count[0] / total, 0.6, 0.1);
+  EXPECT_NEAR(count[1] / total, 0.3, 0.1);
+  EXPECT_NEAR(count[2] / total, 0.1, 0.06);
+  EXPECT_NE(sampled.states[0], most_likely.states[0]);
+}
+
+TEST(TemplateModelTest, SparseStateIsShrunkNotDropped) {
+  KnownProcess p;
+  p.state_prob = {0.88, 0.115, 0.005};  // a handful of fast templates
+  auto m = TemplateModel::Train(KnownClips(p, 1, 60.0, 21), TestOptions());
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  for (int a = 0; a < 3; ++a) {
+    const StateModel& fast = m->angle(a).states[2];
+    EXPECT_LT(fast.samples, 10);
+    EXPECT_LT(fast.shrinkage_weight, 0.5);
+    EXPECT_EQ(fast.amplitude_model.dims(), static_cast<int>(fast.input_model.dims()) + 2);
+    EXPECT_TRUE(fast.amplitude_model.Mean().allFinite());
+  }
+  SynthesisOptions so;
+  auto c = m->Synthesize(SyntheticFeatures(2000, 1), so);
+  ASSERT_TRUE(c.ok());
+}
+
+TEST(TemplateModelTest, SaveLoadGivesSameCurve) {
+  const TemplateModel& m = SharedModel();
+  const std::string json = m.ToJson();
+  auto loaded = TemplateModel::FromJson(json, "test.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_EQ(loaded->ToJson(), json);
+  const auto track = SyntheticFeatures(5000, 12);
+  SynthesisOptions so;
+  so.seed = 99;
+  auto a = m.Synthesize(track, so);
+  auto b = loaded->Synthesize(track, so);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(*motion::FormatMotion(*a, "csv"), *motion::FormatMotion(*b, "csv"));
+}
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  const size_t pos = s.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  if (pos != std::string::npos) s.replace(pos, from.size(), to);
+  return s;
+}
+
+TEST(TemplateModelTest, LoadRejectsBadFiles) {
+  const std::string good = SharedModel().ToJson();
+  struct Case {
+    std::string text;
+    std::string expect;
+  };
+  const std::vector<Case> cases = {
+      {Replace(good, "\"version\": 1", "\"version\": 2"), "version 2"},
+      {Replace(good, "\"template_shape\"", "\"template_shapes\""), "template_shape is missing"},
+      {Replace(good, "\"min_position_rad\": ", "\"min_position_rad\": null, \"x\": "),
+       "not a number"},
+      {Replace(good, "\"weight\": ", "\"weight\": -1, \"w\": "), "weight"},
+      {"{not json", "not valid JSON"},
+  };
+  for (const Case& c : cases) {
+    auto r = TemplateModel::FromJson(c.text, "bad.json");
+    ASSERT_FALSE(r.ok()) << c.expect;
+    EXPECT_NE(r.status().message().find(c.expect), std::string::npos) << r.status().ToString();
+    EXPECT_NE(r.status().message().find("bad.json"), std::string::npos);
+  }
+  // A non-positive-definite covariance: make the first covariance's first diagonal negative.
+  const size_t cov = good.find("\"covariance\"");
+  ASSERT_NE(cov, std::string::npos);
+  const size_t num = good.find_first_of("-0123456789", good.find("[", good.find("[", cov) + 1));
+  std::string bad = good;
+  bad.insert(num, "-");
+  if (bad[num + 1] == '-') bad.erase(num, 2);  // it was negative: make it positive huge instead
+  auto r = TemplateModel::FromJson(bad, "bad.json");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("positive definite"), std::string::npos)
+      << r.status().ToString();
+}
+
+TEST(TemplateModelTest, RejectsBadOptionsAndInputs) {
+  TrainingOptions o = TestOptions();
+  o.inputs = {"log_energy", "shoe_size"};
+  EXPECT_FALSE(TemplateModel::Train(KnownClips(KnownProcess(), 1, 20.0, 1), o).ok());
+  o = TestOptions();
+  o.thresholds = "median";
+  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+  EXPECT_FALSE(TemplateModel::Train({}, TestOptions()).ok());
+  features::FeatureTrack empty;
+  EXPECT_FALSE(SharedModel().Synthesize(empty, SynthesisOptions()).ok());
+  SynthesisOptions so;
+  so.amplitude_scale = -1;
+  EXPECT_FALSE(SharedModel().Synthesize(SyntheticFeatures(100, 1), so).ok());
+}
+
+}  // namespace
+}  // namespace headwarp::model
