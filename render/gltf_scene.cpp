@@ -4,6 +4,8 @@
 
 #include <tiny_gltf.h>
 
+#include <nlohmann/json.hpp>
+
 #include <OpenImageIO/imageio.h>
 
 #include <Eigen/Geometry>
@@ -298,6 +300,135 @@ Status CheckExtensions(const tinygltf::Model& model, const std::string& file) {
   return Status::Ok();
 }
 
+// tinygltf silently ignores members of the wrong JSON type (a string "name": 42, an
+// object given as an array, an index of -1). This pass checks the types of the members glTF
+// 2.0 defines before tinygltf reads the file, so such files fail with the member's path.
+Status CheckJsonTypes(const nlohmann::json& j, const std::string& where, const std::string& file) {
+  static const std::set<std::string> kStrings = {"name",      "uri",           "mimeType",
+                                                 "generator", "version",       "minVersion",
+                                                 "copyright", "interpolation", "path"};
+  static const std::set<std::string> kUints = {
+      "index",     "bufferView",    "buffer",     "source",     "sampler",
+      "material",  "mesh",          "byteOffset", "byteLength", "byteStride",
+      "count",     "componentType", "mode",       "texCoord",   "scene",
+      "camera",    "skin",          "input",      "output",     "node",
+      "magFilter", "minFilter",     "wrapS",      "wrapT",      "inverseBindMatrices"};
+  static const std::set<std::string> kNumbers = {
+      "strength", "metallicFactor", "roughnessFactor", "alphaCutoff", "yfov",
+      "znear",    "zfar",           "aspectRatio",     "xmag",        "ymag"};
+  static const std::set<std::string> kObjects = {"pbrMetallicRoughness",
+                                                 "normalTexture",
+                                                 "occlusionTexture",
+                                                 "emissiveTexture",
+                                                 "baseColorTexture",
+                                                 "metallicRoughnessTexture",
+                                                 "attributes",
+                                                 "asset",
+                                                 "extensions",
+                                                 "sparse",
+                                                 "values",
+                                                 "perspective",
+                                                 "orthographic"};
+  static const std::set<std::string> kArrays = {"nodes",
+                                                "children",
+                                                "primitives",
+                                                "meshes",
+                                                "accessors",
+                                                "bufferViews",
+                                                "buffers",
+                                                "materials",
+                                                "textures",
+                                                "images",
+                                                "samplers",
+                                                "scenes",
+                                                "animations",
+                                                "skins",
+                                                "cameras",
+                                                "targets",
+                                                "weights",
+                                                "matrix",
+                                                "translation",
+                                                "rotation",
+                                                "min",
+                                                "max",
+                                                "baseColorFactor",
+                                                "emissiveFactor",
+                                                "extensionsUsed",
+                                                "extensionsRequired",
+                                                "channels",
+                                                "joints"};
+  auto bad = [&](const std::string& key, const char* expected) {
+    return InvalidInput(file, "member '" + where + key + "' must be " + expected,
+                        "fix or re-export the file");
+  };
+  if (j.is_array()) {
+    for (size_t i = 0; i < j.size(); ++i) {
+      if (j[i].is_object() || j[i].is_array()) {
+        HW_RETURN_IF_ERROR(CheckJsonTypes(j[i], where + "[" + std::to_string(i) + "].", file));
+      }
+    }
+    return Status::Ok();
+  }
+  if (!j.is_object()) return Status::Ok();
+  const bool in_attributes =
+      where.size() >= 11 && where.compare(where.size() - 11, 11, "attributes.") == 0;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& k = it.key();
+    const nlohmann::json& v = it.value();
+    if (k == "extras") continue;  // free-form by definition
+    if (in_attributes) {
+      if (!v.is_number_unsigned()) return bad(k, "an accessor index (a non-negative integer)");
+      continue;
+    }
+    if (kStrings.count(k) && !v.is_string()) return bad(k, "a string");
+    if (kUints.count(k) && !v.is_number_unsigned() &&
+        !(v.is_number_integer() && v.get<int64_t>() >= 0)) {
+      return bad(k, "a non-negative integer");
+    }
+    if (kNumbers.count(k) && !v.is_number()) return bad(k, "a number");
+    // bufferView.target is an integer, animation channel.target an object.
+    if (k == "target" && !v.is_object() && !v.is_number_unsigned())
+      return bad(k, "a non-negative integer or an object");
+    // primitive.indices is an accessor index, sparse.indices an object.
+    if (k == "indices" && !v.is_object() && !v.is_number_unsigned())
+      return bad(k, "a non-negative integer or an object");
+    if (k == "scale" && !v.is_number() && !v.is_array())
+      return bad(k, "a number or an array of numbers");
+    if (kObjects.count(k) && !v.is_object()) return bad(k, "an object");
+    if (kArrays.count(k) && !v.is_array()) return bad(k, "an array");
+    if (k == "extensions") {
+      for (auto e = v.begin(); e != v.end(); ++e) {
+        if (!e.value().is_object()) return bad(k + "." + e.key(), "an object");
+      }
+      continue;  // an extension's members follow its own schema
+    }
+    if (v.is_object() || v.is_array()) HW_RETURN_IF_ERROR(CheckJsonTypes(v, where + k + ".", file));
+  }
+  return Status::Ok();
+}
+
+// The JSON of a .gltf file or of a .glb's first chunk.
+Status CheckFileJsonTypes(const fs::path& path, bool binary) {
+  const std::string file = path.string();
+  HW_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+  std::string_view text = bytes;
+  if (binary) {
+    if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0) {
+      return InvalidInput(file, "is not a GLB file (no 'glTF' header)", "check the file");
+    }
+    uint32_t len = 0;
+    std::memcpy(&len, bytes.data() + 12, 4);
+    if (bytes.compare(16, 4, "JSON") != 0 || 20 + size_t(len) > bytes.size()) {
+      return InvalidInput(file, "GLB JSON chunk is missing or truncated", "re-export the file");
+    }
+    text = std::string_view(bytes).substr(20, len);
+  }
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return InvalidInput(file, "is not valid JSON", "re-export the file");
+  if (!j.is_object()) return InvalidInput(file, "top level is not a JSON object");
+  return CheckJsonTypes(j, "", file);
+}
+
 }  // namespace
 
 int LoadedScene::FindNode(const std::string& name) const {
@@ -338,6 +469,7 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
   std::string err, warn;
   std::string ext = path.extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".glb" || ext == ".gltf") HW_RETURN_IF_ERROR(CheckFileJsonTypes(path, ext == ".glb"));
   bool ok;
   if (ext == ".glb") {
     ok = loader.LoadBinaryFromFile(&model, &err, &warn, file);

@@ -237,6 +237,13 @@ Status Renderer::Impl::Build() {
   int attached = -1;
   if (config.base_color_texture) {
     HW_ASSIGN_OR_RETURN(Texture t, LoadTextureFile(*config.base_color_texture));
+    if (config.base_color_texture_flip_v) {
+      for (int y = 0; y < t.height / 2; ++y) {
+        std::swap_ranges(t.rgb.begin() + size_t(y) * t.width * 3,
+                         t.rgb.begin() + size_t(y + 1) * t.width * 3,
+                         t.rgb.begin() + size_t(t.height - 1 - y) * t.width * 3);
+      }
+    }
     attached = static_cast<int>(scene.textures.size());
     scene.textures.push_back(std::move(t));
   }

@@ -260,6 +260,7 @@ Result<SceneConfig> ParseSceneConfig(std::string_view json_text, const fs::path&
     KeyReader mr(mj, "material", file);
     std::string tex;
     HW_RETURN_IF_ERROR(mr.String("base_color_texture", &tex));
+    HW_RETURN_IF_ERROR(mr.Bool("base_color_texture_flip_v", &c.base_color_texture_flip_v));
     if (!tex.empty())
       c.base_color_texture = fs::path(tex).is_absolute() ? fs::path(tex) : base_dir / tex;
     if (mr.Has("base_color")) {

@@ -77,8 +77,9 @@ struct SceneConfig {
   Rgb background_top{0.42, 0.43, 0.45};     // sRGB [0,1], vertical gradient top ("top_srgb")
   Rgb background_bottom{0.30, 0.31, 0.33};  // sRGB [0,1], bottom ("bottom_srgb")
   std::optional<std::filesystem::path> base_color_texture;  // attached to untextured materials
-  std::optional<Rgb> base_color_override;                   // linear; replaces every material's
-  double roughness_override = -1;                           // < 0: keep the file's value
+  bool base_color_texture_flip_v = false;  // the attached image's rows run bottom-up (OpenGL UVs)
+  std::optional<Rgb> base_color_override;  // linear; replaces every material's
+  double roughness_override = -1;          // < 0: keep the file's value
   int width_px = 640;
   int height_px = 720;
   Quality quality = Quality::kDefault;
