@@ -30,3 +30,9 @@ add_executable(model_bench model_bench.cpp)
 target_include_directories(model_bench PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(model_bench PRIVATE headwarp::model headwarp::motion benchmark::benchmark)
 headwarp_set_warnings(model_bench)
+
+# motion (issue 4): import + resample + segmentation of one hour of motion per format (target
+# < 1 s), against parsing the same CSV's numbers alone, measured in the same run.
+add_executable(motion_bench motion_bench.cpp)
+target_link_libraries(motion_bench PRIVATE headwarp::motion benchmark::benchmark)
+headwarp_set_warnings(motion_bench)
