@@ -4,3 +4,4 @@
 headwarp_add_test(render_test SOURCES render_test.cpp DEPS headwarp::render LABELS unit)
 headwarp_add_test(render_golden_test SOURCES golden_test.cpp DEPS headwarp::render PkgConfig::OIIO LABELS golden)
 headwarp_add_test(render_data_test SOURCES render_data_test.cpp DEPS headwarp::render LABELS data)
+headwarp_add_test(render_cli_test SOURCES render_cli_test.cpp DEPS headwarp::render LABELS e2e)
