@@ -69,6 +69,7 @@ int main(int argc, char** argv) {
   std::string tracker_name = "all";
   std::string external_dir;
   std::string per_file_csv;
+  std::string tracks_dir;
   FeatureOptions options;
   F0ScoreOptions score_options;
   app.add_option("--data", data_dir, "Folder with <name>.wav and <name>.f0ref");
@@ -81,6 +82,8 @@ int main(int argc, char** argv) {
                "Let each frame pick its own shift (lenient; for comparison only)");
   app.add_option("--external", external_dir, "Score <name>.csv tracks (time_s, f0_hz) instead");
   app.add_option("--per-file", per_file_csv, "Write per-file scores to this CSV");
+  app.add_option("--write-tracks", tracks_dir,
+                 "Write each file's track as DIR/<tracker>/<name>.csv (time_s, f0_hz)");
   // The default tracker's costs, for the sensitivity figures in docs/features.md.
   app.add_option("--window-s", options.nccf.window_s);
   app.add_option("--lag-weight", options.nccf.lag_weight);
@@ -91,6 +94,11 @@ int main(int argc, char** argv) {
   app.add_option("--energy-range-db", options.nccf.energy_range_db);
   app.add_option("--candidate-threshold", options.nccf.candidate_threshold);
   app.add_option("--min-candidate-nccf", options.nccf.min_candidate_nccf);
+  app.add_option("--extend-frames", options.nccf.extend_frames);
+  app.add_option("--transition-floor", options.nccf.transition_floor);
+  app.add_option("--transition-change-db", options.nccf.transition_change_db);
+  app.add_option("--extend-nccf", options.nccf.extend_nccf);
+  app.add_option("--max-candidates", options.nccf.max_candidates);
   CLI11_PARSE(app, argc, argv);
   SetLogLevel(LogLevel::kWarning);
   if (per_frame_slack) score_options.slack = F0ScoreOptions::Slack::kPerFrame;
@@ -156,6 +164,18 @@ int main(int argc, char** argv) {
         }
         audio_s += track->duration_s();
         f0 = track->f0_hz;
+        if (!tracks_dir.empty()) {
+          std::string text = "time_s,f0_hz\n";
+          for (size_t i = 0; i < f0.size(); ++i) {
+            text += FormatDouble(static_cast<double>(i) / track->rate_hz) + "," +
+                    FormatDouble(f0[i]) + "\n";
+          }
+          const Status st = WriteFileAtomic(fs::path(tracks_dir) / tracker / (name + ".csv"), text);
+          if (!st.ok()) {
+            std::fprintf(stderr, "f0_eval: %s\n", st.ToString().c_str());
+            return 2;
+          }
+        }
       }
       const F0Score s = ScoreF0(*ref, f0, score_options);
       by_speaker[name.substr(0, 2)].Add(s);

@@ -267,6 +267,17 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
   cost[0] = lc;
   back[0].assign(lc.size(), -1);
   for (int64_t t = 1; t < num_frames; ++t) {
+    // Voicing starts where the energy rises and stops where it falls: the change over the
+    // 30 ms around the boundary between frames t - 1 and t makes that transition cheaper.
+    const double rise_db =
+        energy_db[std::min(t + 1, num_frames - 1)] - energy_db[std::max<int64_t>(t - 2, 0)];
+    auto edge_cost = [&](double change_db) {
+      const double m = options.transition_floor;
+      return options.transition_cost *
+             (m + (1.0 - m) * std::exp(-std::max(0.0, change_db) / options.transition_change_db));
+    };
+    const double onset_cost = edge_cost(rise_db);
+    const double offset_cost = edge_cost(-rise_db);
     local(t, &lc);
     const std::vector<Candidate>& cur = cands[t];
     const std::vector<Candidate>& prev = cands[t - 1];
@@ -280,8 +291,10 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
         double trans = 0.0;
         if (k == 0 && j == 0) {
           trans = 0.0;
-        } else if (k == 0 || j == 0) {
-          trans = options.transition_cost;
+        } else if (k == 0) {
+          trans = offset_cost;
+        } else if (j == 0) {
+          trans = onset_cost;
         } else {
           trans = options.frequency_weight * std::abs(cur[k - 1].log_f0 - prev[j - 1].log_f0);
         }
@@ -300,6 +313,38 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
   for (int64_t t = num_frames - 1; t >= 0; --t) {
     if (state > 0) out.f0_hz[t] = cands[t][state - 1].f0_hz;
     state = back[t][state];
+  }
+
+  // 6. Run-edge extension: a voiced run continues into an unvoiced neighbour (up to
+  // extend_frames frames) while that frame has a candidate within extend_tolerance of the
+  // run's edge F0 and at least extend_nccf correlation. Voicing onsets and offsets are weak
+  // and short; continuity with an established F0 is better evidence there than the
+  // frame's own periodicity, which the Viterbi costs judge in isolation.
+  if (options.extend_frames > 0) {
+    auto continue_run = [&](int64_t from, int64_t dir) {
+      double f = out.f0_hz[from];
+      for (int k = 1; k <= options.extend_frames; ++k) {
+        const int64_t t = from + dir * k;
+        if (t < 0 || t >= num_frames || out.f0_hz[t] > 0.0) return;
+        const Candidate* match = nullptr;
+        for (const Candidate& cand : cands[t]) {
+          if (cand.nccf >= options.extend_nccf &&
+              std::abs(cand.log_f0 - std::log(f)) <= options.extend_tolerance &&
+              (match == nullptr || cand.nccf > match->nccf)) {
+            match = &cand;
+          }
+        }
+        if (match == nullptr) return;
+        out.f0_hz[t] = match->f0_hz;
+        f = match->f0_hz;
+      }
+    };
+    const std::vector<double> decided = out.f0_hz;
+    for (int64_t t = 0; t < num_frames; ++t) {
+      if (decided[t] <= 0.0) continue;
+      if (t > 0 && decided[t - 1] <= 0.0) continue_run(t, -1);
+      if (t + 1 < num_frames && decided[t + 1] <= 0.0) continue_run(t, +1);
+    }
   }
   return out;
 }

@@ -29,16 +29,21 @@ struct NccfPitchOptions {
   bool dc_block = true;  // stage 1 (off when the caller has done it)
   double f0_min_hz = 50.0;
   double f0_max_hz = 500.0;
-  double window_s = 0.010;           // NCCF correlation window
-  int max_candidates = 6;            // voiced candidates kept per frame
-  double candidate_threshold = 0.3;  // relative to the frame's highest NCCF peak
-  double min_candidate_nccf = 0.25;  // absolute floor for a candidate
-  double lag_weight = 0.3;           // bias against long lags (sub-harmonics)
-  double frequency_weight = 1.0;     // cost per unit |ln f ratio| between frames
-  double transition_cost = 0.5;      // voiced <-> unvoiced
-  double voicing_bias = 0.1;         // added to the unvoiced local cost
-  double energy_weight = 1.0;        // unvoiced preference per energy_range_db below loud
+  double window_s = 0.010;             // NCCF correlation window
+  int max_candidates = 6;              // voiced candidates kept per frame
+  double candidate_threshold = 0.3;    // relative to the frame's highest NCCF peak
+  double min_candidate_nccf = 0.25;    // absolute floor for a candidate
+  double lag_weight = 0.3;             // bias against long lags (sub-harmonics)
+  double frequency_weight = 2.0;       // cost per unit |ln f ratio| between frames
+  double transition_cost = 0.5;        // voiced <-> unvoiced, where the energy is steady
+  double transition_floor = 1.0;       // fraction of it left where the energy changes a lot
+  double transition_change_db = 10.0;  // energy change (dB / 30 ms) that makes it cheap
+  double voicing_bias = 0.1;           // added to the unvoiced local cost
+  double energy_weight = 1.0;          // unvoiced preference per energy_range_db below loud
   double energy_range_db = 30.0;
+  int extend_frames = 1;          // run-edge extension (stage 6), frames per edge
+  double extend_nccf = 0.5;       // minimum NCCF of an extending candidate
+  double extend_tolerance = 0.1;  // max |ln f ratio| to the run's edge F0
 };
 
 struct NccfPitch {

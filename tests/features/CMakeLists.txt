@@ -4,3 +4,7 @@ headwarp_add_test(features_test
   SOURCES framing_test.cpp fft_test.cpp contours_test.cpp extract_test.cpp
   DEPS headwarp::features
   LABELS unit)
+headwarp_add_test(features_data_test
+  SOURCES features_data_test.cpp
+  DEPS headwarp::features
+  LABELS data)
