@@ -85,11 +85,14 @@ void BM_PrimaryOnly(benchmark::State& state) {
   state.counters["hit_px"] = static_cast<double>(hits);
 }
 
+// Process CPU time (all threads) is reported next to wall time: on a shared, loaded machine
+// the CPU ratio is the steadier comparison.
 BENCHMARK(BM_PrimaryOnly)
     ->Arg(2)
     ->Arg(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
+    ->MeasureProcessCPUTime()
     ->MinTime(2.0);
 BENCHMARK(BM_Render)
     ->Args({static_cast<int>(render::Quality::kDraft), 2})
@@ -98,6 +101,7 @@ BENCHMARK(BM_Render)
     ->Args({static_cast<int>(render::Quality::kDefault), 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
+    ->MeasureProcessCPUTime()
     ->MinTime(2.0);
 
 }  // namespace

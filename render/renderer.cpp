@@ -160,7 +160,8 @@ struct Renderer::Impl {
   std::vector<uint8_t> flags;
   std::vector<float> key_light;  // direct term of the soft-shadowed light if unshadowed
   std::vector<float> vis, vis_tmp, vis_blur;
-  int soft_light = -1;  // index of the light whose shadow is softened, or -1
+  std::vector<float> luma;  // sqrt of luminance after pass 1: the edge test's measure
+  int soft_light = -1;      // index of the light whose shadow is softened, or -1
   int soft_radius_px = 0;
   std::unique_ptr<tbb::task_arena> arena;
   SrgbEncoder encoder;
@@ -432,6 +433,7 @@ Status Renderer::Impl::Build() {
   vis.assign(np, 1);
   vis_tmp.assign(np, 1);
   vis_blur.assign(np, 1);
+  luma.assign(np, 0);
   arena = std::make_unique<tbb::task_arena>(threads);
   return Status::Ok();
 }
@@ -791,13 +793,17 @@ void Renderer::Impl::BlurVisibility() {
   };
   pass(vis, vis_tmp, true);
   pass(vis_tmp, vis_blur, false);
-  const size_t np = size_t(width) * height;
-  for (size_t p = 0; p < np; ++p) {
-    const float dv = vis_blur[p] - vis[p];
-    if (dv != 0) {
-      for (int c = 0; c < 3; ++c) color[p * 3 + c] += dv * key_light[p * 3 + c];
-    }
-  }
+  arena->execute([&] {
+    tbb::parallel_for(
+        tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
+          for (size_t p = size_t(r.begin()) * width; p < size_t(r.end()) * width; ++p) {
+            const float dv = vis_blur[p] - vis[p];
+            if (dv != 0) {
+              for (int c = 0; c < 3; ++c) color[p * 3 + c] += dv * key_light[p * 3 + c];
+            }
+          }
+        });
+  });
 }
 
 void Renderer::Impl::RenderFrame() {
@@ -818,29 +824,29 @@ void Renderer::Impl::RenderFrame() {
     const float thr = qs.edge_threshold;
     arena->execute([&] {
       tbb::parallel_for(
+          tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
+            for (size_t p = size_t(r.begin()) * width; p < size_t(r.end()) * width; ++p) {
+              const float* c = &color[p * 3];
+              luma[p] = std::sqrt(std::max(0.0f, c[0] * 0.3f + c[1] * 0.59f + c[2] * 0.11f));
+            }
+          });
+    });
+    arena->execute([&] {
+      tbb::parallel_for(
           tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
             for (int y = r.begin(); y < r.end(); ++y) {
+              const int y0 = std::max(0, y - 1), y1 = std::min(height - 1, y + 1);
               for (int x = 0; x < width; ++x) {
                 const int p = y * width + x;
+                const int x0 = std::max(0, x - 1), x1 = std::min(width - 1, x + 1);
+                const uint32_t k0 = key[p];
+                const float l0 = luma[p];
                 uint8_t f = 0;
-                const float* c0 = &color[p * 3];
-                const float l0 =
-                    std::sqrt(std::max(0.0f, c0[0] * 0.3f + c0[1] * 0.59f + c0[2] * 0.11f));
-                for (int dy = -1; dy <= 1 && !f; ++dy) {
-                  const int yy = y + dy;
-                  if (yy < 0 || yy >= height) continue;
-                  for (int dx = -1; dx <= 1; ++dx) {
-                    const int xx = x + dx;
-                    if (xx < 0 || xx >= width || (dx == 0 && dy == 0)) continue;
+                for (int yy = y0; yy <= y1 && !f; ++yy) {
+                  for (int xx = x0; xx <= x1; ++xx) {
                     const int q = yy * width + xx;
-                    if (key[q] != key[p]) {
-                      f = 1;
-                      break;
-                    }
-                    const float* c1 = &color[q * 3];
-                    const float l1 =
-                        std::sqrt(std::max(0.0f, c1[0] * 0.3f + c1[1] * 0.59f + c1[2] * 0.11f));
-                    if (std::abs(l1 - l0) > thr) {
+                    // Background pixels only test keys: the gradient never crosses the threshold.
+                    if (key[q] != k0 || (k0 != kMissKey && std::abs(luma[q] - l0) > thr)) {
                       f = 1;
                       break;
                     }
