@@ -1,4 +1,5 @@
-// Golden images of the default head at fixed poses (neutral, yaw +-20 deg, pitch -10 deg,
+// Golden images of the default head at fixed poses (neutral, yaw +-20 deg, pitch -10 deg
+// (a rotation of -10 deg about +X turns the face up),
 // roll +10 deg) at 160x180, default quality, compared through OpenImageIO with explicit
 // tolerances:
 //   - a pixel fails when some channel differs by more than kPixelThreshold (8.5/255: the
@@ -98,7 +99,7 @@ INSTANTIATE_TEST_SUITE_P(DefaultHead, GoldenTest,
                          ::testing::Values(GoldenPose{"neutral", Vec3(0, 0, 0)},
                                            GoldenPose{"yaw_left_20", Vec3(0, 20, 0)},
                                            GoldenPose{"yaw_right_20", Vec3(0, -20, 0)},
-                                           GoldenPose{"pitch_down_10", Vec3(-10, 0, 0)},
+                                           GoldenPose{"pitch_minus_10_chin_up", Vec3(-10, 0, 0)},
                                            GoldenPose{"roll_10", Vec3(0, 0, 10)}),
                          [](const ::testing::TestParamInfo<GoldenPose>& p) {
                            return std::string(p.param.name);
