@@ -358,10 +358,12 @@ constexpr std::array<std::pair<const char*, int>, 6> kSmplChain = {
 
 Result<RotationCurve> ParseNpzMotion(std::string_view bytes, const std::string& name,
                                      const MotionReadOptions& options) {
-  HW_ASSIGN_OR_RETURN(NpyArray poses, ReadNpzArrayFromMemory(bytes, name, "poses"));
-  if (poses.shape.size() != 2 || poses.shape[1] % 3 != 0 || poses.shape[1] < 48) {
+  // Only the first 16 joints (48 columns) are on the head chain: convert just those.
+  HW_ASSIGN_OR_RETURN(NpyArray poses, ReadNpzArrayFromMemory(bytes, name, "poses", false, 48));
+  const std::vector<int64_t>& fs = poses.file_shape;
+  if (fs.size() != 2 || fs[1] % 3 != 0 || fs[1] < 48) {
     std::string shape;
-    for (int64_t d : poses.shape) shape += (shape.empty() ? "" : ", ") + std::to_string(d);
+    for (int64_t d : fs) shape += (shape.empty() ? "" : ", ") + std::to_string(d);
     return InvalidInput(
         name, "'poses' has shape (" + shape + "); expected (frames, 3 x joints) with >= 16 joints",
         "SMPL-X poses are (N, 165), SMPL (N, 72)");

@@ -2,6 +2,7 @@
 
 #include <zip.h>
 
+#include <bit>
 #include <cctype>
 #include <cmath>
 #include <cstring>
@@ -90,7 +91,8 @@ uint64_t ReadLe(const unsigned char* p, int bytes) {
 
 }  // namespace
 
-Result<NpyArray> ParseNpy(std::string_view bytes, const std::string& name, bool allow_integers) {
+Result<NpyArray> ParseNpy(std::string_view bytes, const std::string& name, bool allow_integers,
+                          int64_t leading_columns) {
   static constexpr char kMagic[] = "\x93NUMPY";
   if (bytes.size() < 10 || std::memcmp(bytes.data(), kMagic, 6) != 0) {
     return InvalidInput(name, "not a .npy array (no \\x93NUMPY magic)",
@@ -185,14 +187,23 @@ Result<NpyArray> ParseNpy(std::string_view bytes, const std::string& name, bool 
     return InvalidInput(name, std::to_string(have - need) + " bytes after the array data",
                         "the file is not a single .npy array");
   }
+  // Optionally only the leading columns of a 2-D array (e.g. the body joints of SMPL-X poses),
+  // so a long capture is not converted in full.
+  int64_t rows = 1, cols = count, keep = count;
+  if (shape.size() == 2) {
+    rows = shape[0];
+    cols = keep = shape[1];
+    if (leading_columns >= 0 && leading_columns < cols) keep = leading_columns;
+  }
   NpyArray a;
   a.descr = descr;
   a.shape = shape;
-  a.data.resize(static_cast<size_t>(count));
+  a.file_shape = shape;
+  if (shape.size() == 2) a.shape[1] = keep;
+  a.data.resize(static_cast<size_t>(rows * keep));
   const unsigned char* d = u + data_start;
-  for (int64_t i = 0; i < count; ++i) {
-    const unsigned char* q = d + static_cast<size_t>(i) * static_cast<size_t>(item);
-    const uint64_t bits = ReadLe(q, item);
+  auto convert = [&](int64_t src) {
+    const uint64_t bits = ReadLe(d + static_cast<size_t>(src) * static_cast<size_t>(item), item);
     double v = 0;
     if (kind == Kind::kFloat) {
       if (item == 4) {
@@ -209,7 +220,24 @@ Result<NpyArray> ParseNpy(std::string_view bytes, const std::string& name, bool 
     } else {
       v = static_cast<double>(bits);
     }
-    a.data[static_cast<size_t>(i)] = v;
+    return v;
+  };
+  const bool little = std::endian::native == std::endian::little;
+  for (int64_t r = 0; r < rows; ++r) {
+    double* out = a.data.data() + r * keep;
+    const int64_t base = r * cols;
+    if (little && kind == Kind::kFloat && item == 4) {
+      // The common case: floats in the host's byte order, no byte shuffling.
+      for (int64_t c = 0; c < keep; ++c) {
+        float f;
+        std::memcpy(&f, d + 4 * (base + c), 4);
+        out[c] = f;
+      }
+    } else if (little && kind == Kind::kFloat) {
+      std::memcpy(out, d + 8 * base, static_cast<size_t>(keep) * 8);
+    } else {
+      for (int64_t c = 0; c < keep; ++c) out[c] = convert(base + c);
+    }
   }
   return a;
 }
@@ -254,7 +282,14 @@ Result<ZipPtr> OpenZipMemory(std::string_view archive, const std::string& name) 
   return ZipPtr(z);
 }
 
-Result<std::string> ReadMember(zip_t* z, const std::string& name, const std::string& key) {
+// A member's bytes in an uninitialised buffer (members are tens of MB: no zero-fill pass).
+struct MemberBytes {
+  std::unique_ptr<char[]> data;
+  size_t size = 0;
+  std::string_view view() const { return {data.get(), size}; }
+};
+
+Result<MemberBytes> ReadMember(zip_t* z, const std::string& name, const std::string& key) {
   const std::string member = key + ".npy";
   const zip_int64_t index = zip_name_locate(z, member.c_str(), 0);
   if (index < 0) {
@@ -278,11 +313,12 @@ Result<std::string> ReadMember(zip_t* z, const std::string& name, const std::str
   if (!f) {
     return InvalidInput(name, "cannot open member '" + member + "': " + zip_strerror(z));
   }
-  std::string bytes(static_cast<size_t>(st.size), '\0');
+  MemberBytes bytes{std::unique_ptr<char[]>(new char[static_cast<size_t>(st.size) + 1]),
+                    static_cast<size_t>(st.size)};
   zip_int64_t got = 0;
   while (static_cast<zip_uint64_t>(got) < st.size) {
     const zip_int64_t r =
-        zip_fread(f.get(), bytes.data() + got, st.size - static_cast<zip_uint64_t>(got));
+        zip_fread(f.get(), bytes.data.get() + got, st.size - static_cast<zip_uint64_t>(got));
     if (r < 0) {
       return InvalidInput(
           name, "member '" + member + "' is damaged: " + std::string(zip_file_strerror(f.get())));
@@ -300,10 +336,11 @@ Result<std::string> ReadMember(zip_t* z, const std::string& name, const std::str
 }  // namespace
 
 Result<NpyArray> ReadNpzArrayFromMemory(std::string_view archive, const std::string& name,
-                                        const std::string& key, bool allow_integers) {
+                                        const std::string& key, bool allow_integers,
+                                        int64_t leading_columns) {
   HW_ASSIGN_OR_RETURN(ZipPtr z, OpenZipMemory(archive, name));
-  HW_ASSIGN_OR_RETURN(std::string bytes, ReadMember(z.get(), name, key));
-  return ParseNpy(bytes, name + ": " + key, allow_integers);
+  HW_ASSIGN_OR_RETURN(MemberBytes bytes, ReadMember(z.get(), name, key));
+  return ParseNpy(bytes.view(), name + ": " + key, allow_integers, leading_columns);
 }
 
 Result<NpyArray> ReadNpzArray(const std::filesystem::path& path, const std::string& key,
@@ -378,12 +415,16 @@ Status WriteNpz(const std::filesystem::path& path, const std::vector<NpzMember>&
   if (z == nullptr) return IoError(path.string(), "cannot create zip: " + ZipErrorText(err));
   for (const NpzMember& m : members) {
     zip_source_t* src = zip_source_buffer(z, m.bytes.data(), m.bytes.size(), 0);
-    if (src == nullptr || zip_file_add(z, (m.key + ".npy").c_str(), src, ZIP_FL_OVERWRITE) < 0) {
+    const zip_int64_t index =
+        src == nullptr ? -1 : zip_file_add(z, (m.key + ".npy").c_str(), src, ZIP_FL_OVERWRITE);
+    if (index < 0) {
       if (src != nullptr) zip_source_free(src);
       const std::string msg = zip_strerror(z);
       zip_discard(z);
       return IoError(path.string(), "cannot add '" + m.key + "': " + msg);
     }
+    // Stored, not deflated: what numpy.savez writes (BEAT2's files are stored too).
+    zip_set_file_compression(z, static_cast<zip_uint64_t>(index), ZIP_CM_STORE, 0);
   }
   // zip_close reads the buffers now (they must outlive this call, which they do).
   if (zip_close(z) != 0) {

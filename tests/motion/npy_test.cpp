@@ -29,6 +29,14 @@ TEST(Npy, ReadsFloat64AndFloat32) {
   ASSERT_EQ(b->size(), 3);
   EXPECT_EQ(b->data[0], static_cast<double>(0.1f));
   EXPECT_EQ(b->data[2], static_cast<double>(1e30f));
+  auto lead = ParseNpy(FormatNpyF8({2, 3}, d), "a.npy", false, 2);
+  ASSERT_TRUE(lead.ok()) << lead.status().ToString();
+  EXPECT_EQ(lead->shape, (std::vector<int64_t>{2, 2}));
+  EXPECT_EQ(lead->file_shape, (std::vector<int64_t>{2, 3}));
+  EXPECT_EQ(lead->data, (std::vector<double>{1.5, -2.25, 4, 5}));
+  auto lead32 = ParseNpy(FormatNpyF4({1, 3}, {0.1f, -7.0f, 1e30f}), "b.npy", false, 1);
+  ASSERT_TRUE(lead32.ok());
+  EXPECT_EQ(lead32->data, std::vector<double>{static_cast<double>(0.1f)});
   auto s = ParseNpy(FormatNpyF8({}, {30.0}), "scalar.npy");
   ASSERT_TRUE(s.ok());
   EXPECT_TRUE(s->shape.empty());
