@@ -149,6 +149,11 @@ struct Renderer::Impl {
   V3 cam_pos, cam_fwd, cam_right, cam_up;
   float tan_half_h = 0, tan_half_v = 0;
 
+  // Bounds for culling: rays through pixels outside the projection of both boxes hit nothing.
+  Eigen::AlignedBox3d static_bounds, head_bounds;
+  bool cull = false;
+  float cull_x0 = 0, cull_x1 = 0, cull_y0 = 0, cull_y1 = 0;  // pixel rectangle that may hit
+
   // Frame state.
   Eigen::Matrix3f head_rot = Eigen::Matrix3f::Identity();
   std::vector<float> color;     // linear rgb
@@ -302,6 +307,7 @@ Status Renderer::Impl::Build() {
       for (int c = 0; c < 3; ++c) v[i * 3 + c] = static_cast<float>(w[c]);
       all_box.extend(w);
       if (is_head) head_box.extend(w);
+      (is_head ? head_bounds : static_bounds).extend(w);
       Eigen::Vector3d n =
           nrm_m * Eigen::Vector3d(p.normals[i * 3], p.normals[i * 3 + 1], p.normals[i * 3 + 2]);
       n.normalize();
@@ -450,6 +456,34 @@ void Renderer::Impl::SetPose(const Vec3& r) {
   rtcCommitGeometry(head_instance);
   rtcCommitScene(top);
   head_rot = rot.cast<float>();
+  // Project the corners of the static box and of the posed head box; when all lie in front of
+  // the camera, their pixel rectangle (plus a margin) bounds every pixel a ray can hit from.
+  cull = true;
+  float x0 = 1e30f, x1 = -1e30f, y0 = 1e30f, y1 = -1e30f;
+  for (int b = 0; b < 2 && cull; ++b) {
+    const Eigen::AlignedBox3d& box = b == 0 ? static_bounds : head_bounds;
+    if (box.isEmpty()) continue;
+    for (int c = 0; c < 8; ++c) {
+      Eigen::Vector3d p = box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
+      if (b == 1) p = rot * p + t;
+      const V3 d = p.cast<float>() - cam_pos;
+      const float z = d.dot(cam_fwd);
+      if (z <= 1e-6f) {
+        cull = false;
+        break;
+      }
+      const float sx = (d.dot(cam_right) / z / tan_half_h + 1.0f) * 0.5f * width;
+      const float sy = (1.0f - d.dot(cam_up) / z / tan_half_v) * 0.5f * height;
+      x0 = std::min(x0, sx);
+      x1 = std::max(x1, sx);
+      y0 = std::min(y0, sy);
+      y1 = std::max(y1, sy);
+    }
+  }
+  cull_x0 = x0 - 2;
+  cull_x1 = x1 + 2;
+  cull_y0 = y0 - 2;
+  cull_y1 = y1 + 2;
 }
 
 V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
@@ -672,6 +706,24 @@ void Renderer::Impl::RenderTile(int tile, bool refine_pass) {
   if (!refine_pass) {
     for (int by = y0; by < y1; by += 4) {
       for (int bx = x0; bx < x1; bx += 4) {
+        const int ex = std::min(bx + 4, x1), ey = std::min(by + 4, y1);
+        if (cull && (ex < cull_x0 || bx > cull_x1 || ey < cull_y0 || by > cull_y1)) {
+          // No ray of this block can hit anything: background without tracing.
+          for (int y = by; y < ey; ++y)
+            for (int x = bx; x < ex; ++x) {
+              const int p = y * width + x;
+              for (int c = 0; c < 3; ++c) color[p * 3 + c] = background_rows[y][c];
+              key[p] = kMissKey;
+              depth[p] = kInf;
+              for (int c = 0; c < 3; ++c) normal[p * 3 + c] = 0;
+              coverage[p] = 0;
+              head_flag[p] = 0;
+              refined[p] = 0;
+              for (int c = 0; c < 3; ++c) key_light[p * 3 + c] = 0;
+              vis[p] = 1;
+            }
+          continue;
+        }
         int n = 0;
         for (int y = by; y < std::min(by + 4, y1); ++y)
           for (int x = bx; x < std::min(bx + 4, x1); ++x) {
