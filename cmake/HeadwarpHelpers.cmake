@@ -23,7 +23,7 @@ endfunction()
 
 # headwarp_add_test(<name> SOURCES ... DEPS ... LABELS unit|golden|e2e|data ... [TIMEOUT s])
 # One GoogleTest executable, registered with CTest test by test. Tests labelled `data` read
-# ../shared/data through HEADWARP_DATA_DIR and skip with a message when it is absent.
+# ../shared/data (HEADWARP_DATA_DIR) and skip with a message when it is absent.
 function(headwarp_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -33,8 +33,9 @@ function(headwarp_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
+  # The data, source and build directories are compiled into headwarp::test_support
+  # (tests/CMakeLists.txt); the environment variables of the same names override them.
   gtest_discover_tests(${name}
     PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
-    ENVIRONMENT "HEADWARP_DATA_DIR=${HEADWARP_DATA_DIR};HEADWARP_SOURCE_DIR=${PROJECT_SOURCE_DIR};HEADWARP_BIN_DIR=${PROJECT_BINARY_DIR}"
     DISCOVERY_TIMEOUT 60)
 endfunction()

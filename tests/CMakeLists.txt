@@ -5,6 +5,10 @@ add_library(headwarp_test_support STATIC common/test_support.cpp)
 add_library(headwarp::test_support ALIAS headwarp_test_support)
 target_include_directories(headwarp_test_support PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(headwarp_test_support PUBLIC headwarp::core GTest::gtest)
+target_compile_definitions(headwarp_test_support PRIVATE
+  HEADWARP_DEFAULT_DATA_DIR="${HEADWARP_DATA_DIR}"
+  HEADWARP_DEFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  HEADWARP_DEFAULT_BIN_DIR="${PROJECT_BINARY_DIR}")
 
 add_subdirectory(core)
 add_subdirectory(media)

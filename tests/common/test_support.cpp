@@ -15,14 +15,15 @@ namespace headwarp::testing {
 namespace fs = std::filesystem;
 
 namespace {
-fs::path EnvPath(const char* name) {
+// The environment variable when set, else the directory this build was configured with.
+fs::path EnvPath(const char* name, const char* configured) {
   const char* v = std::getenv(name);
-  return v ? fs::path(v) : fs::path();
+  return (v != nullptr && *v != '\0') ? fs::path(v) : fs::path(configured);
 }
 }  // namespace
 
 fs::path DataDir() {
-  fs::path p = EnvPath("HEADWARP_DATA_DIR");
+  fs::path p = EnvPath("HEADWARP_DATA_DIR", HEADWARP_DEFAULT_DATA_DIR);
   if (!p.empty() && fs::is_directory(p)) return p;
   return {};
 }
@@ -34,8 +35,8 @@ bool HaveData(const std::string& relative) {
 
 fs::path DataPath(const std::string& relative) { return DataDir() / relative; }
 
-fs::path SourceDir() { return EnvPath("HEADWARP_SOURCE_DIR"); }
-fs::path BinDir() { return EnvPath("HEADWARP_BIN_DIR"); }
+fs::path SourceDir() { return EnvPath("HEADWARP_SOURCE_DIR", HEADWARP_DEFAULT_SOURCE_DIR); }
+fs::path BinDir() { return EnvPath("HEADWARP_BIN_DIR", HEADWARP_DEFAULT_BIN_DIR); }
 
 TempDir::TempDir() {
   static std::atomic<int> counter{0};

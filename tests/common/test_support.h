@@ -9,7 +9,7 @@
 
 namespace headwarp::testing {
 
-// ../shared/data (HEADWARP_DATA_DIR), or empty when it is absent.
+// ../shared/data (or $HEADWARP_DATA_DIR), or empty when it is absent.
 std::filesystem::path DataDir();
 
 // Skips the current test with a clear message when ../shared/data or `relative` inside it is
