@@ -5,3 +5,24 @@ headwarp_add_test(study_test
   SOURCES study_spec_test.cpp plan_test.cpp stats_test.cpp analysis_test.cpp
   DEPS headwarp::study
   LABELS unit)
+headwarp_add_test(study_render_test
+  SOURCES render_jobs_test.cpp
+  DEPS headwarp::study
+  LABELS e2e)
+# The test page in headless Chromium (playwright-core from npm, Debian's /usr/bin/chromium).
+find_program(HEADWARP_CHROMIUM chromium)
+find_program(HEADWARP_NODE node)
+if(HEADWARP_CHROMIUM AND HEADWARP_NODE)
+  add_test(NAME study_page_browser
+           COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/browser/run_page_test.sh"
+                   "$<TARGET_FILE:headwarp>" "${CMAKE_CURRENT_BINARY_DIR}/page_test_work")
+  set_tests_properties(study_page_browser PROPERTIES LABELS e2e TIMEOUT 600
+                       ENVIRONMENT "HEADWARP_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+else()
+  message(STATUS "chromium or node not found: the study page browser test is not registered")
+endif()
+headwarp_add_test(study_cli_test
+  SOURCES study_cli_test.cpp
+  DEPS headwarp::core
+  LABELS e2e)
+add_dependencies(study_cli_test headwarp)

@@ -1,0 +1,110 @@
+// `headwarp stimuli plan|render` and `headwarp analyze` as a user runs them (label e2e).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/file_util.h"
+#include "tests/common/test_support.h"
+
+namespace headwarp::study {
+namespace {
+
+namespace fs = std::filesystem;
+using headwarp::testing::BinDir;
+using headwarp::testing::RunCommand;
+using headwarp::testing::TempDir;
+using headwarp::testing::WriteText;
+
+std::string Cli() { return (BinDir() / "cli" / "headwarp").string(); }
+
+// Four stories of 2 s with real audio (so --preview can cut it), 1 s segments.
+void WriteStudy(const TempDir& dir, const std::string& extra = "") {
+  std::string stories;
+  for (int i = 0; i < 4; ++i) {
+    const std::string id = "st" + std::to_string(i);
+    const auto r = RunCommand(
+        "ffmpeg -nostdin -loglevel error -y -f lavfi -i "
+        "sine=frequency=300:sample_rate=16000:duration=2 " +
+        (dir / (id + ".wav")).string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    WriteText(dir / (id + ".bvh"), "HIERARCHY\n");
+    stories += std::string(i ? "," : "") + "{\"id\":\"" + id + "\",\"audio\":\"" + id +
+               ".wav\",\"mocap\":\"" + id + ".bvh\",\"duration_s\":2}";
+  }
+  WriteText(dir / "study.json",
+            "{\"name\":\"clitest\",\"design\":\"paper\",\"participants\":2,"
+            "\"comparisons_per_participant\":4,\"segment_duration_s\":1,"
+            "\"attention_checks\":1" +
+                extra +
+                ",\"systems\":[{\"id\":\"natural\",\"source\":\"mocap\"},{\"id\":\"template\"},"
+                "{\"id\":\"framewise\"}],\"stories\":[" +
+                stories + "]}");
+}
+
+int CountVideos(const fs::path& dir) {
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) n += e.path().extension() == ".mp4";
+  return n;
+}
+
+TEST(StudyCliTest, BadStudyFileFailsBeforeWritingAnything) {
+  TempDir dir;
+  WriteStudy(dir, ",\"participantz\":3");
+  const auto r = RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " +
+                            (dir / "plan").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("unknown key 'participantz'"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "plan"));
+}
+
+TEST(StudyCliTest, PlanRenderOneJobThenAllThenSkip) {
+  TempDir dir;
+  WriteStudy(dir);
+  const std::string plan = (dir / "plan").string();
+  auto r = RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " + plan);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // The Slurm script runs one job: emulate an array task with a wrapper that adds --preview.
+  WriteText(dir / "hw.sh", "#!/bin/sh\nexec " + Cli() + " \"$@\" --preview\n");
+  fs::permissions(dir / "hw.sh", fs::perms::owner_all);
+  r = RunCommand("cd " + dir.path().string() +
+                 " && SLURM_ARRAY_TASK_ID=1 SLURM_CPUS_PER_TASK=1 "
+                 "HEADWARP=" +
+                 (dir / "hw.sh").string() + " bash " + plan + "/render_array.sbatch " + plan);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(CountVideos(dir / "plan" / "videos"), 1);
+  r = RunCommand(Cli() + " stimuli render " + plan + " --preview --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("1 already finished"), std::string::npos) << r.output;
+  const int total = CountVideos(dir / "plan" / "videos");
+  EXPECT_GT(total, 8);
+  r = RunCommand(Cli() + " stimuli render " + plan + " --preview");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("0 rendered, " + std::to_string(total) + " already finished"),
+            std::string::npos)
+      << r.output;
+  r = RunCommand(Cli() + " stimuli render " + plan + " --preview --job 999");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("out of range"), std::string::npos) << r.output;
+}
+
+TEST(StudyCliTest, AnalyzeNamesRowsThatDoNotMatchTheKey) {
+  TempDir dir;
+  WriteStudy(dir);
+  const std::string plan = (dir / "plan").string();
+  ASSERT_EQ(RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " + plan)
+                .exit_code,
+            0);
+  WriteText(dir / "answers.csv",
+            "participant,trial_id,answer\nP01,tnothere,left\nP01,tnothere2,right\n");
+  auto r = RunCommand(Cli() + " analyze " + (dir / "answers.csv").string() + " --key " + plan +
+                      "/key.json -o " + (dir / "out").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("answers.csv:2: trial 'tnothere' is not in the key"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("answers.csv:3:"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out" / "summary.json"));
+}
+
+}  // namespace
+}  // namespace headwarp::study
