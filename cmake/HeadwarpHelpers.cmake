@@ -30,6 +30,13 @@ function(headwarp_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} headwarp::test_support GTest::gtest_main
                                         GTest::gmock)
   headwarp_set_warnings(${name})
+  # `headwarp_unit_tests` builds every unit-labelled test (the asan preset runs only those).
+  if("unit" IN_LIST ARG_LABELS)
+    if(NOT TARGET headwarp_unit_tests)
+      add_custom_target(headwarp_unit_tests)
+    endif()
+    add_dependencies(headwarp_unit_tests ${name})
+  endif()
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
