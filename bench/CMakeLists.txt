@@ -31,6 +31,13 @@ target_include_directories(model_bench PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(model_bench PRIVATE headwarp::model headwarp::motion benchmark::benchmark)
 headwarp_set_warnings(model_bench)
 
+# baseline (issue 6): one hour of frame-wise synthesis on one thread (target >= 100x real
+# time) against one joint-GMM log-density per frame, measured in the same run.
+add_executable(baseline_bench baseline_bench.cpp)
+target_link_libraries(baseline_bench PRIVATE headwarp::baseline benchmark::benchmark)
+target_compile_definitions(baseline_bench PRIVATE HEADWARP_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+headwarp_set_warnings(baseline_bench)
+
 # motion (issue 4): import + resample + segmentation of one hour of motion per format (target
 # < 1 s), against parsing the same CSV's numbers alone, measured in the same run.
 add_executable(motion_bench motion_bench.cpp)

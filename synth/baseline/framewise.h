@@ -105,7 +105,12 @@ struct Provenance {
 struct FramewiseSynthOptions {
   Vec3 start_pose_rad = Vec3::Zero();  // r_{-1} = r_{-2} (the training mean pose is 0)
   bool force_hold_unvoiced = false;    // kHold even when the model has unvoiced GMMs
-  BoxMinimizerOptions minimizer;
+  // Per-frame optimiser settings: 1e-9 rad steps and 1e-12 relative decrease are far below
+  // anything visible (docs/baseline.md measures the effect).
+  BoxMinimizerOptions minimizer{.max_iterations = 30,
+                                .gradient_tolerance = 1e-6,
+                                .step_tolerance = 1e-9,
+                                .value_tolerance = 1e-12};
 };
 
 // Per-frame diagnostics of Synthesize (optional).

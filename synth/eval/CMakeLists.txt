@@ -1,5 +1,7 @@
 # headwarp::eval: objective measures shared by every system (docs/evaluation.md):
 # distributions and distances, kinematics on SO(3), beat consistency, diversity.
 headwarp_add_library(eval
-  SOURCES distributions.cpp kinematics.cpp beats.cpp
+  SOURCES distributions.cpp kinematics.cpp beats.cpp plot_script.cpp
   PUBLIC_DEPS headwarp::core)
+target_compile_definitions(headwarp_eval PRIVATE
+  HEADWARP_EVAL_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_kinematics.py")
