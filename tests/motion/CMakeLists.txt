@@ -12,3 +12,7 @@ headwarp_add_test(motion_cli_test
   SOURCES motion_cli_test.cpp
   DEPS headwarp::motion
   LABELS e2e)
+# The CLI's path compiled in: HEADWARP_BIN_DIR does not reach the tests through
+# headwarp_add_test's ENVIRONMENT list (only its first entry survives).
+target_compile_definitions(motion_cli_test PRIVATE HEADWARP_CLI_PATH="$<TARGET_FILE:headwarp>")
+add_dependencies(motion_cli_test headwarp)

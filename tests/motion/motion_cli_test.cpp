@@ -16,7 +16,10 @@ using ::headwarp::testing::BinDir;
 using ::headwarp::testing::RunCommand;
 using ::headwarp::testing::TempDir;
 
-std::string Cli() { return (BinDir() / "cli" / "headwarp").string(); }
+std::string Cli() {
+  if (!BinDir().empty()) return (BinDir() / "cli" / "headwarp").string();
+  return HEADWARP_CLI_PATH;  // from tests/motion/CMakeLists.txt
+}
 
 RotationCurve Wavy(double rate, int frames) {
   RotationCurve c;
