@@ -3,6 +3,7 @@
 add_executable(headwarp
   main.cpp
   audio_info_command.cpp
+  features_command.cpp
   train_command.cpp
   synth_command.cpp
   evaluate_command.cpp

@@ -21,6 +21,8 @@ using CommandAction = std::function<Status()>;
 void SetAction(CommandAction action);
 
 void AddAudioInfoCommand(CLI::App& app);
+// Speech features (synth/features, docs/features.md).
+void AddFeaturesCommand(CLI::App& app);
 // The template-warping model (synth/model): train, synth, evaluate.
 void AddTrainCommand(CLI::App& app);
 void AddSynthCommand(CLI::App& app);

@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "Print warnings and errors only");
 
   AddAudioInfoCommand(app);
+  AddFeaturesCommand(app);
   AddTrainCommand(app);
   AddSynthCommand(app);
   AddEvaluateCommand(app);

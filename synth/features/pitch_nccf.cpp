@@ -136,7 +136,10 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
   const int max_lag16 = 2 * max_lag8 + 4;
 
   // 1. DC blocking, written straight into the padded 16 kHz buffer.
-  Padded p16 = MakePadded(n, w16 / 2 + max_lag16 + kDecimationHalfTaps + 8);
+  // The padding covers the correlation spans, the decimation filter and the frame-energy window.
+  const int64_t pad16 = std::max<int64_t>(w16 / 2 + max_lag16 + kDecimationHalfTaps + 8,
+                                          geometry.window_samples / 2 + 8);
+  Padded p16 = MakePadded(n, pad16);
   {
     float* y = p16.x.data() + p16.pad;
     if (options.dc_block) {

@@ -1,5 +1,6 @@
 # Tests of headwarp::features. features_test is fast and self-contained (synthetic signals);
-# features_data_test scores the default tracker on FDA-UE (../shared/data).
+# features_data_test scores the default tracker on FDA-UE (../shared/data); features_cli_test
+# runs `headwarp features`.
 headwarp_add_test(features_test
   SOURCES framing_test.cpp fft_test.cpp contours_test.cpp extract_test.cpp
   DEPS headwarp::features
@@ -8,3 +9,9 @@ headwarp_add_test(features_data_test
   SOURCES features_data_test.cpp
   DEPS headwarp::features
   LABELS data)
+headwarp_add_test(features_cli_test
+  SOURCES features_cli_test.cpp
+  DEPS headwarp::features
+  LABELS e2e)
+target_compile_definitions(features_cli_test PRIVATE HEADWARP_CLI_PATH="$<TARGET_FILE:headwarp>")
+add_dependencies(features_cli_test headwarp)

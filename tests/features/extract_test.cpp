@@ -277,3 +277,23 @@ TEST(FeatureCsvTest, WriteThenReadGivesTheSameTrack) {
 
 }  // namespace
 }  // namespace headwarp::features
+
+namespace headwarp::features {
+namespace {
+
+TEST(ExtractTest, NarrowAndHighF0RangesWork) {
+  // A high f0_min shortens the lag range below the frame window: edges must stay in bounds.
+  FeatureOptions o;
+  o.f0_min_hz = 200.0;
+  o.f0_max_hz = 800.0;
+  Result<FeatureTrack> t = Extract(testing::HarmonicComplex(300.0, 0.5), o);
+  ASSERT_TRUE(t.ok());
+  EXPECT_EQ(FractionWithin(*t, 300.0, 0.01), 1.0);
+  o.tracker = PitchTracker::kAcf;
+  t = Extract(testing::HarmonicComplex(300.0, 0.5), o);
+  ASSERT_TRUE(t.ok());
+  EXPECT_EQ(FractionWithin(*t, 300.0, 0.01), 1.0);
+}
+
+}  // namespace
+}  // namespace headwarp::features
