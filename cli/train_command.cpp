@@ -117,11 +117,11 @@ void AddTrainCommand(CLI::App& app) {
     std::string line = "headwarp train " + args.corpus + " -o " + args.output;
     for (const CLI::Option* opt : cmd->get_options()) {
       const std::string name = opt->get_name();
-      if (opt->count() == 0 || name == "CORPUS" || name == "-o,--output" || name == "--threads" ||
-          name == "-h,--help") {
+      if (opt->count() == 0 || opt->check_name("CORPUS") || opt->check_name("--output") ||
+          opt->check_name("--threads") || opt->check_name("--help")) {
         continue;
       }
-      line += " " + opt->get_name(false, true).substr(0, opt->get_name().find(','));
+      line += " " + name;
       std::string vals;
       for (const auto& r : opt->results()) vals += (vals.empty() ? "" : ",") + r;
       line += " " + vals;

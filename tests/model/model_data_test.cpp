@@ -41,9 +41,15 @@ TEST(ModelDataTest, TrainSynthEvaluateOnTheSharedCorpus) {
   std::stringstream s1, s2;
   s1 << f1.rdbuf();
   s2 << f2.rdbuf();
-  // Only the recorded command line may differ (it is the same here).
-  EXPECT_EQ(s1.str().size() > 1000, true);
-  EXPECT_EQ(s1.str(), s2.str());
+  // Only the recorded command line (created_by: another output name) may differ.
+  auto without_created_by = [](std::string t) {
+    const size_t a = t.find("\"created_by\"");
+    const size_t b = t.find('\n', a);
+    if (a != std::string::npos) t.erase(a, b - a);
+    return t;
+  };
+  EXPECT_GT(s1.str().size(), 1000u);
+  EXPECT_EQ(without_created_by(s1.str()), without_created_by(s2.str()));
 
   const std::string wav =
       headwarp::testing::DataPath("talking_head_pose_styletalk/wav/Obama_clip1.wav").string();
