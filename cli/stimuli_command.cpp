@@ -4,6 +4,7 @@
 
 #include "cli/commands.h"
 #include "core/log.h"
+#include "pipeline/render_compare.h"
 #include "study/plan.h"
 #include "study/preview_render.h"
 #include "study/render_jobs.h"
@@ -47,10 +48,22 @@ Status RunRender(const RenderArgs& a) {
   if (a.preview) {
     fn = study::RenderPreviewStimulus;
   } else {
-    return Unsupported(a.plan_dir,
-                       "the stimulus renderer (RenderStimulus, study/render_compare.h) is not "
-                       "wired into `stimuli render` yet",
-                       "pass --preview for placeholder videos (test pattern + the story audio)");
+    // The real stimulus: the same stages as render-compare (pipeline/render_compare.h).
+    fn = [](const study::StimulusJob& job) {
+      pipeline::StimulusRequest r;
+      r.story = job.audio_path;
+      r.mocap = job.mocap_path;
+      r.start_s = job.start_s;
+      r.duration_s = job.duration_s;
+      r.left_system = job.left_system;
+      r.right_system = job.right_system;
+      r.overlay_text = job.overlay_text;
+      r.output = job.output_path;
+      r.seed = job.seed;
+      r.fps = job.fps;
+      r.threads = job.threads;
+      return pipeline::RenderStimulus(r);
+    };
   }
   study::RenderJobsOptions options;
   options.jobs = a.jobs;
