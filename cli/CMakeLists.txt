@@ -2,6 +2,7 @@
 # registered in main.cpp; commands call one library entry point each.
 add_executable(headwarp
   main.cpp
+  run_app.cpp
   audio_info_command.cpp
   features_command.cpp
   train_command.cpp
@@ -24,7 +25,7 @@ target_link_libraries(headwarp PRIVATE headwarp::study)
 target_link_libraries(headwarp PRIVATE headwarp::baseline headwarp::eval)
 
 # The user's main job as its own executable: render-compare STORY (same as the subcommand).
-add_executable(render-compare render_compare_main.cpp render_compare_command.cpp)
+add_executable(render-compare render_compare_main.cpp run_app.cpp render_compare_command.cpp)
 target_include_directories(render-compare PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(render-compare PRIVATE headwarp::core headwarp::pipeline CLI11::CLI11)
 headwarp_set_warnings(render-compare)

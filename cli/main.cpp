@@ -1,19 +1,9 @@
 // headwarp: speech -> head motion -> video, and the tools around it. main() only parses the
 // command line, runs the chosen subcommand and maps its Status to the exit code.
-#include <cstdio>
-#include <exception>
-
 #include "cli/commands.h"
-#include "cli/exit_codes.h"
+#include "cli/run_app.h"
 #include "core/log.h"
 #include "core/version.h"
-
-namespace headwarp::cli {
-namespace {
-CommandAction g_action;
-}  // namespace
-void SetAction(CommandAction action) { g_action = std::move(action); }
-}  // namespace headwarp::cli
 
 int main(int argc, char** argv) {
   using namespace headwarp::cli;
@@ -40,22 +30,9 @@ int main(int argc, char** argv) {
   AddTrainFramewiseCommand(app);
   AddEvaluateMotionCommand(app);
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? kExitOk : kExitUsage;
-  }
-  if (quiet) headwarp::SetLogLevel(headwarp::LogLevel::kWarning);
-  if (!g_action) return kExitUsage;
-  headwarp::Status status;
-  try {
-    status = g_action();
-  } catch (const std::exception& e) {
-    status = headwarp::Internal(std::string("unexpected exception: ") + e.what());
-  }
-  if (!status.ok()) {
-    std::fprintf(stderr, "headwarp: error: %s\n", status.ToString().c_str());
-  }
-  return ExitCodeFor(status);
+  // --quiet takes effect before the command runs (CLI11 parses all options first).
+  app.parse_complete_callback([&quiet] {
+    if (quiet) headwarp::SetLogLevel(headwarp::LogLevel::kWarning);
+  });
+  return RunApp(app, argc, argv, "headwarp");
 }

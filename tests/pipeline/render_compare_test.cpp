@@ -5,6 +5,7 @@
 #include <cmath>
 #include <thread>
 
+#include "core/clock.h"
 #include "core/csv.h"
 #include "core/file_util.h"
 #include "core/rotation.h"
@@ -244,6 +245,8 @@ TEST_F(RenderCompareE2ETest, BadInputFailsBeforeRendering) {
   TempDir dir;
   const fs::path story = MakeSpeech(dir, "Hello there.");
   const auto expect_error = [&](RenderCompareOptions o, const std::string& needle) {
+    std::error_code ec;
+    fs::remove_all(dir / "out", ec);  // each case starts with no output
     auto r = RenderCompare(o);
     ASSERT_FALSE(r.ok()) << needle;
     EXPECT_NE(r.status().code(), StatusCode::kInternal);
@@ -263,7 +266,8 @@ TEST_F(RenderCompareE2ETest, BadInputFailsBeforeRendering) {
 
   RenderCompareOptions short_mocap = o;
   short_mocap.systems = {System::kTemplate, System::kNatural};
-  short_mocap.mocap = MakeYawMocap(dir, 0.2);
+  testing::WriteText(dir / "short.csv", "time_s,rx,ry,rz\n0,0,0,0\n0.1,0,0.1,0\n0.2,0,0.2,0\n");
+  short_mocap.mocap = dir / "short.csv";
   expect_error(short_mocap, "--pad");
 
   testing::WriteText(dir / "bad_scene.json", "{\"gltf\": \"missing.glb\", \"colour\": 1}");
