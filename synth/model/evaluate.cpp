@@ -282,7 +282,11 @@ Status WriteEvaluation(const EvaluationResult& r, const std::filesystem::path& d
     LogWarning("plot script " + script + " not found; figures skipped");
     return Status::Ok();
   }
-  const std::string cmd = "python3 '" + script + "' '" + dir.string() + "' 2>&1";
+  // Debian's python3-matplotlib belongs to /usr/bin/python3; another python3 earlier on PATH
+  // (pyenv, a virtualenv) may lack it.
+  const std::string python =
+      std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string cmd = python + " '" + script + "' '" + dir.string() + "' 2>&1";
   const int rc = std::system(cmd.c_str());
   if (rc != 0) {
     LogWarning("figures not drawn (python3 with matplotlib is needed; '" + cmd + "' exited " +
