@@ -31,6 +31,24 @@ constexpr int kTile = 32;
 constexpr uint32_t kMissKey = 0xFFFFFFFFu;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
+// Lane i of a 16-wide packet: a fresh primary ray from org along dir, no hit yet.
+void SetPacketLane(RTCRayHit16& rh, int i, const float org[3], const float dir[3]) {
+  rh.ray.org_x[i] = org[0];
+  rh.ray.org_y[i] = org[1];
+  rh.ray.org_z[i] = org[2];
+  rh.ray.dir_x[i] = dir[0];
+  rh.ray.dir_y[i] = dir[1];
+  rh.ray.dir_z[i] = dir[2];
+  rh.ray.tnear[i] = 0;
+  rh.ray.tfar[i] = kInf;
+  rh.ray.time[i] = 0;
+  rh.ray.mask[i] = 0xFFFFFFFFu;
+  rh.ray.id[i] = static_cast<unsigned>(i);
+  rh.ray.flags[i] = 0;
+  rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+}
+
 // Sub-pixel offsets of the refinement samples: the R2 low-discrepancy sequence (a fixed,
 // well-spread pattern; the pixel centre is sample 0 of pass 1).
 std::array<float, 2> SubpixelOffset(int k) {
@@ -531,20 +549,7 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
     valid[i] = i < n ? -1 : 0;
     float org[3] = {0, 0, 0}, dir[3] = {0, 0, 1};
     if (i < n) PixelRay(px[i], py[i], org, dir);
-    rh.ray.org_x[i] = org[0];
-    rh.ray.org_y[i] = org[1];
-    rh.ray.org_z[i] = org[2];
-    rh.ray.dir_x[i] = dir[0];
-    rh.ray.dir_y[i] = dir[1];
-    rh.ray.dir_z[i] = dir[2];
-    rh.ray.tnear[i] = 0;
-    rh.ray.tfar[i] = kInf;
-    rh.ray.time[i] = 0;
-    rh.ray.mask[i] = 0xFFFFFFFFu;
-    rh.ray.id[i] = static_cast<unsigned>(i);
-    rh.ray.flags[i] = 0;
-    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+    SetPacketLane(rh, i, org, dir);
   }
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
@@ -1007,20 +1012,7 @@ Status Renderer::TracePrimaryOnly(const Vec3& r, int64_t* hits) {
                 float org[3], dir[3];
                 m.PixelRay(x + 0.5f, y + 0.5f, org, dir);
                 valid[i] = (x < x1 && y < y1) ? -1 : 0;
-                rh.ray.org_x[i] = org[0];
-                rh.ray.org_y[i] = org[1];
-                rh.ray.org_z[i] = org[2];
-                rh.ray.dir_x[i] = dir[0];
-                rh.ray.dir_y[i] = dir[1];
-                rh.ray.dir_z[i] = dir[2];
-                rh.ray.tnear[i] = 0;
-                rh.ray.tfar[i] = kInf;
-                rh.ray.time[i] = 0;
-                rh.ray.mask[i] = 0xFFFFFFFFu;
-                rh.ray.id[i] = static_cast<unsigned>(i);
-                rh.ray.flags[i] = 0;
-                rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-                rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+                SetPacketLane(rh, i, org, dir);
               }
             RTCIntersectContext ctx;
             rtcInitIntersectContext(&ctx);
