@@ -50,11 +50,13 @@ void BM_Render(benchmark::State& state) {
     return;
   }
   headwarp::ImageU8 img;
-  int64_t i = 0, shadow = 0, refined = 0;
+  int64_t i = 0, shadow = 0, refined = 0, traced = 0, blocks = 0;
   for (auto _ : state) {
     if (!r->Render(Pose(i++), &img).ok()) state.SkipWithError("render failed");
     shadow += r->last_stats().shadow_rays;
     refined += r->last_stats().refined_pixels;
+    traced += r->last_stats().traced_blocks;
+    blocks += r->last_stats().total_blocks;
   }
   state.SetLabel(std::string(render::QualityName(q)) + ", " + std::to_string(state.range(1)) +
                  " threads");
@@ -65,6 +67,7 @@ void BM_Render(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(shadow), benchmark::Counter::kAvgIterations);
   state.counters["refined_px"] =
       benchmark::Counter(static_cast<double>(refined), benchmark::Counter::kAvgIterations);
+  state.counters["traced_frac"] = blocks > 0 ? static_cast<double>(traced) / blocks : 0.0;
 }
 
 void BM_PrimaryOnly(benchmark::State& state) {

@@ -4,6 +4,7 @@ headwarp_add_library(render
     compose.cpp
     gltf_scene.cpp
     image_io.cpp
+    region.cpp
     renderer.cpp
     scene_config.cpp
   PUBLIC_DEPS headwarp::core

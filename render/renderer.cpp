@@ -22,12 +22,14 @@
 
 #include "core/log.h"
 #include "render/gltf_scene.h"
+#include "render/region.h"
 
 namespace headwarp::render {
 namespace {
 
 using V3 = Eigen::Vector3f;
 constexpr int kTile = 32;
+constexpr int kBlock = 4;  // pixels per side of a block: one 16-ray packet in pass 1
 constexpr uint32_t kMissKey = 0xFFFFFFFFu;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
@@ -47,6 +49,24 @@ void SetPacketLane(RTCRayHit16& rh, int i, const float org[3], const float dir[3
   rh.ray.flags[i] = 0;
   rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+}
+
+// Lane i of a 16-wide occlusion packet: a ray from org along dir up to tfar. Inactive lanes
+// get a finite zero-length ray too (coherent traversal reads every lane).
+void SetShadowLane(RTCRay16& r, int i, const Eigen::Vector3f& org, const Eigen::Vector3f& dir,
+                   float tfar) {
+  r.org_x[i] = org.x();
+  r.org_y[i] = org.y();
+  r.org_z[i] = org.z();
+  r.dir_x[i] = dir.x();
+  r.dir_y[i] = dir.y();
+  r.dir_z[i] = dir.z();
+  r.tnear[i] = 0;
+  r.tfar[i] = tfar;
+  r.time[i] = 0;
+  r.mask[i] = 0xFFFFFFFFu;
+  r.id[i] = static_cast<unsigned>(i);
+  r.flags[i] = 0;
 }
 
 // Sub-pixel offsets of the refinement samples: the R2 low-discrepancy sequence (a fixed,
@@ -83,6 +103,7 @@ struct ShadeMaterial {
   int texture = -1;
   float roughness = 0.6f;
   float metallic = 0.0f;
+  float shininess = 1;  // the Blinn-Phong exponent that follows from the roughness
 };
 
 struct Light {
@@ -135,6 +156,73 @@ struct SrgbEncoder {
   }
 };
 
+// Every per-pixel value of a frame. Pass 1 writes the first group for each traced block;
+// the later stages (the shadow filter, edge marks, refinement) derive the second.
+struct Layers {
+  // Pass 1.
+  std::vector<float> color1;     // rgb of the pixel-centre sample (unfiltered shadow)
+  std::vector<float> key_light;  // rgb: the soft-shadowed light's term if unshadowed
+  std::vector<float> normal;     // xyz: world shading normal at the centre, 0 on a miss
+  std::vector<uint32_t> key;     // object key of the centre sample
+  std::vector<float> depth;      // hit distance of the centre sample
+  std::vector<float> vis;        // the soft-shadowed light's visibility at the centre
+  std::vector<uint8_t> head_flag;
+  // Later stages.
+  std::vector<float> vis_tmp, vis_blur;  // the visibility filtered along rows, then columns
+  std::vector<float> luma;               // sqrt of luminance after the filter (edge measure)
+  std::vector<uint8_t> flags;            // pixels marked for refinement
+  std::vector<float> color;              // final linear rgb
+  std::vector<float> coverage;           // fraction of the pixel's samples that hit
+  std::vector<uint8_t> refined;
+
+  void Resize(size_t np) {
+    color1.assign(np * 3, 0);
+    key_light.assign(np * 3, 0);
+    normal.assign(np * 3, 0);
+    key.assign(np, kMissKey);
+    depth.assign(np, kInf);
+    vis.assign(np, 1);
+    head_flag.assign(np, 0);
+    vis_tmp.assign(np, 1);
+    vis_blur.assign(np, 1);
+    luma.assign(np, 0);
+    flags.assign(np, 0);
+    color.assign(np * 3, 0);
+    coverage.assign(np, 0);
+    refined.assign(np, 0);
+  }
+};
+
+// Copies pixels [x0, x1) x [y0, y1) of a layer with `ch` values per pixel.
+template <typename T>
+void CopyRect(const std::vector<T>& from, std::vector<T>* to, int ch, int width, int x0, int x1,
+              int y0, int y1) {
+  for (int y = y0; y < y1; ++y) {
+    const size_t a = (size_t(y) * width + x0) * ch, b = (size_t(y) * width + x1) * ch;
+    std::copy(from.begin() + a, from.begin() + b, to->begin() + a);
+  }
+}
+
+void CopyPass1(const Layers& f, Layers* t, int width, int x0, int x1, int y0, int y1) {
+  CopyRect(f.color1, &t->color1, 3, width, x0, x1, y0, y1);
+  CopyRect(f.key_light, &t->key_light, 3, width, x0, x1, y0, y1);
+  CopyRect(f.normal, &t->normal, 3, width, x0, x1, y0, y1);
+  CopyRect(f.key, &t->key, 1, width, x0, x1, y0, y1);
+  CopyRect(f.depth, &t->depth, 1, width, x0, x1, y0, y1);
+  CopyRect(f.vis, &t->vis, 1, width, x0, x1, y0, y1);
+  CopyRect(f.head_flag, &t->head_flag, 1, width, x0, x1, y0, y1);
+}
+
+void CopyPost(const Layers& f, Layers* t, int width, int x0, int x1, int y0, int y1) {
+  CopyRect(f.vis_tmp, &t->vis_tmp, 1, width, x0, x1, y0, y1);
+  CopyRect(f.vis_blur, &t->vis_blur, 1, width, x0, x1, y0, y1);
+  CopyRect(f.luma, &t->luma, 1, width, x0, x1, y0, y1);
+  CopyRect(f.flags, &t->flags, 1, width, x0, x1, y0, y1);
+  CopyRect(f.color, &t->color, 3, width, x0, x1, y0, y1);
+  CopyRect(f.coverage, &t->coverage, 1, width, x0, x1, y0, y1);
+  CopyRect(f.refined, &t->refined, 1, width, x0, x1, y0, y1);
+}
+
 void EmbreeError(void*, RTCError code, const char* message) {
   LogWarning(std::string("embree error ") + std::to_string(static_cast<int>(code)) + ": " +
              (message ? message : ""));
@@ -159,6 +247,10 @@ struct Renderer::Impl {
   RTCDevice device = nullptr;
   RTCScene static_scene = nullptr, head_scene = nullptr, top = nullptr;
   RTCGeometry head_instance = nullptr;
+  // The head alone, with the same transform: shadow rays of static pixels whose static
+  // visibility is known (incremental frames).
+  RTCScene head_top = nullptr;
+  RTCGeometry head_instance2 = nullptr;
   unsigned static_inst_id = RTC_INVALID_GEOMETRY_ID, head_inst_id = RTC_INVALID_GEOMETRY_ID;
   std::vector<GeomData> static_geoms, head_geoms;
   int64_t triangles = 0;
@@ -172,27 +264,39 @@ struct Renderer::Impl {
   bool cull = false;
   float cull_x0 = 0, cull_x1 = 0, cull_y0 = 0, cull_y1 = 0;  // pixel rectangle that may hit
 
-  // Frame state.
+  // Frame state: the layers of the current frame, and (incremental frames) the same layers
+  // of the scene without the head, rendered once in Create().
   Eigen::Matrix3f head_rot = Eigen::Matrix3f::Identity();
-  std::vector<float> color;     // linear rgb
-  std::vector<uint32_t> key;    // object key per pixel centre
-  std::vector<float> depth;     // pixel-centre hit distance
-  std::vector<float> normal;    // world normal at the centre
-  std::vector<float> coverage;  // hit fraction
-  std::vector<uint8_t> head_flag, refined;
-  std::vector<uint8_t> flags;
-  std::vector<float> key_light;  // direct term of the soft-shadowed light if unshadowed
-  std::vector<float> vis, vis_tmp, vis_blur;
-  std::vector<float> luma;  // sqrt of luminance after pass 1: the edge test's measure
-  int soft_light = -1;      // index of the light whose shadow is softened, or -1
+  Eigen::Vector3f head_t = Eigen::Vector3f::Zero();
+  Layers cur, cache;
+  int soft_light = -1;  // index of the light whose shadow is softened, or -1
   int soft_radius_px = 0;
+  bool incremental = true;
+  bool cache_ready = false;
+  bool building_cache = false;  // while rendering the cache: collect the cache-only layers
+  // Cache-only layers of the centre samples: the colour with the soft light lit and
+  // shadowed, and where its shadow ray starts.
+  std::vector<float> cache_lit, cache_shadowed, cache_shadow_org;
+  int blocks_x = 0, blocks_y = 0, post_margin_blocks = 0;
+  std::vector<V3> head_rest;                         // the head's vertices (world, rest pose)
+  std::vector<uint32_t> head_tris;                   // its triangles, indexing head_rest
+  std::vector<Eigen::Vector2f> head_px, head_light;  // per frame: in pixels, in the light plane
+  std::vector<Eigen::AlignedBox3f> hit_boxes;        // per block: the static surface points it sees
+  std::vector<Eigen::AlignedBox2f> hit_light;        // the same in the soft light's plane
+  CoverageGrid shadow_grid;
+  // Blocks whose camera rays may meet the head (primary), those plus the blocks whose shadow
+  // rays may (trace), and their reach (post); the same of the previous frame.
+  BlockMask primary_mask, trace_mask, post_mask, prev_trace, prev_post;
+  ImageU8 cache_srgb;
   std::unique_ptr<tbb::task_arena> arena;
   SrgbEncoder encoder;
   RenderStats stats;
-  std::atomic<int64_t> shadow_rays{0}, refined_pixels{0};
+  std::atomic<int64_t> shadow_rays{0}, refined_pixels{0}, traced_pixels{0};
 
   ~Impl() {
     if (head_instance) rtcReleaseGeometry(head_instance);
+    if (head_instance2) rtcReleaseGeometry(head_instance2);
+    if (head_top) rtcReleaseScene(head_top);
     if (top) rtcReleaseScene(top);
     if (head_scene) rtcReleaseScene(head_scene);
     if (static_scene) rtcReleaseScene(static_scene);
@@ -217,12 +321,15 @@ struct Renderer::Impl {
   // A packet of up to 16 samples at image positions `px`, `py`; writes colour and hit
   // information per sample.
   struct SampleOut {
-    V3 color;      // everything except the soft-shadowed light's direct term
+    V3 color;      // everything, the soft-shadowed light at visibility `vis`
     V3 key_light;  // that light's direct term if unshadowed
     float vis;     // its visibility (0 or 1; 1 when not traced)
     uint32_t key;
     float depth;
     V3 normal;
+    V3 pos;                        // the hit point (world)
+    V3 shadow_org;                 // where the soft-shadowed light's shadow ray starts
+    V3 color_lit, color_shadowed;  // `color` with that light's visibility at 1 and at 0
     bool head;
   };
   // `vis_in[i]` >= 0 gives the soft-shadowed light's visibility for lane i (no shadow ray)
@@ -231,10 +338,38 @@ struct Renderer::Impl {
                    const uint32_t* key_in, SampleOut* out);
   void BlurVisibility();
   V3 SampleTexture(const Texture& t, float u, float v) const;
-  void RenderTile(int tile, bool refine_pass);
+  void TraceTile(int tile);
+  void TraceShadowOnly(int bx, int ex, int by, int ey);
+  void RefineTile(int tile);
+  void Combine();
+  void MarkEdges();
+  void BuildCache();
+  void ComputeMasks();
+  void RestoreFromCache();
   void RenderFrame();
   void Encode(ImageU8* out);
+  // Calls fn(x0, x1, y) for each row span of pixels inside the blocks of `mask` on rows
+  // [y_begin, y_end).
+  template <typename Fn>
+  void ForEachSpan(const BlockMask& mask, int y_begin, int y_end, Fn fn) const;
 };
+
+template <typename Fn>
+void Renderer::Impl::ForEachSpan(const BlockMask& mask, int y_begin, int y_end, Fn fn) const {
+  for (int y = y_begin; y < y_end; ++y) {
+    const int by = y / kBlock;
+    int bx = 0;
+    while (bx < blocks_x) {
+      if (!mask.Get(bx, by)) {
+        ++bx;
+        continue;
+      }
+      const int start = bx;
+      while (bx < blocks_x && mask.Get(bx, by)) ++bx;
+      fn(start * kBlock, std::min(width, bx * kBlock), y);
+    }
+  }
+}
 
 Status Renderer::Impl::Build() {
   device = rtcNewDevice(("threads=" + std::to_string(threads)).c_str());
@@ -288,6 +423,8 @@ Status Renderer::Impl::Build() {
     if (config.roughness_override >= 0)
       sm.roughness = std::max(0.05f, float(config.roughness_override));
     if (sm.texture < 0 && attached >= 0) sm.texture = attached;
+    const float a = sm.roughness * sm.roughness;
+    sm.shininess = std::max(1.0f, 2.0f / (a * a) - 2.0f);
   }
 
   static_scene = rtcNewScene(device);
@@ -333,6 +470,12 @@ Status Renderer::Impl::Build() {
     }
     // A mirroring transform flips the winding; geometric normals are face-forwarded anyway.
     std::copy(p.indices.begin(), p.indices.end(), ix);
+    if (is_head) {
+      const auto base = static_cast<uint32_t>(head_rest.size());
+      for (size_t i = 0; i < p.num_vertices(); ++i)
+        head_rest.emplace_back(v[i * 3], v[i * 3 + 1], v[i * 3 + 2]);
+      for (const uint32_t k : p.indices) head_tris.push_back(base + k);
+    }
     gd.indices = p.indices;
     gd.uvs = p.uvs;
     gd.material = p.material >= 0 ? p.material : static_cast<int>(materials.size() - 1);
@@ -366,6 +509,13 @@ Status Renderer::Impl::Build() {
     rtcSetGeometryTransform(head_instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, id3x4);
     rtcCommitGeometry(head_instance);
     head_inst_id = rtcAttachGeometry(top, head_instance);
+    head_top = rtcNewScene(device);
+    head_instance2 = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
+    rtcSetGeometryInstancedScene(head_instance2, head_scene);
+    rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, id3x4);
+    rtcCommitGeometry(head_instance2);
+    rtcAttachGeometry(head_top, head_instance2);
+    rtcCommitScene(head_top);
   }
   rtcCommitScene(top);
   if (rtcGetDeviceError(device) != RTC_ERROR_NONE)
@@ -445,20 +595,17 @@ Status Renderer::Impl::Build() {
     }
   }
   const size_t np = size_t(width) * height;
-  color.assign(np * 3, 0);
-  key.assign(np, kMissKey);
-  depth.assign(np, kInf);
-  normal.assign(np * 3, 0);
-  coverage.assign(np, 0);
-  head_flag.assign(np, 0);
-  refined.assign(np, 0);
-  flags.assign(np, 0);
-  key_light.assign(np * 3, 0);
-  vis.assign(np, 1);
-  vis_tmp.assign(np, 1);
-  vis_blur.assign(np, 1);
-  luma.assign(np, 0);
+  cur.Resize(np);
+
+  // Incremental frames: the block grid and the pixel reach of the later stages (the shadow
+  // filter's radius, one more pixel for the edge marks).
+  blocks_x = (width + kBlock - 1) / kBlock;
+  blocks_y = (height + kBlock - 1) / kBlock;
+  const int reach_px = (soft_radius_px > 0 ? soft_radius_px : 0) + (qs.extra_samples > 0 ? 1 : 0);
+  post_margin_blocks = (reach_px + kBlock - 1) / kBlock;
+  primary_mask = trace_mask = post_mask = prev_trace = prev_post = BlockMask(blocks_x, blocks_y);
   arena = std::make_unique<tbb::task_arena>(threads);
+  if (incremental) BuildCache();
   return Status::Ok();
 }
 
@@ -473,7 +620,11 @@ void Renderer::Impl::SetPose(const Vec3& r) {
   rtcSetGeometryTransform(head_instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
   rtcCommitGeometry(head_instance);
   rtcCommitScene(top);
+  rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+  rtcCommitGeometry(head_instance2);
+  rtcCommitScene(head_top);
   head_rot = rot.cast<float>();
+  head_t = t.cast<float>();
   // Project the corners of the static box and of the posed head box; when all lie in front of
   // the camera, their pixel rectangle (plus a margin) bounds every pixel a ray can hit from.
   cull = true;
@@ -558,7 +709,7 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
 
   // Shading inputs per lane.
   V3 pos[16], nrm[16], ng[16], albedo[16], view[16];
-  float rough[16];
+  float shin[16];
   bool hit[16];
   for (int i = 0; i < n; ++i) {
     SampleOut& o = out[i];
@@ -567,6 +718,7 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
     view[i] = -dir;
     o.key_light = V3::Zero();
     o.vis = 1;
+    o.shadow_org = V3::Zero();
     if (!hit[i]) {
       const int row = std::clamp(static_cast<int>(py[i]), 0, height - 1);
       o.color = background_rows[row];
@@ -603,6 +755,7 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
     nrm[i] = sn;
     ng[i] = gn;
     pos[i] = V3(rh.ray.org_x[i], rh.ray.org_y[i], rh.ray.org_z[i]) + rh.ray.tfar[i] * dir;
+    o.pos = pos[i];
     const ShadeMaterial& m = materials[g.material];
     V3 base = m.base;
     if (m.texture >= 0 && !g.uvs.empty()) {
@@ -612,7 +765,7 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
       base = base.cwiseProduct(SampleTexture(scene.textures[m.texture], tu, tv));
     }
     albedo[i] = base * (1 - m.metallic);
-    rough[i] = m.roughness;
+    shin[i] = m.shininess;
     o.key = (is_head ? 0x80000000u : 0u) | (rh.hit.geomID[i] & 0x7FFFFFFFu);
     o.depth = rh.ray.tfar[i];
     o.normal = sn;
@@ -620,6 +773,7 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
     // Hemisphere ambient: sky above, ground below.
     const float t = 0.5f + 0.5f * sn.y();
     o.color = albedo[i].cwiseProduct(t * sky + (1 - t) * ground);
+    o.color_lit = o.color_shadowed = o.color;
   }
   for (size_t li = 0; li < lights.size(); ++li) {
     const Light& l = lights[li];
@@ -632,6 +786,7 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
     for (int i = 0; i < 16; ++i) {
       svalid[i] = 0;
       unshadowed[i] = 0;
+      SetShadowLane(sr, i, V3::Zero(), d, 0.0f);
       if (i >= n || !hit[i]) continue;
       if (nrm[i].dot(d) <= 0) continue;
       unshadowed[i] = 1;
@@ -640,25 +795,14 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
         unshadowed[i] = 0;
         continue;
       }
+      if (soft) out[i].shadow_org = pos[i] + ng[i] * shadow_eps;
       if (soft && vis_in && vis_in[i] >= 0 && out[i].key == key_in[i]) {
         unshadowed[i] = vis_in[i];
         continue;
       }
       svalid[i] = -1;
       ++nshadow;
-      const V3 o = pos[i] + ng[i] * shadow_eps;
-      sr.org_x[i] = o.x();
-      sr.org_y[i] = o.y();
-      sr.org_z[i] = o.z();
-      sr.dir_x[i] = d.x();
-      sr.dir_y[i] = d.y();
-      sr.dir_z[i] = d.z();
-      sr.tnear[i] = 0;
-      sr.tfar[i] = kInf;
-      sr.time[i] = 0;
-      sr.mask[i] = 0xFFFFFFFFu;
-      sr.id[i] = static_cast<unsigned>(i);
-      sr.flags[i] = 0;
+      SetShadowLane(sr, i, pos[i] + ng[i] * shadow_eps, d, kInf);
     }
     if (nshadow > 0) {
       RTCIntersectContext sctx;
@@ -679,93 +823,159 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
       // exponent follows the roughness: a documented simplification of glTF's BRDF.
       const V3 h = (d + view[i]).normalized();
       const float nh = std::max(0.0f, nrm[i].dot(h));
-      const float a = rough[i] * rough[i];
-      const float shin = std::max(1.0f, 2.0f / (a * a) - 2.0f);
       const float vh = std::max(0.0f, view[i].dot(h));
       const float m1 = 1.0f - vh, m2 = m1 * m1;
       const float fres = 0.04f + 0.96f * m2 * m2 * m1;  // Schlick's Fresnel
       // Schlick's rational approximation of nh^shin (no pow in the inner loop).
-      const float lobe = nh / (shin - shin * nh + nh);
-      const float spec = fres * (shin + 8.0f) / 8.0f * lobe;
+      const float lobe = nh / (shin[i] - shin[i] * nh + nh);
+      const float spec = fres * (shin[i] + 8.0f) / 8.0f * lobe;
       const V3 term = (albedo[i] * nl + V3::Constant(spec * nl)).cwiseProduct(l.radiance);
       if (soft) {
         out[i].key_light = term;
         out[i].vis = unshadowed[i];
+        // The same sums a binary visibility would give (x + term * 0 == x).
+        out[i].color_lit = out[i].color + term;
+        out[i].color_shadowed = out[i].color;
         out[i].color += term * unshadowed[i];
       } else {
         out[i].color += term * unshadowed[i];
+        out[i].color_lit += term;
+        out[i].color_shadowed += term;
       }
     }
   }
 }
 
-void Renderer::Impl::RenderTile(int tile, bool refine_pass) {
+void Renderer::Impl::TraceTile(int tile) {
   ScopedFtzDaz ftz;
   const int tiles_x = (width + kTile - 1) / kTile;
   const int x0 = (tile % tiles_x) * kTile, y0 = (tile / tiles_x) * kTile;
   const int x1 = std::min(width, x0 + kTile), y1 = std::min(height, y0 + kTile);
-  float px[16], py[16], vin[16];
-  uint32_t kin[16];
+  float px[16], py[16];
   int pix[16];
   SampleOut out[16];
-  if (!refine_pass) {
-    for (int by = y0; by < y1; by += 4) {
-      for (int bx = x0; bx < x1; bx += 4) {
-        const int ex = std::min(bx + 4, x1), ey = std::min(by + 4, y1);
-        if (cull && (ex < cull_x0 || bx > cull_x1 || ey < cull_y0 || by > cull_y1)) {
-          // No ray of this block can hit anything: background without tracing.
-          for (int y = by; y < ey; ++y)
-            for (int x = bx; x < ex; ++x) {
-              const int p = y * width + x;
-              for (int c = 0; c < 3; ++c) color[p * 3 + c] = background_rows[y][c];
-              key[p] = kMissKey;
-              depth[p] = kInf;
-              for (int c = 0; c < 3; ++c) normal[p * 3 + c] = 0;
-              coverage[p] = 0;
-              head_flag[p] = 0;
-              refined[p] = 0;
-              for (int c = 0; c < 3; ++c) key_light[p * 3 + c] = 0;
-              vis[p] = 1;
+  Layers& L = cur;
+  int64_t traced = 0;
+  for (int by = y0; by < y1; by += kBlock) {
+    for (int bx = x0; bx < x1; bx += kBlock) {
+      const int block = (by / kBlock) * blocks_x + bx / kBlock;
+      if (!trace_mask.bits()[block]) continue;
+      const int ex = std::min(bx + kBlock, x1), ey = std::min(by + kBlock, y1);
+      if (!primary_mask.bits()[block]) {
+        TraceShadowOnly(bx, ex, by, ey);
+        continue;
+      }
+      if (cull && (ex < cull_x0 || bx > cull_x1 || ey < cull_y0 || by > cull_y1)) {
+        // No ray of this block can hit anything: background without tracing.
+        for (int y = by; y < ey; ++y)
+          for (int x = bx; x < ex; ++x) {
+            const int p = y * width + x;
+            for (int c = 0; c < 3; ++c) {
+              L.color1[p * 3 + c] = background_rows[y][c];
+              L.normal[p * 3 + c] = 0;
+              L.key_light[p * 3 + c] = 0;
             }
-          continue;
-        }
-        int n = 0;
-        for (int y = by; y < std::min(by + 4, y1); ++y)
-          for (int x = bx; x < std::min(bx + 4, x1); ++x) {
-            px[n] = x + 0.5f;
-            py[n] = y + 0.5f;
-            pix[n] = y * width + x;
-            ++n;
+            L.key[p] = kMissKey;
+            L.depth[p] = kInf;
+            L.vis[p] = 1;
+            L.head_flag[p] = 0;
           }
-        TracePacket(n, px, py, nullptr, nullptr, out);
-        for (int i = 0; i < n; ++i) {
-          const int p = pix[i];
-          for (int c = 0; c < 3; ++c) color[p * 3 + c] = out[i].color[c];
-          key[p] = out[i].key;
-          depth[p] = out[i].depth;
-          for (int c = 0; c < 3; ++c) normal[p * 3 + c] = out[i].normal[c];
-          coverage[p] = out[i].key == kMissKey ? 0.0f : 1.0f;
-          for (int c = 0; c < 3; ++c) key_light[p * 3 + c] = out[i].key_light[c];
-          vis[p] = out[i].vis;
-          head_flag[p] = out[i].head ? 1 : 0;
-          refined[p] = 0;
+        continue;
+      }
+      int n = 0;
+      for (int y = by; y < ey; ++y)
+        for (int x = bx; x < ex; ++x) {
+          px[n] = x + 0.5f;
+          py[n] = y + 0.5f;
+          pix[n] = y * width + x;
+          ++n;
+        }
+      TracePacket(n, px, py, nullptr, nullptr, out);
+      traced += n;
+      for (int i = 0; i < n; ++i) {
+        const int p = pix[i];
+        for (int c = 0; c < 3; ++c) {
+          L.color1[p * 3 + c] = out[i].color[c];
+          L.normal[p * 3 + c] = out[i].normal[c];
+          L.key_light[p * 3 + c] = out[i].key_light[c];
+        }
+        L.key[p] = out[i].key;
+        L.depth[p] = out[i].depth;
+        L.vis[p] = out[i].vis;
+        L.head_flag[p] = out[i].head ? 1 : 0;
+        if (building_cache) {
+          for (int c = 0; c < 3; ++c) {
+            cache_lit[p * 3 + c] = out[i].color_lit[c];
+            cache_shadowed[p * 3 + c] = out[i].color_shadowed[c];
+            cache_shadow_org[p * 3 + c] = out[i].shadow_org[c];
+          }
+          if (out[i].key != kMissKey) hit_boxes[block].extend(out[i].pos);
         }
       }
     }
-    return;
   }
-  // Pass 2: refine the pixels that pass 1 marked (an edge in object, depth or colour).
+  traced_pixels.fetch_add(traced, std::memory_order_relaxed);
+}
+
+// A block whose camera rays miss the head but whose shadow rays may not: its pass-1 values
+// are the cache's except for the soft light, whose shadow ray (the same ray a full trace
+// casts) is tested against the head alone where the static scene leaves the pixel lit.
+void Renderer::Impl::TraceShadowOnly(int bx, int ex, int by, int ey) {
+  CopyPass1(cache, &cur, width, bx, ex, by, ey);
+  alignas(64) int valid[16];
+  alignas(64) RTCRay16 sr;
+  int pix[16], n = 0, nshadow = 0;
+  const V3& d = lights[soft_light].dir;
+  for (int y = by; y < ey; ++y)
+    for (int x = bx; x < ex; ++x, ++n) {
+      const int p = y * width + x;
+      pix[n] = p;
+      valid[n] = 0;
+      if (!(cache.vis[p] > 0) || cache.key[p] == kMissKey) continue;
+      valid[n] = -1;
+      ++nshadow;
+      SetShadowLane(sr, n, V3(&cache_shadow_org[p * 3]), d, kInf);
+    }
+  for (int i = 0; i < 16; ++i) {
+    if (i >= n) valid[i] = 0;
+    if (!valid[i]) SetShadowLane(sr, i, V3::Zero(), d, 0.0f);
+  }
+  if (nshadow == 0) return;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  rtcOccluded16(valid, head_top, &ctx, &sr);
+  shadow_rays.fetch_add(nshadow, std::memory_order_relaxed);
+  for (int i = 0; i < n; ++i) {
+    if (!valid[i] || !(sr.tfar[i] < 0)) continue;
+    const int p = pix[i];
+    cur.vis[p] = 0;
+    for (int c = 0; c < 3; ++c) cur.color1[p * 3 + c] = cache_shadowed[p * 3 + c];
+  }
+}
+
+// Refinement: the marked pixels (an edge in object, depth or colour) of the tile's blocks
+// in the post mask get a fixed pattern of extra samples.
+void Renderer::Impl::RefineTile(int tile) {
+  ScopedFtzDaz ftz;
+  const int tiles_x = (width + kTile - 1) / kTile;
+  const int x0 = (tile % tiles_x) * kTile, y0 = (tile / tiles_x) * kTile;
+  const int x1 = std::min(width, x0 + kTile), y1 = std::min(height, y0 + kTile);
+  Layers& L = cur;
   const int ns = qs.extra_samples;
   std::vector<int> todo;
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x)
-      if (flags[y * width + x]) todo.push_back(y * width + x);
+      if (L.flags[y * width + x] && post_mask.Get(x / kBlock, y / kBlock))
+        todo.push_back(y * width + x);
   if (todo.empty()) return;
   // Every pixel's samples go through packets in a fixed order; accumulate per pixel.
   std::vector<V3> sum(todo.size(), V3::Zero());
   std::vector<int> hits(todo.size(), 0);
   const int total = static_cast<int>(todo.size()) * ns;
+  float px[16], py[16], vin[16];
+  uint32_t kin[16];
   int owner[16];
+  SampleOut out[16];
   for (int s0 = 0; s0 < total; s0 += 16) {
     const int n = std::min(16, total - s0);
     for (int i = 0; i < n; ++i) {
@@ -774,22 +984,26 @@ void Renderer::Impl::RenderTile(int tile, bool refine_pass) {
       const auto off = SubpixelOffset(k);
       px[i] = (p % width) + off[0];
       py[i] = (p / width) + off[1];
-      vin[i] = soft_light >= 0 && soft_radius_px > 0 ? vis_blur[p] : -1.0f;
-      kin[i] = key[p];
+      vin[i] = soft_light >= 0 && soft_radius_px > 0 ? L.vis_blur[p] : -1.0f;
+      kin[i] = L.key[p];
       owner[i] = t;
     }
     TracePacket(n, px, py, vin, kin, out);
     for (int i = 0; i < n; ++i) {
       sum[owner[i]] += out[i].color;
       hits[owner[i]] += out[i].key != kMissKey;
+      if (building_cache && out[i].key != kMissKey) {
+        const int p = todo[owner[i]];
+        hit_boxes[((p / width) / kBlock) * blocks_x + (p % width) / kBlock].extend(out[i].pos);
+      }
     }
   }
   for (size_t t = 0; t < todo.size(); ++t) {
     const int p = todo[t];
     const float inv = 1.0f / (ns + 1);
-    for (int c = 0; c < 3; ++c) color[p * 3 + c] = (color[p * 3 + c] + sum[t][c]) * inv;
-    coverage[p] = (coverage[p] + hits[t]) * inv;
-    refined[p] = 1;
+    for (int c = 0; c < 3; ++c) L.color[p * 3 + c] = (L.color[p * 3 + c] + sum[t][c]) * inv;
+    L.coverage[p] = (L.coverage[p] + hits[t]) * inv;
+    L.refined[p] = 1;
   }
   refined_pixels.fetch_add(static_cast<int64_t>(todo.size()), std::memory_order_relaxed);
 }
@@ -798,68 +1012,245 @@ void Renderer::Impl::RenderTile(int tile, bool refine_pass) {
 // filtered in the image with a separable Gaussian that only mixes pixels of the same object
 // at similar depth and orientation (a cross-bilateral filter), and the colour takes the
 // difference. Windows that are all lit or all shadowed (most of the image) are skipped by a
-// prefix-sum test, so the cost is proportional to the penumbra area.
+// prefix-sum test, so the cost is proportional to the penumbra area. Only the post mask's
+// pixels are filtered; the others keep their values.
 void Renderer::Impl::BlurVisibility() {
   const int rad = soft_radius_px;
+  Layers& L = cur;
   std::vector<float> wts(2 * rad + 1);
   const float sigma = std::max(0.5f, rad / 2.0f);
   for (int k = -rad; k <= rad; ++k) wts[k + rad] = std::exp(-0.5f * k * k / (sigma * sigma));
   auto similar = [&](int p, int q) {
-    if (key[q] != key[p] || key[p] == kMissKey) return false;
-    if (std::abs(depth[q] - depth[p]) > 0.02f * depth[p]) return false;
-    const float dn = normal[p * 3] * normal[q * 3] + normal[p * 3 + 1] * normal[q * 3 + 1] +
-                     normal[p * 3 + 2] * normal[q * 3 + 2];
+    if (L.key[q] != L.key[p] || L.key[p] == kMissKey) return false;
+    if (std::abs(L.depth[q] - L.depth[p]) > 0.02f * L.depth[p]) return false;
+    const float dn = L.normal[p * 3] * L.normal[q * 3] + L.normal[p * 3 + 1] * L.normal[q * 3 + 1] +
+                     L.normal[p * 3 + 2] * L.normal[q * 3 + 2];
     return dn > 0.7f;
   };
-  // One direction: (dx, dy) = (1, 0) rows, (0, 1) columns.
+  // One direction: rows or columns; each run of masked blocks along a line is filtered with
+  // prefix sums over the run plus the filter's reach.
   auto pass = [&](const std::vector<float>& src, std::vector<float>& dst, bool rows) {
     const int lines = rows ? height : width, len = rows ? width : height;
+    const int nb = rows ? blocks_x : blocks_y;
     arena->execute([&] {
       tbb::parallel_for(
           tbb::blocked_range<int>(0, lines, 4), [&](const tbb::blocked_range<int>& r) {
             std::vector<double> sum(len + 1), frac(len + 1);
             for (int line = r.begin(); line < r.end(); ++line) {
               auto idx = [&](int i) { return rows ? line * width + i : i * width + line; };
-              sum[0] = frac[0] = 0;
-              for (int i = 0; i < len; ++i) {
-                const float v = src[idx(i)];
-                sum[i + 1] = sum[i] + v;
-                frac[i + 1] = frac[i] + (v > 0.0f && v < 1.0f ? 1 : 0);
-              }
-              for (int i = 0; i < len; ++i) {
-                const int p = idx(i);
-                const int a = std::max(0, i - rad), b = std::min(len - 1, i + rad);
-                const double s = sum[b + 1] - sum[a], nfrac = frac[b + 1] - frac[a];
-                if (nfrac == 0 && (s == 0 || s == b - a + 1)) {
-                  dst[p] = src[p];
+              const int bl = line / kBlock;
+              auto masked = [&](int b) {
+                return rows ? post_mask.Get(b, bl) : post_mask.Get(bl, b);
+              };
+              for (int b = 0; b < nb;) {
+                if (!masked(b)) {
+                  ++b;
                   continue;
                 }
-                float acc = 0, wsum = 0;
-                for (int k = a; k <= b; ++k) {
-                  const int q = idx(k);
-                  if (q != p && !similar(p, q)) continue;
-                  const float w = wts[k - i + rad];
-                  acc += w * src[q];
-                  wsum += w;
+                const int first = b;
+                while (b < nb && masked(b)) ++b;
+                const int a0 = first * kBlock, a1 = std::min(len, b * kBlock);
+                const int lo = std::max(0, a0 - rad), hi = std::min(len, a1 + rad);
+                sum[0] = frac[0] = 0;
+                for (int i = lo; i < hi; ++i) {
+                  const float v = src[idx(i)];
+                  sum[i - lo + 1] = sum[i - lo] + v;
+                  frac[i - lo + 1] = frac[i - lo] + (v > 0.0f && v < 1.0f ? 1 : 0);
                 }
-                dst[p] = acc / wsum;
+                for (int i = a0; i < a1; ++i) {
+                  const int p = idx(i);
+                  const int a = std::max(0, i - rad), e = std::min(len - 1, i + rad);
+                  const double s = sum[e + 1 - lo] - sum[a - lo];
+                  const double nfrac = frac[e + 1 - lo] - frac[a - lo];
+                  if (nfrac == 0 && (s == 0 || s == e - a + 1)) {
+                    dst[p] = src[p];
+                    continue;
+                  }
+                  float acc = 0, wsum = 0;
+                  for (int k = a; k <= e; ++k) {
+                    const int q = idx(k);
+                    if (q != p && !similar(p, q)) continue;
+                    const float w = wts[k - i + rad];
+                    acc += w * src[q];
+                    wsum += w;
+                  }
+                  dst[p] = acc / wsum;
+                }
               }
             }
           });
     });
   };
-  pass(vis, vis_tmp, true);
-  pass(vis_tmp, vis_blur, false);
+  pass(L.vis, L.vis_tmp, true);
+  pass(L.vis_tmp, L.vis_blur, false);
+}
+
+// The post mask's pixels: the filtered shadow applied to the centre sample's colour, the
+// coverage of the centre sample, the edge measure; refinement comes later.
+void Renderer::Impl::Combine() {
+  Layers& L = cur;
+  const bool blur = soft_light >= 0 && soft_radius_px > 0;
   arena->execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
-          for (size_t p = size_t(r.begin()) * width; p < size_t(r.end()) * width; ++p) {
-            const float dv = vis_blur[p] - vis[p];
-            if (dv != 0) {
-              for (int c = 0; c < 3; ++c) color[p * 3 + c] += dv * key_light[p * 3 + c];
+          ForEachSpan(post_mask, r.begin(), r.end(), [&](int x0, int x1, int y) {
+            for (int p = y * width + x0; p < y * width + x1; ++p) {
+              const float dv = blur ? L.vis_blur[p] - L.vis[p] : 0.0f;
+              for (int c = 0; c < 3; ++c) {
+                float v = L.color1[p * 3 + c];
+                if (dv != 0) v += dv * L.key_light[p * 3 + c];
+                L.color[p * 3 + c] = v;
+              }
+              const float* c = &L.color[p * 3];
+              L.luma[p] = std::sqrt(std::max(0.0f, c[0] * 0.3f + c[1] * 0.59f + c[2] * 0.11f));
+              L.coverage[p] = L.key[p] == kMissKey ? 0.0f : 1.0f;
+              L.refined[p] = 0;
+              L.flags[p] = 0;
+            }
+          });
+        });
+  });
+}
+
+// Marks pixels whose 3x3 neighbourhood holds another object (or background), or whose
+// colour differs from a neighbour by more than the threshold in sqrt space (roughly
+// perceptual). Both sides of an edge are marked.
+void Renderer::Impl::MarkEdges() {
+  Layers& L = cur;
+  const float thr = qs.edge_threshold;
+  arena->execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
+      ForEachSpan(post_mask, r.begin(), r.end(), [&](int sx0, int sx1, int y) {
+        const int y0 = std::max(0, y - 1), y1 = std::min(height - 1, y + 1);
+        for (int x = sx0; x < sx1; ++x) {
+          const int p = y * width + x;
+          const int x0 = std::max(0, x - 1), x1 = std::min(width - 1, x + 1);
+          const uint32_t k0 = L.key[p];
+          const float l0 = L.luma[p];
+          uint8_t f = 0;
+          for (int yy = y0; yy <= y1 && !f; ++yy) {
+            for (int xx = x0; xx <= x1; ++xx) {
+              const int q = yy * width + xx;
+              // Background pixels only test keys: the gradient never crosses the threshold.
+              if (L.key[q] != k0 || (k0 != kMissKey && std::abs(L.luma[q] - l0) > thr)) {
+                f = 1;
+                break;
+              }
             }
           }
-        });
+          L.flags[p] = f;
+        }
+      });
+    });
+  });
+}
+
+// Incremental frames. The scene without the head is rendered once, through the same stages,
+// into `cache`. A frame then traces only the blocks whose camera rays may meet the head's
+// bounding spheres or whose surface points' shadow rays may (trace mask), recomputes the
+// later stages only within their pixel reach of those (post mask), and takes every other
+// pixel from the cache: those values are the ones a full frame would compute, because no ray
+// behind them comes near the head. Which blocks are traced depends only on the pose, so the
+// image stays a function of the pose and the settings.
+void Renderer::Impl::BuildCache() {
+  cache_ready = false;
+  SetPose(Vec3::Zero());
+  rtcDisableGeometry(head_instance);
+  rtcCommitScene(top);
+  hit_boxes.assign(size_t(blocks_x) * blocks_y, Eigen::AlignedBox3f());
+  const size_t np = size_t(width) * height;
+  cache_lit.assign(np * 3, 0);
+  cache_shadowed.assign(np * 3, 0);
+  cache_shadow_org.assign(np * 3, 0);
+  building_cache = true;
+  RenderFrame();
+  building_cache = false;
+  rtcEnableGeometry(head_instance);
+  rtcCommitScene(top);
+  cache = cur;
+  // Each block's static surface points as seen along the soft light (its shadow rays start a
+  // little off the surface: shadow_eps along the normal).
+  hit_light.assign(hit_boxes.size(), Eigen::AlignedBox2f());
+  if (soft_light >= 0) {
+    const Light& l = lights[soft_light];
+    const float grow = 2 * shadow_eps + 1e-6f * scene_scale;
+    for (size_t b = 0; b < hit_boxes.size(); ++b) {
+      if (hit_boxes[b].isEmpty()) continue;
+      for (int c = 0; c < 8; ++c) {
+        const V3 q = hit_boxes[b].corner(static_cast<Eigen::AlignedBox3f::CornerType>(c));
+        hit_light[b].extend(Eigen::Vector2f(q.dot(l.t1), q.dot(l.t2)));
+      }
+      hit_light[b].min().array() -= grow;
+      hit_light[b].max().array() += grow;
+    }
+  }
+  hit_boxes.clear();
+  cache_srgb = ImageU8(width, height);
+  for (size_t i = 0; i < cache.color.size(); ++i) cache_srgb.data[i] = encoder(cache.color[i]);
+  prev_trace.Clear();
+  prev_post.Clear();
+  cache_ready = true;
+}
+
+// The trace mask: the blocks covered by the pixel boxes of the posed head's triangles (camera
+// rays), and the blocks whose static surface points fall inside the head's footprint seen
+// along the soft light (shadow rays). The post mask adds the later stages' reach.
+void Renderer::Impl::ComputeMasks() {
+  primary_mask.Clear();
+  const size_t nv = head_rest.size();
+  head_px.resize(nv);
+  head_light.resize(nv);
+  bool behind = false;
+  const Light* l = soft_light >= 0 ? &lights[soft_light] : nullptr;
+  for (size_t i = 0; i < nv; ++i) {
+    const V3 w = head_rot * head_rest[i] + head_t;
+    const V3 d = w - cam_pos;
+    const float z = d.dot(cam_fwd);
+    if (z <= 1e-6f) {
+      behind = true;
+      break;
+    }
+    head_px[i] = Eigen::Vector2f((d.dot(cam_right) / z / tan_half_h + 1.0f) * 0.5f * width,
+                                 (1.0f - d.dot(cam_up) / z / tan_half_v) * 0.5f * height);
+    if (l) head_light[i] = Eigen::Vector2f(w.dot(l->t1), w.dot(l->t2));
+  }
+  if (behind) {
+    primary_mask.SetAll();
+    trace_mask = primary_mask;
+  } else {
+    // One pixel of margin covers rounding in the projection and in the ray directions.
+    MarkTriangleBoxes(head_px, head_tris, kBlock, 1.0f, &primary_mask);
+    trace_mask = primary_mask;
+    if (l) {
+      shadow_grid.Build(head_light, head_tris, 256, 1e-4f * scene_scale);
+      for (int b = 0; b < blocks_x * blocks_y; ++b) {
+        if (trace_mask.bits()[b] || hit_light[b].isEmpty()) continue;
+        if (shadow_grid.AnyInBox(hit_light[b].min(), hit_light[b].max()))
+          trace_mask.Set(b % blocks_x, b / blocks_x);
+      }
+    }
+  }
+  post_mask = trace_mask;
+  post_mask.Dilate(post_margin_blocks);
+}
+
+// Blocks the previous frame computed that this one does not get their cached values back.
+void Renderer::Impl::RestoreFromCache() {
+  const BlockMask pass1 = prev_trace.Minus(trace_mask), post = prev_post.Minus(post_mask);
+  arena->execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, blocks_y, 4),
+                      [&](const tbb::blocked_range<int>& r) {
+                        for (int by = r.begin(); by < r.end(); ++by) {
+                          for (int bx = 0; bx < blocks_x; ++bx) {
+                            const bool a = pass1.Get(bx, by), b = post.Get(bx, by);
+                            if (!a && !b) continue;
+                            const int x0 = bx * kBlock, x1 = std::min(width, x0 + kBlock);
+                            const int y0 = by * kBlock, y1 = std::min(height, y0 + kBlock);
+                            if (a) CopyPass1(cache, &cur, width, x0, x1, y0, y1);
+                            if (b) CopyPost(cache, &cur, width, x0, x1, y0, y1);
+                          }
+                        }
+                      });
   });
 }
 
@@ -867,74 +1258,62 @@ void Renderer::Impl::RenderFrame() {
   const int tiles = ((width + kTile - 1) / kTile) * ((height + kTile - 1) / kTile);
   shadow_rays = 0;
   refined_pixels = 0;
+  traced_pixels = 0;
+  if (cache_ready) {
+    ComputeMasks();
+    RestoreFromCache();
+  } else {
+    primary_mask.SetAll();
+    trace_mask.SetAll();
+    post_mask.SetAll();
+  }
   arena->execute([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
-      for (int t = r.begin(); t < r.end(); ++t) RenderTile(t, false);
+      for (int t = r.begin(); t < r.end(); ++t) TraceTile(t);
     });
   });
-  int64_t primary = int64_t(width) * height;
   if (soft_light >= 0 && soft_radius_px > 0) BlurVisibility();
+  Combine();
   if (qs.extra_samples > 0) {
-    // Mark pixels whose 3x3 neighbourhood holds another object (or background), or whose
-    // colour differs from a neighbour by more than the threshold in sqrt space (roughly
-    // perceptual). Both sides of an edge are marked.
-    const float thr = qs.edge_threshold;
-    arena->execute([&] {
-      tbb::parallel_for(
-          tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
-            for (size_t p = size_t(r.begin()) * width; p < size_t(r.end()) * width; ++p) {
-              const float* c = &color[p * 3];
-              luma[p] = std::sqrt(std::max(0.0f, c[0] * 0.3f + c[1] * 0.59f + c[2] * 0.11f));
-            }
-          });
-    });
-    arena->execute([&] {
-      tbb::parallel_for(
-          tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
-            for (int y = r.begin(); y < r.end(); ++y) {
-              const int y0 = std::max(0, y - 1), y1 = std::min(height - 1, y + 1);
-              for (int x = 0; x < width; ++x) {
-                const int p = y * width + x;
-                const int x0 = std::max(0, x - 1), x1 = std::min(width - 1, x + 1);
-                const uint32_t k0 = key[p];
-                const float l0 = luma[p];
-                uint8_t f = 0;
-                for (int yy = y0; yy <= y1 && !f; ++yy) {
-                  for (int xx = x0; xx <= x1; ++xx) {
-                    const int q = yy * width + xx;
-                    // Background pixels only test keys: the gradient never crosses the threshold.
-                    if (key[q] != k0 || (k0 != kMissKey && std::abs(luma[q] - l0) > thr)) {
-                      f = 1;
-                      break;
-                    }
-                  }
-                }
-                flags[p] = f;
-              }
-            }
-          });
-    });
+    MarkEdges();
     arena->execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1),
                         [&](const tbb::blocked_range<int>& r) {
-                          for (int t = r.begin(); t < r.end(); ++t) RenderTile(t, true);
+                          for (int t = r.begin(); t < r.end(); ++t) RefineTile(t);
                         });
     });
-    primary += refined_pixels.load() * qs.extra_samples;
   }
-  stats.primary_rays = primary;
+  stats.primary_rays = traced_pixels.load() + refined_pixels.load() * qs.extra_samples;
   stats.shadow_rays = shadow_rays.load();
   stats.refined_pixels = refined_pixels.load();
+  stats.traced_blocks = trace_mask.Count();
+  stats.total_blocks = int64_t(blocks_x) * blocks_y;
+  prev_trace = trace_mask;
+  prev_post = post_mask;
 }
 
 void Renderer::Impl::Encode(ImageU8* out) {
   if (out->width != width || out->height != height) *out = ImageU8(width, height);
   uint8_t* dst = out->data.data();
+  const std::vector<float>& color = cur.color;
+  if (!cache_ready) {
+    arena->execute([&] {
+      tbb::parallel_for(
+          tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
+            for (size_t i = size_t(r.begin()) * width * 3; i < size_t(r.end()) * width * 3; ++i)
+              dst[i] = encoder(color[i]);
+          });
+    });
+    return;
+  }
+  std::copy(cache_srgb.data.begin(), cache_srgb.data.end(), out->data.begin());
   arena->execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
-          for (size_t i = size_t(r.begin()) * width * 3; i < size_t(r.end()) * width * 3; ++i)
-            dst[i] = encoder(color[i]);
+          ForEachSpan(post_mask, r.begin(), r.end(), [&](int x0, int x1, int y) {
+            for (size_t i = (size_t(y) * width + x0) * 3; i < (size_t(y) * width + x1) * 3; ++i)
+              dst[i] = encoder(color[i]);
+          });
         });
   });
 }
@@ -957,6 +1336,7 @@ Result<std::unique_ptr<Renderer>> Renderer::Create(const SceneConfig& config,
   impl->threads = options.threads > 0 ? options.threads : hw;
   impl->quality = options.quality.value_or(config.quality);
   impl->qs = SettingsFor(impl->quality);
+  impl->incremental = options.incremental;
   HW_ASSIGN_OR_RETURN(impl->scene, LoadGltf(config.gltf));
   HW_RETURN_IF_ERROR(impl->Build());
   return std::unique_ptr<Renderer>(new Renderer(std::move(impl)));
@@ -978,12 +1358,12 @@ Status Renderer::RenderWithLayers(const Vec3& r, RenderLayers* layers) {
   m.SetPose(r);
   m.RenderFrame();
   layers->color = ImageF(m.width, m.height);
-  layers->color.data = m.color;
-  layers->coverage = m.coverage;
-  layers->depth = m.depth;
-  layers->normal = m.normal;
-  layers->is_head = m.head_flag;
-  layers->refined = m.refined;
+  layers->color.data = m.cur.color;
+  layers->coverage = m.cur.coverage;
+  layers->depth = m.cur.depth;
+  layers->normal = m.cur.normal;
+  layers->is_head = m.cur.head_flag;
+  layers->refined = m.cur.refined;
   return Status::Ok();
 }
 

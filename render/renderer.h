@@ -41,6 +41,10 @@ struct RenderOptions {
   int height_px = 0;               // 0: the scene config's height
   int threads = 0;                 // 0: all hardware threads
   std::optional<Quality> quality;  // unset: the scene config's quality
+  // Incremental frames (renderer.cpp): trace only the blocks the head can change and take the
+  // rest from a render of the scene without the head. The images are the same as with
+  // false (tests/render check it bit for bit); false traces every pixel of every frame.
+  bool incremental = true;
 };
 
 // Per-pixel layers for tests and tools, all at the final resolution.
@@ -53,10 +57,13 @@ struct RenderLayers {
   std::vector<uint8_t> refined;  // 1 when pass 2 added samples to the pixel
 };
 
+// What the last frame traced (incremental frames trace only part of the image).
 struct RenderStats {
   int64_t primary_rays = 0;
   int64_t shadow_rays = 0;
   int64_t refined_pixels = 0;
+  int64_t traced_blocks = 0;  // 4x4 pixel blocks traced in pass 1
+  int64_t total_blocks = 0;
 };
 
 class Renderer {

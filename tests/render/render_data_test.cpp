@@ -1,9 +1,11 @@
 // Real assets from ../shared/data (label data): every valid glTF sample loads and renders,
 // the primitive-mode variants of one square agree, the three BoxTextured packagings give the
-// same image, every negative sample fails with a message naming it, Suzanne's silhouette,
+// same image, every negative sample fails with a message naming it, Suzanne's silhouette
+// against an independent projection,
 // and the scanned head renders textured.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/file_util.h"
@@ -200,6 +202,85 @@ TEST(RealAssets, NegativeSamplesFailClearly) {
                     p.normals[i + 2] * p.normals[i + 2]);
       EXPECT_NEAR(len, 1.0, 1e-5);
     }
+}
+
+// Suzanne's reference screenshot (180x135 JPEG, photographic background, no camera data)
+// does not give a camera or a clean silhouette to compare with, so the silhouette is checked
+// against an independent projection instead (docs/render.md): the file's triangles, placed by
+// the reader's node transforms and turned about the pivot by the pose, are rasterised at
+// pixel centres with the same pinhole camera written out by hand here; the tracer's
+// pixel-centre hits must cover the same pixels. From the screenshot's three-quarter view
+// (front left, from above) and two other poses.
+TEST(RealAssets, SuzanneSilhouetteMatchesAnIndependentProjection) {
+  const auto gltf = DataPath(kSamples + "/Suzanne/glTF/Suzanne.gltf");
+  if (!std::filesystem::exists(gltf)) GTEST_SKIP() << "no ../shared/data (Suzanne)";
+  const int w = 180, h = 135;
+  const Eigen::Vector3d eye(-2.2, 1.6, 2.8), target(0, 0.05, 0), up(0, 1, 0);
+  const double vfov_deg = 40;
+  TempDir dir;
+  WriteText(dir / "s.json", "{\"gltf\": \"" + gltf.string() +
+                                "\", \"head\": {\"node\": \"*\", \"pivot\": [0, -0.3, 0]}, "
+                                "\"camera\": {\"mode\": \"look_at\", \"position\": [-2.2, 1.6, "
+                                "2.8], \"target\": [0, 0.05, 0], \"vfov_deg\": 40}, "
+                                "\"output\": {\"width_px\": 180, \"height_px\": 135}}");
+  auto config = LoadSceneConfig(dir / "s.json");
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  auto r = Renderer::Create(*config, {});
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  auto scene = LoadGltf(gltf);
+  ASSERT_TRUE(scene.ok());
+  const Eigen::Vector3d fwd = (target - eye).normalized();
+  const Eigen::Vector3d right = fwd.cross(up).normalized(), cam_up = right.cross(fwd);
+  const double tv = std::tan(DegToRad(vfov_deg) / 2), th = tv * w / h;
+  for (const Vec3& pose : {Vec3(0, 0, 0), Vec3(0.1, 0.6, -0.2), Vec3(-0.4, -0.3, 0.25)}) {
+    RenderLayers layers;
+    ASSERT_TRUE((*r)->RenderWithLayers(pose, &layers).ok());
+    const Mat3 rot = MatrixFromRotVec(pose);
+    const Eigen::Vector3d pivot(0, -0.3, 0);
+    std::vector<uint8_t> raster(size_t(w) * h, 0);
+    for (const Primitive& p : scene->primitives) {
+      std::vector<Eigen::Vector2d> px(p.num_vertices());
+      for (size_t i = 0; i < p.num_vertices(); ++i) {
+        const Eigen::Vector4d x(p.positions[i * 3], p.positions[i * 3 + 1], p.positions[i * 3 + 2],
+                                1);
+        const Eigen::Vector3d world = rot * ((p.world * x).head<3>() - pivot) + pivot;
+        const Eigen::Vector3d d = world - eye;
+        const double z = d.dot(fwd);
+        px[i] = Eigen::Vector2d((d.dot(right) / z / th + 1) * 0.5 * w,
+                                (1 - d.dot(cam_up) / z / tv) * 0.5 * h);
+      }
+      for (size_t t = 0; t < p.num_triangles(); ++t) {
+        const Eigen::Vector2d a = px[p.indices[t * 3]], b = px[p.indices[t * 3 + 1]],
+                              c = px[p.indices[t * 3 + 2]];
+        const auto edge = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v,
+                             const Eigen::Vector2d& q) {
+          return (v.x() - u.x()) * (q.y() - u.y()) - (v.y() - u.y()) * (q.x() - u.x());
+        };
+        const int x0 = std::max(0, int(std::floor(std::min({a.x(), b.x(), c.x()}))));
+        const int x1 = std::min(w - 1, int(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+        const int y0 = std::max(0, int(std::floor(std::min({a.y(), b.y(), c.y()}))));
+        const int y1 = std::min(h - 1, int(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+        for (int y = y0; y <= y1; ++y)
+          for (int x = x0; x <= x1; ++x) {
+            const Eigen::Vector2d q(x + 0.5, y + 0.5);
+            const double e0 = edge(a, b, q), e1 = edge(b, c, q), e2 = edge(c, a, q);
+            if ((e0 >= 0 && e1 >= 0 && e2 >= 0) || (e0 <= 0 && e1 <= 0 && e2 <= 0))
+              raster[size_t(y) * w + x] = 1;
+          }
+      }
+    }
+    int64_t both = 0, either = 0, traced = 0;
+    for (size_t i = 0; i < raster.size(); ++i) {
+      const bool hit = std::isfinite(layers.depth[i]);
+      both += hit && raster[i];
+      either += hit || raster[i];
+      traced += hit;
+    }
+    const double iou = double(both) / std::max<int64_t>(1, either);
+    EXPECT_GE(iou, 0.99) << "pose " << pose.transpose() << ": " << both << " / " << either;
+    EXPECT_GT(traced, int64_t(w) * h / 10) << "Suzanne fills a good part of the frame";
+    EXPECT_LT(traced, int64_t(w) * h * 7 / 10);
+  }
 }
 
 TEST(RealAssets, ScannedHeadRendersTextured) {

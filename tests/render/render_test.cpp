@@ -386,6 +386,50 @@ TEST(Tracer, SameImageOnOneAndTwoThreads) {
   EXPECT_GT(two->last_stats().shadow_rays, 0);
 }
 
+// Incremental frames take most pixels from a render without the head; every frame must
+// still equal a full trace of the same pose, bit for bit, whatever came before it: a
+// sequence with large jumps (so blocks are restored from the cache), at every quality.
+TEST(Tracer, IncrementalFramesEqualFullFrames) {
+  const auto cfg = SourceDir() / "scenes" / "default.json";
+  for (Quality q : {Quality::kDraft, Quality::kDefault, Quality::kHigh}) {
+    RenderOptions o;
+    o.width_px = 240;
+    o.height_px = 270;
+    o.threads = 2;
+    o.quality = q;
+    auto inc = MakeRenderer(cfg, o);
+    o.incremental = false;
+    auto full = MakeRenderer(cfg, o);
+    ASSERT_TRUE(inc && full);
+    const Vec3 poses[] = {Vec3(0, 0, 0),           Vec3(0.1, 0.35, -0.05), Vec3(-0.3, -0.4, 0.2),
+                          Vec3(0.05, 0.38, 0.3),   Vec3(0, 0, 0),          Vec3(0.35, -0.2, -0.3),
+                          Vec3(-0.35, 0.1, -0.25), Vec3(0.0, -0.5, 0.0)};
+    int64_t traced = 0, total = 0;
+    for (const Vec3& pose : poses) {
+      RenderLayers a, b;
+      ASSERT_TRUE(inc->RenderWithLayers(pose, &a).ok());
+      traced += inc->last_stats().traced_blocks;
+      total += inc->last_stats().total_blocks;
+      ASSERT_TRUE(full->RenderWithLayers(pose, &b).ok());
+      EXPECT_EQ(full->last_stats().traced_blocks, full->last_stats().total_blocks);
+      size_t diff = 0, first = 0;
+      for (size_t i = 0; i < a.color.data.size(); ++i) {
+        if (a.color.data[i] != b.color.data[i] && diff++ == 0) first = i;
+      }
+      EXPECT_EQ(diff, 0u) << QualityName(q) << " pose " << pose.transpose() << ": first at pixel "
+                          << first / 3 % o.width_px << "," << first / 3 / o.width_px;
+      EXPECT_TRUE(a.coverage == b.coverage && a.depth == b.depth && a.is_head == b.is_head &&
+                  a.refined == b.refined);
+      ImageU8 ia, ib;
+      ASSERT_TRUE(inc->Render(pose, &ia).ok());
+      ASSERT_TRUE(full->Render(pose, &ib).ok());
+      EXPECT_TRUE(ia.data == ib.data) << QualityName(q) << " pose " << pose.transpose();
+    }
+    // And it is a saving: well under the whole image is traced.
+    EXPECT_LT(traced, total * 6 / 10) << QualityName(q);
+  }
+}
+
 TEST(Tracer, PrimaryOnlyCountsTheSameHitsAsTheLayers) {
   TempDir dir;
   WriteText(dir / "b.gltf", GltfJson(UnitBox()));

@@ -1,0 +1,117 @@
+#include "render/region.h"
+
+#include <cmath>
+
+namespace headwarp::render {
+
+int64_t BlockMask::Count() const { return std::count(bits_.begin(), bits_.end(), uint8_t{1}); }
+
+void BlockMask::Dilate(int k) {
+  if (k <= 0 || bits_.empty()) return;
+  // Separable: rows, then columns (a square structuring element).
+  std::vector<uint8_t> tmp(bits_.size(), 0);
+  for (int y = 0; y < h_; ++y) {
+    for (int x = 0; x < w_; ++x) {
+      if (!bits_[size_t(y) * w_ + x]) continue;
+      for (int xx = std::max(0, x - k); xx <= std::min(w_ - 1, x + k); ++xx)
+        tmp[size_t(y) * w_ + xx] = 1;
+    }
+  }
+  std::fill(bits_.begin(), bits_.end(), uint8_t{0});
+  for (int y = 0; y < h_; ++y) {
+    for (int x = 0; x < w_; ++x) {
+      if (!tmp[size_t(y) * w_ + x]) continue;
+      for (int yy = std::max(0, y - k); yy <= std::min(h_ - 1, y + k); ++yy)
+        bits_[size_t(yy) * w_ + x] = 1;
+    }
+  }
+}
+
+BlockMask BlockMask::Minus(const BlockMask& other) const {
+  BlockMask out(w_, h_);
+  for (size_t i = 0; i < bits_.size(); ++i) out.bits_[i] = bits_[i] && !other.bits_[i];
+  return out;
+}
+
+void MarkTriangleBoxes(const std::vector<Eigen::Vector2f>& pixels,
+                       const std::vector<uint32_t>& indices, int block_px, float margin_px,
+                       BlockMask* mask) {
+  const float inv = 1.0f / block_px;
+  const int w = mask->width(), h = mask->height();
+  for (size_t t = 0; t + 2 < indices.size(); t += 3) {
+    const Eigen::Vector2f& a = pixels[indices[t]];
+    const Eigen::Vector2f& b = pixels[indices[t + 1]];
+    const Eigen::Vector2f& c = pixels[indices[t + 2]];
+    const float x0 = std::min({a.x(), b.x(), c.x()}) - margin_px;
+    const float x1 = std::max({a.x(), b.x(), c.x()}) + margin_px;
+    const float y0 = std::min({a.y(), b.y(), c.y()}) - margin_px;
+    const float y1 = std::max({a.y(), b.y(), c.y()}) + margin_px;
+    if (!(x1 >= 0 && y1 >= 0 && x0 < w * block_px && y0 < h * block_px)) continue;  // also NaN
+    const int bx0 = std::max(0, static_cast<int>(std::floor(x0 * inv)));
+    const int bx1 = std::min(w - 1, static_cast<int>(std::floor(x1 * inv)));
+    const int by0 = std::max(0, static_cast<int>(std::floor(y0 * inv)));
+    const int by1 = std::min(h - 1, static_cast<int>(std::floor(y1 * inv)));
+    for (int by = by0; by <= by1; ++by)
+      for (int bx = bx0; bx <= bx1; ++bx) mask->Set(bx, by);
+  }
+}
+
+int CoverageGrid::Cell(float v, float origin, int n) const {
+  const float c = (v - origin) * inv_cell_;
+  if (!(c > 0)) return 0;
+  return c >= float(n - 1) ? n - 1 : static_cast<int>(c);
+}
+
+void CoverageGrid::Build(const std::vector<Eigen::Vector2f>& points,
+                         const std::vector<uint32_t>& indices, int cells, float margin) {
+  nx_ = ny_ = 0;
+  if (points.empty() || indices.size() < 3) return;
+  Eigen::Vector2f lo = points[0], hi = points[0];
+  for (const Eigen::Vector2f& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  lo.array() -= margin;
+  hi.array() += margin;
+  const Eigen::Vector2f size = hi - lo;
+  cell_ = std::max(size.maxCoeff() / std::max(1, cells), 1e-12f);
+  inv_cell_ = 1.0f / cell_;
+  origin_ = lo;
+  nx_ = static_cast<int>(std::ceil(size.x() / cell_)) + 1;
+  ny_ = static_cast<int>(std::ceil(size.y() / cell_)) + 1;
+  covered_.assign(size_t(nx_) * ny_, 0);
+  for (size_t t = 0; t + 2 < indices.size(); t += 3) {
+    const Eigen::Vector2f& a = points[indices[t]];
+    const Eigen::Vector2f& b = points[indices[t + 1]];
+    const Eigen::Vector2f& c = points[indices[t + 2]];
+    const int x0 = Cell(std::min({a.x(), b.x(), c.x()}) - margin, origin_.x(), nx_);
+    const int x1 = Cell(std::max({a.x(), b.x(), c.x()}) + margin, origin_.x(), nx_);
+    const int y0 = Cell(std::min({a.y(), b.y(), c.y()}) - margin, origin_.y(), ny_);
+    const int y1 = Cell(std::max({a.y(), b.y(), c.y()}) + margin, origin_.y(), ny_);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) covered_[size_t(y) * nx_ + x] = 1;
+  }
+  sat_.assign(size_t(nx_ + 1) * (ny_ + 1), 0);
+  for (int y = 0; y < ny_; ++y) {
+    int32_t row = 0;
+    for (int x = 0; x < nx_; ++x) {
+      row += covered_[size_t(y) * nx_ + x];
+      sat_[size_t(y + 1) * (nx_ + 1) + x + 1] = sat_[size_t(y) * (nx_ + 1) + x + 1] + row;
+    }
+  }
+}
+
+bool CoverageGrid::AnyInBox(const Eigen::Vector2f& lo, const Eigen::Vector2f& hi) const {
+  if (nx_ == 0) return false;
+  const Eigen::Vector2f top = origin_ + cell_ * Eigen::Vector2f(float(nx_), float(ny_));
+  if (!(hi.x() >= origin_.x() && hi.y() >= origin_.y() && lo.x() <= top.x() && lo.y() <= top.y()))
+    return false;
+  const int x0 = Cell(lo.x(), origin_.x(), nx_), x1 = Cell(hi.x(), origin_.x(), nx_);
+  const int y0 = Cell(lo.y(), origin_.y(), ny_), y1 = Cell(hi.y(), origin_.y(), ny_);
+  const size_t W = nx_ + 1;
+  const int32_t n = sat_[(y1 + 1) * W + x1 + 1] - sat_[y0 * W + x1 + 1] - sat_[(y1 + 1) * W + x0] +
+                    sat_[y0 * W + x0];
+  return n > 0;
+}
+
+}  // namespace headwarp::render

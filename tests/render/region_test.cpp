@@ -1,0 +1,119 @@
+// Unit tests of render/region.h: the regions behind incremental frames must never leave out
+// a block that a triangle covers; they are checked here against brute force.
+#include "render/region.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace headwarp::render {
+namespace {
+
+using V2 = Eigen::Vector2f;
+
+TEST(Region, DilateAndMinus) {
+  BlockMask m(10, 8);
+  m.Set(4, 3);
+  m.Dilate(2);
+  EXPECT_EQ(m.Count(), 25);
+  EXPECT_TRUE(m.Get(2, 1) && m.Get(6, 5));
+  EXPECT_FALSE(m.Get(7, 3) || m.Get(4, 6));
+  BlockMask e(10, 8);
+  e.Set(0, 0);
+  e.Dilate(3);  // clipped at the border
+  EXPECT_EQ(e.Count(), 16);
+  const BlockMask d = m.Minus(e);
+  EXPECT_EQ(d.Count(), 25 - 6);  // (2..3, 1..3) are in both
+  EXPECT_FALSE(d.Get(2, 1));
+  EXPECT_TRUE(d.Get(4, 3));
+}
+
+// Random small triangles: every block holding a point of a triangle is marked, and the
+// marked area is not much more than the triangles' boxes.
+struct Triangles {
+  std::vector<V2> pts;
+  std::vector<uint32_t> idx;
+};
+Triangles RandomTriangles(int n, float extent, float size, std::mt19937& rng) {
+  std::uniform_real_distribution<float> u(0, 1);
+  Triangles t;
+  for (int i = 0; i < n; ++i) {
+    const V2 c(u(rng) * extent, u(rng) * extent * 0.75f);
+    for (int k = 0; k < 3; ++k) {
+      t.idx.push_back(static_cast<uint32_t>(t.pts.size()));
+      t.pts.push_back(c + size * V2(u(rng) - 0.5f, u(rng) - 0.5f));
+    }
+  }
+  return t;
+}
+
+template <typename Fn>
+void ForPointsInTriangles(const Triangles& t, Fn fn) {
+  for (size_t i = 0; i < t.idx.size(); i += 3)
+    for (int a = 0; a <= 10; ++a)
+      for (int b = 0; a + b <= 10; ++b) {
+        const float wa = a / 10.0f, wb = b / 10.0f;
+        fn(wa * t.pts[t.idx[i]] + wb * t.pts[t.idx[i + 1]] + (1 - wa - wb) * t.pts[t.idx[i + 2]]);
+      }
+}
+
+TEST(Region, TriangleBoxesMarkEveryCoveredBlock) {
+  std::mt19937 rng(11);
+  const Triangles t = RandomTriangles(40, 160, 10, rng);
+  BlockMask m(40, 30);  // 160 x 120 pixels in 4x4 blocks
+  MarkTriangleBoxes(t.pts, t.idx, 4, 0.0f, &m);
+  int64_t points = 0;
+  ForPointsInTriangles(t, [&](const V2& p) {
+    const int bx = static_cast<int>(p.x() / 4), by = static_cast<int>(p.y() / 4);
+    if (bx < 0 || by < 0 || bx >= 40 || by >= 30) return;
+    ++points;
+    EXPECT_TRUE(m.Get(bx, by)) << p.transpose();
+  });
+  EXPECT_GT(points, 1000);
+  EXPECT_LT(m.Count(), 40 * 30 / 2);
+  // A margin grows the marks; a triangle outside the image marks nothing.
+  BlockMask g(40, 30), out(40, 30);
+  MarkTriangleBoxes(t.pts, t.idx, 4, 6.0f, &g);
+  EXPECT_GT(g.Count(), m.Count());
+  MarkTriangleBoxes({V2(-50, -50), V2(-40, -50), V2(-45, -30)}, {0, 1, 2}, 4, 1.0f, &out);
+  EXPECT_EQ(out.Count(), 0);
+}
+
+TEST(Region, CoverageGridFindsEveryBoxThatOverlapsATriangle) {
+  std::mt19937 rng(5);
+  const Triangles t = RandomTriangles(30, 1.0f, 0.08f, rng);
+  CoverageGrid grid;
+  grid.Build(t.pts, t.idx, 128, 1e-4f);
+  ASSERT_FALSE(grid.empty());
+  // Boxes around points of the triangles always answer yes.
+  int checked = 0;
+  ForPointsInTriangles(t, [&](const V2& p) {
+    if (checked++ % 7) return;
+    EXPECT_TRUE(grid.AnyInBox(p - V2(1e-3f, 1e-3f), p + V2(1e-3f, 1e-3f))) << p.transpose();
+  });
+  // Random boxes: a yes is required whenever the brute force finds a triangle point inside.
+  std::uniform_real_distribution<float> u(-0.2f, 1.2f);
+  int yes = 0, no = 0;
+  for (int k = 0; k < 400; ++k) {
+    const V2 lo(u(rng), u(rng)), hi = lo + V2(0.02f, 0.03f);
+    bool inside = false;
+    ForPointsInTriangles(t, [&](const V2& p) {
+      inside |= (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+    });
+    const bool any = grid.AnyInBox(lo, hi);
+    if (inside) {
+      EXPECT_TRUE(any) << lo.transpose();
+    }
+    (any ? yes : no)++;
+  }
+  EXPECT_GT(no, 100);  // far from every triangle: no
+  EXPECT_GT(yes, 10);
+  EXPECT_FALSE(grid.AnyInBox(V2(5, 5), V2(6, 6)));
+  CoverageGrid none;
+  none.Build({}, {}, 64, 0);
+  EXPECT_TRUE(none.empty());
+  EXPECT_FALSE(none.AnyInBox(V2(0, 0), V2(1, 1)));
+}
+
+}  // namespace
+}  // namespace headwarp::render
