@@ -4,8 +4,9 @@
 // gradient evaluation per frame (gmm::Gmm::LogDensity), i.e. the floor any per-frame GMM
 // method pays; `evaluations_per_frame` of the optimiser says how far above it synthesis is.
 //
-// The model is models/framewise.json when present (the committed default), else a model
-// trained here on synthetic speech-like clips (same code path).
+// The models are the committed models/framewise.json (argument 0, the paper's joint GMM) and
+// models/le2012.json (argument 1, Le et al.'s per-angle GMMs) when present, else a model of
+// that variant trained here on synthetic speech-like clips (same code path).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -35,37 +36,43 @@ features::FeatureTrack SpeechLikeTrack(int64_t frames) {
   return t;
 }
 
-const FramewiseModel& Model() {
-  static const FramewiseModel* m = [] {
-    const std::filesystem::path path =
-        std::filesystem::path(HEADWARP_BENCH_SOURCE_DIR) / "models" / "framewise.json";
-    if (std::filesystem::exists(path)) {
-      auto r = FramewiseModel::Load(path);
-      HW_CHECK(r.ok()) << r.status().ToString();
-      return new FramewiseModel(std::move(r).value());
-    }
-    ScopedLogCapture quiet;
-    TrainingClip clip;
-    clip.name = "synthetic";
-    clip.track = SpeechLikeTrack(6000);
-    clip.motion.rate_hz = 100.0;
-    for (int i = 0; i < 6000; ++i) {
-      const double s = i / 100.0;
-      clip.motion.r.push_back(Vec3(0.05 * clip.track.loudness[static_cast<size_t>(i)],
-                                   0.1 * std::sin(2 * kPi * 0.3 * s),
-                                   0.03 * std::sin(2 * kPi * 0.7 * s)));
-    }
-    FramewiseTrainOptions o;
-    o.candidate_components = {4, 8};
-    auto r = TrainFramewise({clip}, o);
+const FramewiseModel* LoadOrTrain(FramewiseVariant variant) {
+  const std::filesystem::path path =
+      std::filesystem::path(HEADWARP_BENCH_SOURCE_DIR) / "models" /
+      (variant == FramewiseVariant::kJoint ? "framewise.json" : "le2012.json");
+  if (std::filesystem::exists(path)) {
+    auto r = FramewiseModel::Load(path);
     HW_CHECK(r.ok()) << r.status().ToString();
     return new FramewiseModel(std::move(r).value());
-  }();
-  return *m;
+  }
+  ScopedLogCapture quiet;
+  TrainingClip clip;
+  clip.name = "synthetic";
+  clip.track = SpeechLikeTrack(6000);
+  clip.motion.rate_hz = 100.0;
+  for (int i = 0; i < 6000; ++i) {
+    const double s = i / 100.0;
+    clip.motion.r.push_back(Vec3(0.05 * clip.track.loudness[static_cast<size_t>(i)],
+                                 0.1 * std::sin(2 * kPi * 0.3 * s),
+                                 0.03 * std::sin(2 * kPi * 0.7 * s)));
+  }
+  FramewiseTrainOptions o;
+  o.variant = variant;
+  o.candidate_components = {4, 8};
+  auto r = TrainFramewise({clip}, o);
+  HW_CHECK(r.ok()) << r.status().ToString();
+  return new FramewiseModel(std::move(r).value());
 }
 
+const FramewiseModel& Model(int64_t which = 0) {
+  static const FramewiseModel* joint = LoadOrTrain(FramewiseVariant::kJoint);
+  static const FramewiseModel* le = LoadOrTrain(FramewiseVariant::kLe2012);
+  return which == 0 ? *joint : *le;
+}
+
+// Argument: 0 the joint model, 1 le2012.
 void BM_SynthesizeOneHour(benchmark::State& state) {
-  const FramewiseModel& m = Model();
+  const FramewiseModel& m = Model(state.range(0));
   const features::FeatureTrack track = SpeechLikeTrack(360000);
   FramewiseSynthStats stats;
   for (auto _ : state) {
@@ -80,7 +87,7 @@ void BM_SynthesizeOneHour(benchmark::State& state) {
   state.counters["voiced_fraction"] =
       static_cast<double>(stats.voiced_frames) / static_cast<double>(stats.frames);
 }
-BENCHMARK(BM_SynthesizeOneHour)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_SynthesizeOneHour)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->Iterations(1);
 
 void BM_ReferenceOneLogDensityPerFrame(benchmark::State& state) {
   const FramewiseModel& m = Model();

@@ -22,7 +22,7 @@ target_link_libraries(headwarp PRIVATE headwarp::model headwarp::features)
 target_link_libraries(headwarp PRIVATE headwarp::motion)
 target_link_libraries(headwarp PRIVATE headwarp::pipeline)
 target_link_libraries(headwarp PRIVATE headwarp::study)
-target_link_libraries(headwarp PRIVATE headwarp::baseline headwarp::eval)
+target_link_libraries(headwarp PRIVATE headwarp::baseline headwarp::eval headwarp::eval_systems)
 
 # The user's main job as its own executable: render-compare STORY (same as the subcommand).
 add_executable(render-compare render_compare_main.cpp run_app.cpp render_compare_command.cpp)

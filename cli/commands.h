@@ -41,7 +41,8 @@ void AddAnalyzeMotionCommand(CLI::App& app);
 void AddMotionReadOptions(CLI::App& cmd, motion::MotionReadOptions& options);
 
 // The frame-wise baseline (synth/baseline, cli/framewise_command.cpp): train-framewise,
-// evaluate-motion (every system through synth/eval's measures), and the body of
+// evaluate-motion (one recording's natural and synthesised curves through the side-by-side
+// measures of `evaluate`, synth/eval/systems.h), and the body of
 // `synth --system framewise`. start_pose_rad: pitch, yaw, roll rotation-vector components.
 void AddTrainFramewiseCommand(CLI::App& app);
 void AddEvaluateMotionCommand(CLI::App& app);

@@ -1,35 +1,27 @@
 // The frame-wise baseline and the shared motion measures on the command line:
 //   headwarp train-framewise CORPUS.json -o models/framewise.json [--variant joint|le2012]
 //   headwarp synth IN.wav --system framewise --model models/framewise.json -o curve.csv
-//   headwarp evaluate-motion CORPUS.json --baseline-model FW.json [--model TEMPLATE.json] -o DIR
-// evaluate-motion puts every system (natural, template, framewise) through the same measures
-// (synth/eval, docs/evaluation.md) and writes kinematics.csv, summary.json, beats.csv and,
-// with python3 + matplotlib, kinematics.png (synth/eval/plot_kinematics.py).
+//   headwarp evaluate-motion IN.wav --natural NAT.bvh --curve framewise=curve.csv -o DIR
+// evaluate-motion is the per-recording form of `headwarp evaluate` (which retrains every
+// system leave-one-clip-out on a corpus): the natural motion and the given curves through the
+// same measures (synth/eval/systems.h), the same files (systems.csv, systems.json,
+// samples.csv, beats.csv, kinematics.png).
 #include <chrono>
-#include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
-#include <map>
-#include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli/commands.h"
-#include "core/csv.h"
 #include "core/file_util.h"
-#include "core/log.h"
 #include "core/version.h"
 #include "synth/baseline/framewise.h"
 #include "synth/baseline/framewise_train.h"
-#include "synth/eval/beats.h"
-#include "synth/eval/distributions.h"
-#include "synth/eval/kinematics.h"
-#include "synth/eval/plot_script.h"
+#include "synth/eval/systems.h"
 #include "synth/features/extract.h"
 #include "synth/model/corpus.h"
-#include "synth/model/evaluate.h"
 #include "synth/model/template_model.h"
 #include "synth/motion/motion_io.h"
 
@@ -105,158 +97,56 @@ Status RunTrainFramewise(const TrainFramewiseArgs& a) {
   return Status::Ok();
 }
 
-// ---- evaluate-motion ----
+// ---- evaluate-motion: the side-by-side measures on given files ----
 
-struct EvalArgs {
-  std::string corpus;
+struct EvalMotionArgs {
+  std::string audio;
+  std::string natural;
+  std::vector<std::string> curves;  // NAME=FILE
   std::string template_model;
-  std::string baseline_model;
   std::string output;
-  uint64_t seed = 1;
   double analysis_rate_hz = 30.0;
+  motion::MotionReadOptions read;
 };
 
-struct SystemMeasures {
-  std::vector<double> speed, acc, jerk;  // pooled over clips, deg/s, deg/s^2, deg/s^3
-  std::vector<double> tpl_freq, tpl_amp;
-  double l1div_sum = 0.0;
-  double bc_sum = 0.0;
-  int bc_clips = 0;
-  int64_t frames = 0;
-};
-
-Status RunEvaluateMotion(const EvalArgs& a) {
-  HW_ASSIGN_OR_RETURN(const model::Corpus corpus, model::LoadCorpus(a.corpus));
-  HW_ASSIGN_OR_RETURN(std::vector<model::LoadedClip> clips,
-                      model::LoadClips(corpus, features::FeatureOptions{}, 2));
-  HW_ASSIGN_OR_RETURN(const baseline::FramewiseModel fw,
-                      baseline::FramewiseModel::Load(a.baseline_model));
-  std::optional<model::TemplateModel> tm;
+Status RunEvaluateMotion(const EvalMotionArgs& a) {
+  eval::ClipSystems clip;
+  clip.clip = std::filesystem::path(a.audio).stem().string();
+  eval::ComparisonOptions co;
+  co.kinematics.analysis_rate_hz = a.analysis_rate_hz;
+  features::FeatureOptions fo;
   if (!a.template_model.empty()) {
-    HW_ASSIGN_OR_RETURN(model::TemplateModel t, model::TemplateModel::Load(a.template_model));
-    tm = std::move(t);
+    HW_ASSIGN_OR_RETURN(const model::TemplateModel tm,
+                        model::TemplateModel::Load(a.template_model));
+    HW_ASSIGN_OR_RETURN(fo.tracker, features::ParsePitchTracker(tm.options().feature_tracker));
+    clip.thresholds = tm.thresholds();
+    co.shape = tm.shape();
+    co.segmentation = tm.options().segmentation;
   }
-  std::vector<std::string> systems = {"natural", "framewise"};
-  if (tm) systems.insert(systems.begin() + 1, "template");
-  std::map<std::string, SystemMeasures> meas;
-  std::ostringstream beats_csv;
-  beats_csv
-      << "clip,system,audio_onsets,motion_beats,beat_consistency,mean_abs_dt_s,l1_diversity_rad\n";
-  eval::KinematicsOptions ko{.analysis_rate_hz = a.analysis_rate_hz};
-  eval::MotionBeatOptions bo;
-  bo.kinematics = ko;
-  double fw_seconds = 0.0, audio_seconds = 0.0;
-  for (const model::LoadedClip& lc : clips) {
-    const features::FeatureTrack& track = lc.clip.features;
-    const std::vector<double> onsets = eval::AudioOnsetTimes(track);
-    audio_seconds += track.duration_s();
-    for (const std::string& sys : systems) {
-      RotationCurve curve;
-      if (sys == "natural") {
-        curve = lc.clip.motion;
-      } else if (sys == "template") {
-        model::SynthesisOptions so;
-        so.seed = a.seed;
-        HW_ASSIGN_OR_RETURN(curve, tm->Synthesize(track, so));
-      } else {
-        const auto t0 = std::chrono::steady_clock::now();
-        HW_ASSIGN_OR_RETURN(curve, fw.Synthesize(track));
-        fw_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      }
-      SystemMeasures& m = meas[sys];
-      const eval::Kinematics k = eval::ComputeKinematics(curve, ko);
-      for (double v : k.speed_rad_s) m.speed.push_back(RadToDeg(v));
-      for (double v : k.acceleration_rad_s2) m.acc.push_back(RadToDeg(v));
-      for (double v : k.jerk_rad_s3) m.jerk.push_back(RadToDeg(v));
-      const double l1 = eval::L1Diversity(curve);
-      m.l1div_sum += l1 * static_cast<double>(curve.size());
-      m.frames += curve.size();
-      const eval::BeatConsistency bc = eval::ScoreBeats(onsets, eval::MotionBeatTimes(curve, bo));
-      if (std::isfinite(bc.score)) {
-        m.bc_sum += bc.score;
-        ++m.bc_clips;
-      }
-      beats_csv << lc.clip.id << "," << sys << "," << bc.num_audio_onsets << ","
-                << bc.num_motion_beats << "," << FormatDouble(bc.score) << ","
-                << FormatDouble(bc.mean_abs_dt_s) << "," << FormatDouble(l1) << "\n";
-      if (tm) {
-        const auto samples = model::CurveTemplates(curve, sys, lc.clip.id, tm->shape(),
-                                                   tm->options().segmentation, tm->thresholds());
-        for (const auto& s : samples) {
-          m.tpl_freq.push_back(s.frequency_hz);
-          m.tpl_amp.push_back(s.amplitude_deg);
-        }
-      }
+  // Every input is read and checked before anything is written.
+  std::vector<std::pair<std::string, std::string>> named;
+  for (const std::string& c : a.curves) {
+    const size_t eq = c.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == c.size() || c.substr(0, eq) == "natural") {
+      return InvalidInput(c, "--curve takes NAME=FILE with a name other than 'natural'",
+                          "e.g. --curve framewise=fw.csv");
     }
+    named.emplace_back(c.substr(0, eq), c.substr(eq + 1));
   }
-  std::filesystem::create_directories(a.output);
-  // Per-frame kinematics samples for the figure, and the side-by-side summary.
-  std::ostringstream kin;
-  kin << "system,measure,value\n";
-  for (const std::string& sys : systems) {
-    const SystemMeasures& m = meas[sys];
-    for (double v : m.speed) kin << sys << ",speed_deg_s," << FormatDouble(v) << "\n";
-    for (double v : m.acc) kin << sys << ",acceleration_deg_s2," << FormatDouble(v) << "\n";
-    for (double v : m.jerk) kin << sys << ",jerk_deg_s3," << FormatDouble(v) << "\n";
+  HW_ASSIGN_OR_RETURN(clip.track, features::ExtractFromFile(a.audio, fo));
+  motion::MotionReadOptions natural_read = a.read;
+  natural_read.rate_hz = 100.0;
+  HW_ASSIGN_OR_RETURN(RotationCurve natural, motion::ReadMotion(a.natural, natural_read));
+  clip.curves.push_back({"natural", std::move(natural)});
+  for (const auto& [name, file] : named) {
+    motion::MotionReadOptions r;
+    r.rate_hz = 100.0;
+    HW_ASSIGN_OR_RETURN(RotationCurve c, motion::ReadMotion(file, r));
+    clip.curves.push_back({name, std::move(c)});
   }
-  HW_RETURN_IF_ERROR(
-      WriteFileAtomic(std::filesystem::path(a.output) / "kinematics.csv", kin.str()));
-  HW_RETURN_IF_ERROR(
-      WriteFileAtomic(std::filesystem::path(a.output) / "beats.csv", beats_csv.str()));
-  std::ostringstream js;
-  js << "{\n  \"corpus\": \"" << a.corpus << "\",\n  \"analysis_rate_hz\": " << a.analysis_rate_hz
-     << ",\n  \"audio_seconds\": " << FormatDouble(audio_seconds)
-     << ",\n  \"framewise_synthesis_seconds\": " << FormatDouble(fw_seconds)
-     << ",\n  \"systems\": {";
-  std::printf("%-10s %28s %28s %30s %8s %8s\n", "system", "speed deg/s p50/p95 (W1)",
-              "accel deg/s2 p50/p95 (W1)", "jerk deg/s3 p50/p95 (W1)", "BC", "L1div");
-  const SystemMeasures& nat = meas["natural"];
-  for (size_t si = 0; si < systems.size(); ++si) {
-    const std::string& sys = systems[si];
-    const SystemMeasures& m = meas[sys];
-    auto block = [&](const char* name, const std::vector<double>& v, const std::vector<double>& n) {
-      const eval::Summary s = eval::Summarize(v);
-      std::ostringstream o;
-      o << "\"" << name << "\": {\"mean\": " << FormatDouble(s.mean)
-        << ", \"p50\": " << FormatDouble(s.p50) << ", \"p95\": " << FormatDouble(s.p95)
-        << ", \"wasserstein_vs_natural\": " << FormatDouble(eval::Wasserstein1(v, n))
-        << ", \"js_bits_vs_natural\": " << FormatDouble(eval::JensenShannonSamples(v, n, 50))
-        << "}";
-      return o.str();
-    };
-    js << (si ? "," : "") << "\n    \"" << sys << "\": {"
-       << block("speed_deg_s", m.speed, nat.speed) << ", "
-       << block("acceleration_deg_s2", m.acc, nat.acc) << ", "
-       << block("jerk_deg_s3", m.jerk, nat.jerk);
-    if (tm) {
-      js << ", " << block("template_frequency_hz", m.tpl_freq, nat.tpl_freq) << ", "
-         << block("template_amplitude_deg", m.tpl_amp, nat.tpl_amp)
-         << ", \"templates\": " << m.tpl_freq.size();
-    }
-    const double bc = m.bc_clips ? m.bc_sum / m.bc_clips : NAN;
-    const double l1 = m.frames ? m.l1div_sum / static_cast<double>(m.frames) : NAN;
-    js << ", \"beat_consistency\": " << FormatDouble(bc)
-       << ", \"l1_diversity_rad\": " << FormatDouble(l1) << "}";
-    const eval::Summary sp = eval::Summarize(m.speed), ac = eval::Summarize(m.acc),
-                        je = eval::Summarize(m.jerk);
-    std::printf("%-10s %9.1f/%7.1f (%7.2f) %10.0f/%7.0f (%7.1f) %11.0f/%8.0f (%8.0f) %8.3f %8.4f\n",
-                sys.c_str(), sp.p50, sp.p95, eval::Wasserstein1(m.speed, nat.speed), ac.p50, ac.p95,
-                eval::Wasserstein1(m.acc, nat.acc), je.p50, je.p95,
-                eval::Wasserstein1(m.jerk, nat.jerk), bc, l1);
-  }
-  js << "\n  }\n}\n";
-  HW_RETURN_IF_ERROR(WriteFileAtomic(std::filesystem::path(a.output) / "summary.json", js.str()));
-  std::fprintf(stderr, "frame-wise synthesis: %.2f s for %.1f s of audio (%.0fx real time)\n",
-               fw_seconds, audio_seconds, audio_seconds / std::max(fw_seconds, 1e-9));
-  // The figure: optional (needs python3 + matplotlib); the numbers above do not depend on it.
-  const std::filesystem::path script = eval::KinematicsPlotScript();
-  if (std::filesystem::exists(script)) {
-    // Debian's python3 has matplotlib; a python3 earlier on PATH (pyenv) may not.
-    const std::string python =
-        std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-    const std::string cmd = python + " '" + script.string() + "' '" + a.output + "' 2>&1";
-    if (std::system(cmd.c_str()) != 0) LogWarning("plot_kinematics.py failed; no PNG written");
-  }
+  HW_ASSIGN_OR_RETURN(const eval::SystemComparison cmp, eval::CompareSystems({clip}, co));
+  HW_RETURN_IF_ERROR(eval::WriteSystemComparison(cmp, a.output));
+  std::printf("%s", eval::FormatSystemTable(cmp).c_str());
   return Status::Ok();
 }
 
@@ -306,16 +196,21 @@ void AddTrainFramewiseCommand(CLI::App& app) {
 void AddEvaluateMotionCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "evaluate-motion",
-      "Natural vs template vs frame-wise motion: kinematics, template statistics, beats");
-  static EvalArgs args;
-  cmd->add_option("CORPUS", args.corpus, "Corpus file (docs/model.md)")->required();
-  cmd->add_option("--baseline-model", args.baseline_model, "Frame-wise model file")->required();
-  cmd->add_option("--model", args.template_model, "Template model file (optional)");
+      "One recording: natural motion and any synthesised curves through the side-by-side "
+      "measures of `evaluate` (kinematics, template statistics, beats)");
+  static EvalMotionArgs args;
+  cmd->add_option("AUDIO", args.audio, "The speech (WAV or any audio FFmpeg decodes)")->required();
+  cmd->add_option("--natural", args.natural, "Natural motion of the same recording")->required();
+  cmd->add_option("--curve", args.curves,
+                  "NAME=FILE: a synthesised curve (e.g. `headwarp synth` output), repeatable");
+  cmd->add_option("--model", args.template_model,
+                  "Template model whose segmentation and state thresholds the template "
+                  "statistics use (default: the motion module's defaults)");
   cmd->add_option("-o,--output", args.output, "Output directory")->required();
-  cmd->add_option("--seed", args.seed, "Seed of the template synthesis")->capture_default_str();
   cmd->add_option("--analysis-rate-hz", args.analysis_rate_hz,
                   "Rate the kinematics are measured at")
       ->capture_default_str();
+  AddMotionReadOptions(*cmd, args.read);
   cmd->callback([] { SetAction([] { return RunEvaluateMotion(args); }); });
 }
 

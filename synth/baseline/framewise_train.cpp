@@ -50,8 +50,9 @@ Eigen::MatrixXd Matrix(const Rows& rows, const std::vector<int>& dims, bool voic
   return m;
 }
 
+// fixed_k > 0: that many components, no selection.
 Result<FramewiseTerm> FitTerm(const TermSpec& spec, const Rows& rows, bool voiced,
-                              const FramewiseTrainOptions& options) {
+                              const FramewiseTrainOptions& options, int fixed_k) {
   FramewiseTerm term;
   term.name = spec.name;
   term.motion_dims = spec.dims;
@@ -61,9 +62,9 @@ Result<FramewiseTerm> FitTerm(const TermSpec& spec, const Rows& rows, bool voice
   const Eigen::MatrixXd all = Matrix(rows, spec.dims, voiced, 2);
   term.train_frames = static_cast<int>(train.rows());
   term.heldout_frames = static_cast<int>(held.rows());
-  int best_k = 1;
+  int best_k = fixed_k > 0 ? fixed_k : 1;
   double best = -std::numeric_limits<double>::infinity();
-  for (int k : options.candidate_components) {
+  for (int k : fixed_k > 0 ? std::vector<int>{} : options.candidate_components) {
     // A component needs a few dozen frames per parameter block to be estimable at all.
     if (k < 1 || (k > 1 && train.rows() < 20 * k) || held.rows() == 0) continue;
     gmm::GmmFitOptions fit = options.fit;
@@ -99,12 +100,39 @@ Result<FramewiseTerm> FitTerm(const TermSpec& spec, const Rows& rows, bool voice
         term.gmm, gmm::Gmm::Create(std::move(w), term.gmm.means(), std::move(covs), term.name));
   }
   LogInfo("frame-wise " + std::string(voiced ? "voiced" : "unvoiced") + " GMM '" + term.name +
-          "': " + std::to_string(best_k) + " components by held-out likelihood (" +
+          "': " + std::to_string(best_k) +
+          (fixed_k > 0 ? " components (fixed) (" : " components by held-out likelihood (") +
           std::to_string(all.rows()) + " frames)");
   return term;
 }
 
+// The fixed count of term i, 0 for none; an error when the list does not match the terms.
+Result<int> FixedCount(const std::vector<int>& fixed, size_t terms, size_t i, const char* what) {
+  if (fixed.empty()) return 0;
+  if (fixed.size() != terms) {
+    return InvalidInput("", std::string(what) + ": " + std::to_string(fixed.size()) +
+                                " fixed component counts for " + std::to_string(terms) + " GMMs");
+  }
+  if (fixed[i] < 1) return InvalidInput("", std::string(what) + ": component count below 1");
+  return fixed[i];
+}
+
 }  // namespace
+
+FramewiseTrainOptions RefitOptions(const FramewiseModel& model) {
+  FramewiseTrainOptions o;
+  o.variant = model.variant;
+  o.unvoiced = model.unvoiced_policy;
+  o.features = model.features;
+  o.speed_epsilon_rad = model.speed_epsilon_rad;
+  for (const FramewiseTerm& t : model.voiced_terms) {
+    o.fixed_voiced_components.push_back(t.gmm.num_components());
+  }
+  for (const FramewiseTerm& t : model.unvoiced_terms) {
+    o.fixed_unvoiced_components.push_back(t.gmm.num_components());
+  }
+  return o;
+}
 
 Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
                                       const FramewiseTrainOptions& options, Provenance provenance) {
@@ -170,8 +198,11 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
     model.upper_rad[i] = std::min(hi[i] + options.limit_margin_fraction * span, DegToRad(90));
   }
   // Stage 4.
-  for (const TermSpec& spec : TermsOf(options.variant)) {
-    HW_ASSIGN_OR_RETURN(FramewiseTerm t, FitTerm(spec, voiced_rows, true, options));
+  const std::vector<TermSpec> specs = TermsOf(options.variant);
+  for (size_t i = 0; i < specs.size(); ++i) {
+    HW_ASSIGN_OR_RETURN(
+        const int k, FixedCount(options.fixed_voiced_components, specs.size(), i, "voiced GMMs"));
+    HW_ASSIGN_OR_RETURN(FramewiseTerm t, FitTerm(specs[i], voiced_rows, true, options, k));
     model.voiced_terms.push_back(std::move(t));
   }
   if (options.unvoiced == UnvoicedPolicy::kSeparateModel) {
@@ -181,8 +212,10 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
                               " unvoiced frames to train the separate unvoiced model",
                           "train with --unvoiced hold, or add clips with pauses");
     }
-    for (const TermSpec& spec : TermsOf(options.variant)) {
-      HW_ASSIGN_OR_RETURN(FramewiseTerm t, FitTerm(spec, unvoiced_rows, false, options));
+    for (size_t i = 0; i < specs.size(); ++i) {
+      HW_ASSIGN_OR_RETURN(const int k, FixedCount(options.fixed_unvoiced_components, specs.size(),
+                                                  i, "unvoiced GMMs"));
+      HW_ASSIGN_OR_RETURN(FramewiseTerm t, FitTerm(specs[i], unvoiced_rows, false, options, k));
       model.unvoiced_terms.push_back(std::move(t));
     }
   }

@@ -50,7 +50,17 @@ struct FramewiseTrainOptions {
                          .max_iterations = 200,
                          .tolerance = 1e-6,
                          .restarts = 2};  // num_components is set per candidate
+  // Fixed component counts, one per GMM in the variant's term order (joint: 1; le2012: alpha,
+  // beta, gamma, speed, acceleration), instead of the held-out selection (stages 3-4 then fit
+  // once on all frames; the selection record stays empty). Empty: select. Leave-one-clip-out
+  // evaluation refits a given model's structure this way on every fold (RefitOptions).
+  std::vector<int> fixed_voiced_components;
+  std::vector<int> fixed_unvoiced_components;
 };
+
+// Options that retrain `model`'s structure (variant, unvoiced policy, features, epsilon and
+// every GMM's component count, fixed) on other clips.
+FramewiseTrainOptions RefitOptions(const FramewiseModel& model);
 
 // Errors: no clips, a clip with fewer than 3 usable frames, motion not at 100 Hz, no voiced
 // frame at all, non-finite values.

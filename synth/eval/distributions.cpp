@@ -182,4 +182,26 @@ double JensenShannonSamples(std::span<const double> a, std::span<const double> b
   return JensenShannon(MakeHistogram(a, options), MakeHistogram(b, options));
 }
 
+double JensenShannonQuantileBins(std::span<const double> reference, std::span<const double> other,
+                                 int num_bins) {
+  HW_CHECK(num_bins >= 1) << "need at least one bin";
+  if (reference.empty() || other.empty()) return kNaN;
+  CheckFinite(reference);
+  CheckFinite(other);
+  const std::vector<double> sorted = Sorted(reference);
+  std::vector<double> edges;
+  for (int k = 1; k < num_bins; ++k) {
+    edges.push_back(SortedQuantile(sorted, static_cast<double>(k) / num_bins));
+  }
+  auto counts = [&](std::span<const double> values) {
+    std::vector<double> c(static_cast<size_t>(num_bins), 0.0);
+    for (double v : values) {
+      c[static_cast<size_t>(std::lower_bound(edges.begin(), edges.end(), v) - edges.begin())] +=
+          1.0;
+    }
+    return c;
+  };
+  return JensenShannon(counts(reference), counts(other));
+}
+
 }  // namespace headwarp::eval

@@ -74,5 +74,13 @@ double JensenShannon(const Histogram& p, const Histogram& q);
 // then JensenShannon. NaN when either is empty; 0 when all samples are one value in both.
 double JensenShannonSamples(std::span<const double> a, std::span<const double> b,
                             int num_bins = 50);
+// Jensen-Shannon divergence (bits) on `num_bins` bins that are equally probable under
+// `reference`: the interior edges are its type-7 quantiles at k / num_bins, the outer bins
+// open-ended, a sample equal to an edge goes into the lower bin. Unlike equal-width bins
+// over the common range, this does not lump a heavy-tailed measure (jerk spans orders of
+// magnitude) into the first bin, and it is unchanged by any increasing transform of both
+// sample sets. NaN when either is empty.
+double JensenShannonQuantileBins(std::span<const double> reference, std::span<const double> other,
+                                 int num_bins = 20);
 
 }  // namespace headwarp::eval

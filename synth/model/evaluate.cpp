@@ -135,6 +135,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     std::vector<TemplateSample> templates;
     motion::StateThresholds thresholds;
     motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
+    RotationCurve curve;
   };
   std::vector<Fold> folds(n);
   // Folds in parallel; each fold trains single-threaded so the work is spread evenly.
@@ -174,6 +175,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     auto synth = CurveTemplates(*curve, "template", clips[f].id, model->shape(),
                                 model->options().segmentation, model->thresholds());
     fold.templates.insert(fold.templates.end(), synth.begin(), synth.end());
+    fold.curve = std::move(*curve);
   });
   EvaluationResult r;
   for (int64_t f = 0; f < n; ++f) {
@@ -186,6 +188,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     r.templates.insert(r.templates.end(), folds[f].templates.begin(), folds[f].templates.end());
     r.fold_thresholds.push_back(folds[f].thresholds);
     r.shape = folds[f].shape;
+    r.fold_curves.push_back(std::move(folds[f].curve));
   }
   r.distances = CompareDistributions(r.templates, options.histogram_bins);
   return r;

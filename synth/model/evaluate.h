@@ -71,6 +71,7 @@ struct EvaluationResult {
   std::vector<DistributionDistance> distances;
   motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
   std::vector<motion::StateThresholds> fold_thresholds;
+  std::vector<RotationCurve> fold_curves;  // per fold, the synthesised held-out clip
 };
 
 Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>& clips,

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <tuple>
 
 #include "core/log.h"
 #include "synth/baseline/framewise_train.h"
@@ -88,6 +89,37 @@ TEST(FramewiseTrainTest, RecordsSelectionAndLimits) {
   EXPECT_DOUBLE_EQ(le.voiced_terms[3].weight, 1.0 / 8.0);
   EXPECT_DOUBLE_EQ(le.voiced_terms[4].weight, 1.0 / 16.0);
   EXPECT_EQ(le.voiced_terms[0].gmm.dims(), 3);
+}
+
+TEST(FramewiseTrainTest, RefitOptionsKeepTheStructureWithoutSelection) {
+  ScopedLogCapture quiet;
+  const FramewiseModel& le = LeModel();
+  const FramewiseTrainOptions o = RefitOptions(le);
+  EXPECT_EQ(o.variant, FramewiseVariant::kLe2012);
+  ASSERT_EQ(o.fixed_voiced_components.size(), 5u);
+  ASSERT_EQ(o.fixed_unvoiced_components.size(), 5u);
+  // Refit on one clip only: the same component counts, no selection record.
+  auto refit = TrainFramewise({SyntheticClip(900, 2.0)}, o);
+  ASSERT_TRUE(refit.ok()) << refit.status().ToString();
+  for (size_t i = 0; i < 5; ++i) {
+    EXPECT_EQ(refit->voiced_terms[i].gmm.num_components(), le.voiced_terms[i].gmm.num_components());
+    EXPECT_EQ(refit->unvoiced_terms[i].gmm.num_components(),
+              le.unvoiced_terms[i].gmm.num_components());
+    EXPECT_TRUE(refit->voiced_terms[i].candidates.empty());
+  }
+  // A fixed count that differs from every candidate is used as given.
+  FramewiseTrainOptions four = FastOptions(FramewiseVariant::kJoint);
+  four.fixed_voiced_components = {4};
+  auto m4 = TrainFramewise({SyntheticClip(900, 2.0)}, four);
+  ASSERT_TRUE(m4.ok()) << m4.status().ToString();
+  EXPECT_EQ(m4->voiced_terms[0].gmm.num_components(), 4);
+  EXPECT_FALSE(m4->unvoiced_terms[0].candidates.empty());  // selected as before
+  // The list must match the variant's GMMs.
+  four.fixed_voiced_components = {4, 4};
+  const auto bad = TrainFramewise({SyntheticClip(900, 2.0)}, four);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("2 fixed component counts for 1 GMMs"), std::string::npos)
+      << bad.status().ToString();
 }
 
 void ExpectGradientMatchesFiniteDifferences(const FramewiseModel& m, bool voiced) {
@@ -278,6 +310,30 @@ TEST(FramewiseIoTest, SavedAndLoadedModelGivesTheSameCurve) {
     ASSERT_TRUE(a.ok() && b.ok());
     ASSERT_EQ(a->size(), b->size());
     EXPECT_EQ(0, std::memcmp(a->r.data(), b->r.data(), sizeof(Vec3) * a->r.size()));
+  }
+}
+
+TEST(FramewiseIoTest, CommittedModelsLoadAndSynthesiseDeterministically) {
+  // models/framewise.json (the paper's joint GMM) and models/le2012.json, as shipped.
+  const TrainingClip clip = SyntheticClip(1000, 0.5);
+  for (const auto& [file, variant, terms] :
+       {std::tuple{"framewise.json", FramewiseVariant::kJoint, size_t{1}},
+        std::tuple{"le2012.json", FramewiseVariant::kLe2012, size_t{5}}}) {
+    auto m = FramewiseModel::Load(testing::SourceDir() / "models" / file);
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    EXPECT_EQ(m->variant, variant) << file;
+    EXPECT_EQ(m->voiced_terms.size(), terms) << file;
+    EXPECT_EQ(m->provenance.items.size(), 11u) << file;  // models/corpus_shared.json
+    for (const FramewiseTerm& t : m->voiced_terms) {
+      // The component count is the held-out choice recorded with it.
+      ASSERT_FALSE(t.candidates.empty()) << file << " " << t.name;
+      size_t best = 0;
+      for (size_t i = 0; i < t.candidates.size(); ++i) {
+        if (t.heldout_mean_loglik[i] > t.heldout_mean_loglik[best]) best = i;
+      }
+      EXPECT_EQ(t.gmm.num_components(), t.candidates[best]) << file << " " << t.name;
+    }
+    ExpectFiniteDeterministicFullLength(*m, clip.track);
   }
 }
 

@@ -110,5 +110,27 @@ TEST(JensenShannonTest, SamplesSeparateAndOverlap) {
   EXPECT_EQ(JensenShannonSamples(std::vector<double>{2.0}, std::vector<double>{2.0}), 0.0);
 }
 
+TEST(JensenShannonTest, QuantileBinsOfTheReference) {
+  std::vector<double> ref;
+  for (int i = 0; i < 100; ++i) ref.push_back(i);
+  EXPECT_DOUBLE_EQ(JensenShannonQuantileBins(ref, ref, 4), 0.0);
+  // Edges 24.75, 49.5, 74.25: reference (1/4 each) against everything in the top bin.
+  std::vector<double> top;
+  for (int i = 80; i < 100; ++i) top.push_back(i);
+  const double expected = 0.5 * (0.75 * std::log2(0.25 / 0.125) + 0.25 * std::log2(0.25 / 0.625)) +
+                          0.5 * std::log2(1.0 / 0.625);
+  EXPECT_NEAR(JensenShannonQuantileBins(ref, top, 4), expected, 1e-12);
+  // Unchanged by an increasing transform of both sets.
+  std::vector<double> eref, etop;
+  for (double v : ref) eref.push_back(std::exp(v / 10.0));
+  for (double v : top) etop.push_back(std::exp(v / 10.0));
+  EXPECT_NEAR(JensenShannonQuantileBins(eref, etop, 4), expected, 1e-12);
+  // A sample on an edge (1.5 for {0, 1, 2, 3} and 2 bins) counts in the lower bin.
+  const std::vector<double> four = {0, 1, 2, 3}, edge = {1.5};
+  const std::vector<double> half = {0.5, 0.5}, low = {1.0, 0.0};
+  EXPECT_NEAR(JensenShannonQuantileBins(four, edge, 2), JensenShannon(half, low), 1e-12);
+  EXPECT_TRUE(std::isnan(JensenShannonQuantileBins(four, std::vector<double>{}, 2)));
+}
+
 }  // namespace
 }  // namespace headwarp::eval
