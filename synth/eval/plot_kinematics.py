@@ -42,11 +42,12 @@ def log_hist(ax, values, systems, summary, key, label):
         v = np.asarray(values[key][s])
         js = summary["systems"][s][key]["js_bits_vs_natural"]
         lab = s if s == "natural" or js is None else f"{s} (JS {js:.2f})"
-        ax.hist(np.clip(v, lo, hi), bins=bins, density=True, histtype="step", lw=1.6,
-                color=COLOURS.get(s), label=lab)
+        # Bins of equal width in log x: the fraction per bin is the density of log x.
+        ax.hist(np.clip(v, lo, hi), bins=bins, weights=np.full(len(v), 1.0 / len(v)),
+                histtype="step", lw=1.6, color=COLOURS.get(s), label=lab)
     ax.set_xscale("log")
     ax.set_xlabel(label)
-    ax.set_ylabel("density")
+    ax.set_ylabel("fraction per bin (log-spaced)")
     ax.legend(fontsize=8)
 
 

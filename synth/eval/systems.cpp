@@ -220,7 +220,7 @@ std::string FormatSystemTable(const SystemComparison& c) {
   std::ostringstream o;
   char buf[64];
   auto row = [&](const char* label, auto value) {
-    std::snprintf(buf, sizeof buf, "%-34s", label);
+    std::snprintf(buf, sizeof buf, "%-42s", label);
     o << buf;
     for (const SystemResult& r : c.systems) {
       std::snprintf(buf, sizeof buf, " %11.4g", static_cast<double>(value(r)));
@@ -228,7 +228,7 @@ std::string FormatSystemTable(const SystemComparison& c) {
     }
     o << "\n";
   };
-  std::snprintf(buf, sizeof buf, "%-34s", "measure");
+  std::snprintf(buf, sizeof buf, "%-42s", "measure");
   o << buf;
   for (const SystemResult& r : c.systems) {
     std::snprintf(buf, sizeof buf, " %11s", r.system.c_str());
