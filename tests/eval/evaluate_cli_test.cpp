@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/csv.h"
+#include "core/rotation.h"
 #include "tests/common/test_support.h"
 
 namespace headwarp::eval {

@@ -88,8 +88,9 @@ TEST(CompareSystemsTest, SameMeasuresForEverySystem) {
   EXPECT_GT(nat.l1_diversity_rad, 0.05);
   EXPECT_EQ(still.l1_diversity_rad, 0.0);
   EXPECT_EQ(r->clip_beats.size(), 4u);
-  // Template distances per angle and pooled, for every system but natural.
-  EXPECT_EQ(r->template_distances.size(), 3u * 4u * 2u);
+  // Template distances per angle and pooled, two measures, for every system with templates
+  // but natural (copy and fast; the still head has none).
+  EXPECT_EQ(r->template_distances.size(), 2u * 4u * 2u);
 }
 
 TEST(CompareSystemsTest, RejectsInconsistentSystems) {
