@@ -192,7 +192,7 @@ void AddEvaluateCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--reselect-components", args.reselect_components,
                 "Choose every frame-wise GMM's component count again on each fold by held-out "
-                "likelihood (default: the model file's counts; ~7x slower)");
+                "likelihood, fitting every candidate count (default: the model file's counts)");
   cmd->add_option("--plot-script", args.plot_script,
                   "Table 1 / Fig. 3 figure script (default: synth/model/plot_evaluation.py)");
   cmd->callback([] { SetAction([] { return RunEvaluate(args); }); });
