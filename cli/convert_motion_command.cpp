@@ -29,7 +29,8 @@ void AddMotionReadOptions(CLI::App& cmd, motion::MotionReadOptions& o) {
                  "CSV Euler angles: rad or deg (default: column suffix)");
   cmd.add_option("--column-prefix", o.column_prefix,
                  "CSV rotation-vector columns <prefix>rx,<prefix>ry,<prefix>rz");
-  cmd.add_option("--head-markers", o.head_markers, "Marker CSV: head marker names (>= 3)")
+  cmd.add_option("--head-markers", o.head_markers,
+                 "Marker CSV (flat or an OptiTrack Motive export): head marker names (>= 3)")
       ->delimiter(',');
   cmd.add_option("--body-markers", o.body_markers, "Marker CSV: body marker names (>= 3)")
       ->delimiter(',');

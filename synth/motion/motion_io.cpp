@@ -11,6 +11,7 @@
 #include "core/log.h"
 #include "synth/motion/bvh.h"
 #include "synth/motion/markers.h"
+#include "synth/motion/motive_csv.h"
 #include "synth/motion/npy.h"
 
 namespace headwarp::motion {
@@ -191,6 +192,23 @@ Result<RotationCurve> ParseRotationCsv(std::string_view bytes, const std::string
   return curve;
 }
 
+// A Motive take's rate: declared, else Export Frame Rate checked against the time column
+// (uniform, and advancing at that rate), else the time column alone.
+Result<double> MotiveRate(const CsvTable& table, double export_rate_hz,
+                          const MotionReadOptions& options) {
+  if (options.declared_rate_hz > 0) return options.declared_rate_hz;
+  if (table.rows.size() < 2 && export_rate_hz > 0) return export_rate_hz;
+  HW_ASSIGN_OR_RETURN(const double from_times, CsvRate(table, options));
+  if (export_rate_hz > 0 && std::abs(from_times - export_rate_hz) > 1e-3 * export_rate_hz) {
+    return InvalidInput(table.path,
+                        "the metadata says " + FormatDouble(export_rate_hz) +
+                            " frames per second but 'Time (Seconds)' advances at " +
+                            FormatDouble(from_times) + " Hz",
+                        "check the export; --declared-rate-hz overrides both");
+  }
+  return export_rate_hz > 0 ? export_rate_hz : from_times;
+}
+
 // One marker coordinate: an empty field or NaN is a dropped marker.
 Result<std::optional<double>> MarkerField(const CsvTable& t, size_t row, int col) {
   if (static_cast<size_t>(col) < t.rows[row].size()) {
@@ -205,14 +223,35 @@ Result<std::optional<double>> MarkerField(const CsvTable& t, size_t row, int col
 
 Result<RotationCurve> ParseMarkerCsv(std::string_view bytes, const std::string& name,
                                      const MotionReadOptions& options) {
+  const bool motive = IsMotiveCsv(bytes);
   if (options.head_markers.size() < 3 || options.body_markers.size() < 3) {
-    return InvalidInput(name, "a marker capture needs >= 3 head and >= 3 body markers named",
-                        "pass --head-markers A,B,C and --body-markers D,E,F");
+    std::string fix = "pass --head-markers A,B,C and --body-markers D,E,F";
+    if (motive) {
+      // Name the markers the export holds, so the user can pick them.
+      HW_ASSIGN_OR_RETURN(MotiveTake take, ParseMotiveCsv(bytes, name, {}));
+      std::string list;
+      for (const auto& m : take.marker_names) list += (list.empty() ? "" : ",") + m;
+      fix += "; markers in this Motive export: " + list;
+    }
+    return InvalidInput(name, "a marker capture needs >= 3 head and >= 3 body markers named", fix);
   }
   HW_ASSIGN_OR_RETURN(Mat3 axes, SourceToProject(options.source_forward));
-  HW_ASSIGN_OR_RETURN(CsvTable table, ParseCsv(bytes, name));
-  if (table.rows.empty()) return InvalidInput(name, "no data rows");
-  HW_ASSIGN_OR_RETURN(double rate, CsvRate(table, options));
+  CsvTable table;
+  double rate = 0;
+  double metres_per_unit = 1;  // Kabsch is scale-free; metres keep positions comparable
+  if (motive) {
+    std::vector<std::string> all = options.head_markers;
+    all.insert(all.end(), options.body_markers.begin(), options.body_markers.end());
+    HW_ASSIGN_OR_RETURN(MotiveTake take, ParseMotiveCsv(bytes, name, all));
+    table = std::move(take.table);
+    if (table.rows.empty()) return InvalidInput(name, "no data rows after the Motive header");
+    HW_ASSIGN_OR_RETURN(rate, MotiveRate(table, take.export_rate_hz, options));
+    metres_per_unit = take.metres_per_unit;
+  } else {
+    HW_ASSIGN_OR_RETURN(table, ParseCsv(bytes, name));
+    if (table.rows.empty()) return InvalidInput(name, "no data rows");
+    HW_ASSIGN_OR_RETURN(rate, CsvRate(table, options));
+  }
   struct Set {
     std::vector<std::array<int, 3>> cols;
   };
@@ -241,7 +280,7 @@ Result<RotationCurve> ParseMarkerCsv(std::string_view bytes, const std::string& 
         if (!f)
           present = false;
         else
-          v[k] = *f;
+          v[k] = metres_per_unit * *f;
       }
       if (present) p[m] = v;
     }
@@ -434,6 +473,7 @@ MotionFormat DetectFormat(std::string_view bytes, const std::string& name,
   if (ext == ".bvh") return MotionFormat::kBvh;
   if (ext == ".npz") return MotionFormat::kNpz;
   if (ext == ".csv") {
+    if (IsMotiveCsv(bytes)) return MotionFormat::kMarkerCsv;  // Motive exports only markers here
     return options.head_markers.empty() ? MotionFormat::kRotationCsv : MotionFormat::kMarkerCsv;
   }
   if (bytes.substr(0, 4) == std::string_view("PK\x03\x04", 4)) return MotionFormat::kNpz;

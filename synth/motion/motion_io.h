@@ -5,7 +5,7 @@
 // the face; r.x ~ pitch, r.y ~ yaw, r.z ~ roll; docs/ARCHITECTURE.md), at options.rate_hz.
 // Stages, in order:
 //   1. format: by extension (.csv, .bvh, .npz) or options.format; a .csv is a marker capture
-//      when options.head_markers is set, a rotation table otherwise;
+//      when it is a Motive export or options.head_markers is set, a rotation table otherwise;
 //   2. parse strictly (every error names the file and the line, joint or key);
 //   3. head relative to the reference (torso) joint: compose the local rotations along the
 //      chain (BVH, SMPL-X), or R_body^-1 * R_head from per-frame Kabsch fits (markers);
@@ -21,6 +21,9 @@
 //     "ZYX" intrinsic means R = Rz(roll) * Ry(yaw) * Rx(pitch)).
 //   - marker CSV: `time_s` and `<marker>_x, <marker>_y, <marker>_z` per marker (an empty or
 //     NaN field is a dropped marker); >= 3 head and >= 3 body markers named in the options.
+//     An OptiTrack Motive export (first line "Format Version,...") is recognised by itself:
+//     its header rows give the marker columns, its metadata the rate and length units
+//     (motive_csv.h).
 //   - BVH: full hierarchy, per-joint channel orders, frame time -> rate.
 //   - SMPL / SMPL-H / SMPL-X .npz (BEAT2): `poses` (frames x 3J, little-endian f4/f8, C order)
 //     and `mocap_frame_rate`; head relative to spine3 = R_neck * R_head.
