@@ -55,8 +55,12 @@ Status RunRender(const RenderArgs& a) {
       r.mocap = job.mocap_path;
       r.start_s = job.start_s;
       r.duration_s = job.duration_s;
-      r.left_system = job.left_system;
-      r.right_system = job.right_system;
+      // The study's system ids name researchers' systems; the renderer takes their source
+      // and model (study/plan.h).
+      r.left_system = job.left_source;
+      r.right_system = job.right_source;
+      r.left_model = job.left_model;
+      r.right_model = job.right_model;
       r.overlay_text = job.overlay_text;
       r.output = job.output_path;
       r.seed = job.seed;

@@ -587,6 +587,14 @@ Status RenderStimulus(const StimulusRequest& r) {
     if (right == left) return InvalidInput({}, "a pair needs two different systems");
     o.systems.push_back(right);
   }
+  for (size_t k = 0; k < o.systems.size(); ++k) {
+    const fs::path& model = k == 0 ? r.left_model : r.right_model;
+    if (model.empty()) continue;
+    if (o.systems[k] == System::kNatural) {
+      return InvalidInput(model.string(), "a model was given for the natural (mocap) system");
+    }
+    (o.systems[k] == System::kTemplate ? o.model : o.baseline_model) = model;
+  }
   o.start_s = r.start_s;
   o.segment_s = r.duration_s;
   o.seed = r.seed;

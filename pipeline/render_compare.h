@@ -114,8 +114,12 @@ struct StimulusRequest {
   std::filesystem::path mocap;
   double start_s = 0;
   double duration_s = 60;
-  std::string left_system;
+  std::string left_system;   // SystemName: "template", "framewise" or "natural"
   std::string right_system;  // empty: single head
+  // Model of each side's synthesising system; empty: models/default.json (template) or
+  // models/framewise.json (framewise). A model for "natural" is an error.
+  std::filesystem::path left_model;
+  std::filesystem::path right_model;
   std::string overlay_text;  // burnt in (attention checks); empty: none
   std::filesystem::path output;
   uint64_t seed = 1;

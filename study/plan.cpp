@@ -135,6 +135,16 @@ class JobTable {
     job.duration_s = spec_.segment_duration_s;
     job.left_system = left;
     job.right_system = right;
+    const auto render_side = [&](const std::string& id, std::string& source,
+                                 std::filesystem::path& model, std::string& sha256) {
+      if (id.empty()) return;
+      const SystemSpec& sys = spec_.systems[static_cast<size_t>(SystemIndex(spec_, id))];
+      source = RenderSystemName(sys);
+      model = sys.model;
+      sha256 = sys.model_sha256;
+    };
+    render_side(left, job.left_source, job.left_model, job.left_model_sha256);
+    render_side(right, job.right_source, job.right_model, job.right_model_sha256);
     job.overlay_text = overlay;
     job.seed = DeriveSeed(spec_.seed, "synth/" + story.id + "/" + std::to_string(item.segment));
     job.fps = spec_.fps;
@@ -188,13 +198,19 @@ Result<StudyPlan> MakePlan(const StudySpec& spec) {
   HW_RETURN_IF_ERROR(ValidateStudySpec(spec, spec.name));
   StudyPlan plan;
   plan.spec = spec;
+  // The models' hashes go into the plan, the key and every job's fingerprint, so a video
+  // rendered with another model is never taken for a finished one.
+  for (SystemSpec& sys : plan.spec.systems) {
+    if (sys.model.empty()) continue;
+    HW_ASSIGN_OR_RETURN(sys.model_sha256, Sha256File(sys.model));
+  }
   const std::vector<Item> items = InterleavedItems(spec);
   const int n = spec.comparisons_per_participant;
   const int m = static_cast<int>(spec.systems.size());
   const size_t num_items = items.size();
   const std::vector<Condition> ordered = AllOrderedConditions(m);
   const size_t num_conditions = ordered.size();
-  JobTable jobs(spec);
+  JobTable jobs(plan.spec);
   std::set<std::string> trial_ids;
 
   for (int p = 0; p < spec.participants; ++p) {
@@ -338,7 +354,11 @@ std::string KeyJson(const StudyPlan& plan) {
   j["max_failed_attention_checks"] = plan.spec.max_failed_attention_checks;
   ojson systems = ojson::array();
   for (const auto& s : plan.spec.systems) {
-    systems.push_back({{"id", s.id}, {"label", s.label}, {"source", s.source}});
+    systems.push_back({{"id", s.id},
+                       {"label", s.label},
+                       {"source", s.source},
+                       {"model", s.model.string()},
+                       {"model_sha256", s.model_sha256}});
   }
   j["systems"] = systems;
   ojson trials = ojson::array();
@@ -369,7 +389,8 @@ std::string PlanJson(const StudyPlan& plan) {
     systems.push_back({{"id", sys.id},
                        {"label", sys.label},
                        {"source", sys.source},
-                       {"model", sys.model.string()}});
+                       {"model", sys.model.string()},
+                       {"model_sha256", sys.model_sha256}});
   }
   j["systems"] = systems;
   ojson jobs = ojson::array();
@@ -382,6 +403,12 @@ std::string PlanJson(const StudyPlan& plan) {
                     {"duration_s", job.duration_s},
                     {"left_system", job.left_system},
                     {"right_system", job.right_system},
+                    {"left_source", job.left_source},
+                    {"right_source", job.right_source},
+                    {"left_model", job.left_model.string()},
+                    {"right_model", job.right_model.string()},
+                    {"left_model_sha256", job.left_model_sha256},
+                    {"right_model_sha256", job.right_model_sha256},
                     {"overlay_text", job.overlay_text},
                     {"output", job.output_path.generic_string()},
                     {"seed", job.seed},
@@ -544,6 +571,12 @@ Result<std::vector<StimulusJob>> LoadJobs(const fs::path& plan_dir) {
       job.duration_s = e.at("duration_s").get<double>();
       job.left_system = e.at("left_system").get<std::string>();
       job.right_system = e.at("right_system").get<std::string>();
+      job.left_source = e.at("left_source").get<std::string>();
+      job.right_source = e.at("right_source").get<std::string>();
+      job.left_model = e.at("left_model").get<std::string>();
+      job.right_model = e.at("right_model").get<std::string>();
+      job.left_model_sha256 = e.at("left_model_sha256").get<std::string>();
+      job.right_model_sha256 = e.at("right_model_sha256").get<std::string>();
       job.overlay_text = e.at("overlay_text").get<std::string>();
       job.output_path = plan_dir / e.at("output").get<std::string>();
       job.seed = e.at("seed").get<uint64_t>();
@@ -596,7 +629,7 @@ Result<StudyKey> ReadKey(const fs::path& path) {
     std::set<std::string> seen;
     for (const auto& t : trials) {
       for (const auto* id : {&t.left_system, &t.right_system}) {
-        if (seen.insert(*id).second) key.systems.push_back({*id, *id, "", {}});
+        if (seen.insert(*id).second) key.systems.push_back({*id, *id, "", {}, {}});
       }
     }
     key.study = path.stem().string();
@@ -612,10 +645,9 @@ Result<StudyKey> ReadKey(const fs::path& path) {
     key.allow_equal = j.at("allow_equal").get<bool>();
     key.max_failed_attention_checks = j.at("max_failed_attention_checks").get<int>();
     for (const auto& s : j.at("systems")) {
-      key.systems.push_back({s.at("id").get<std::string>(),
-                             s.at("label").get<std::string>(),
-                             s.at("source").get<std::string>(),
-                             {}});
+      key.systems.push_back({s.at("id").get<std::string>(), s.at("label").get<std::string>(),
+                             s.at("source").get<std::string>(), s.value("model", std::string()),
+                             s.value("model_sha256", std::string())});
     }
     for (const auto& e : j.at("trials")) {
       Trial t;

@@ -15,7 +15,8 @@
 //     shuffled per participant from DeriveSeed(study seed, "order/<participant>").
 //  5. Jobs: one per distinct video (layout "separate": per segment × system; "side_by_side":
 //     per segment × ordered pairing), named by opaque ids (a keyed hash of the content, so the
-//     system cannot be read from a file name or URL).
+//     system cannot be read from a file name or URL). Each job carries what renders its
+//     sides: the renderer's system and the system's model file with its SHA-256.
 //
 // PLAN_DIR after WritePlan:
 //   plan.json                 the study, the systems and every render job
@@ -40,14 +41,20 @@ namespace headwarp::study {
 // One video to render. Independent of every other job and idempotent: rendering it twice
 // gives the same file (the seed fixes the synthesis), so a re-run may skip a finished output.
 struct StimulusJob {
-  std::string id;                     // opaque, also the file stem: "v3f9c0a1b2d"
-  std::string story_id;               // researcher-side only (plan.json), never on the page
-  std::filesystem::path audio_path;   // the story's audio
-  std::filesystem::path mocap_path;   // the story's motion capture; empty when none
-  double start_s = 0;                 // segment start in the story
-  double duration_s = 60;             // segment length
-  std::string left_system;            // system id (StudyPlan::spec.systems)
-  std::string right_system;           // empty: a single-system video (layout "separate")
+  std::string id;                    // opaque, also the file stem: "v3f9c0a1b2d"
+  std::string story_id;              // researcher-side only (plan.json), never on the page
+  std::filesystem::path audio_path;  // the story's audio
+  std::filesystem::path mocap_path;  // the story's motion capture; empty when none
+  double start_s = 0;                // segment start in the story
+  double duration_s = 60;            // segment length
+  std::string left_system;           // system id (StudyPlan::spec.systems)
+  std::string right_system;          // empty: a single-system video (layout "separate")
+  // How each side renders (from the system): the renderer's system name (RenderSystemName:
+  // "natural", "template", "framewise") and the model file (empty: the renderer's default)
+  // with its SHA-256 at plan time. The right_* fields are empty for single-system videos.
+  std::string left_source, right_source;
+  std::filesystem::path left_model, right_model;
+  std::string left_model_sha256, right_model_sha256;
   std::string overlay_text;           // attention checks: text to burn into the video
   std::filesystem::path output_path;  // PLAN_DIR/videos/<id>.mp4 once loaded
   uint64_t seed = 0;                  // synthesis seed: same for every video of one segment

@@ -25,12 +25,32 @@ fs::path DonePath(const StimulusJob& job) {
 }  // namespace
 
 std::string JobFingerprint(const StimulusJob& job) {
-  const std::string s = "headwarp-stimulus-1|" + job.id + "|" + job.audio_path.string() + "|" +
+  // The model enters by its content (SHA-256), not its path: a moved copy renders the same.
+  const std::string s = "headwarp-stimulus-2|" + job.id + "|" + job.audio_path.string() + "|" +
                         job.mocap_path.string() + "|" + FormatDouble(job.start_s) + "|" +
                         FormatDouble(job.duration_s) + "|" + job.left_system + "|" +
-                        job.right_system + "|" + job.overlay_text + "|" + std::to_string(job.seed) +
-                        "|" + FormatDouble(job.fps);
+                        job.right_system + "|" + job.left_source + "|" + job.right_source + "|" +
+                        job.left_model_sha256 + "|" + job.right_model_sha256 + "|" +
+                        job.overlay_text + "|" + std::to_string(job.seed) + "|" +
+                        FormatDouble(job.fps);
   return Sha256Hex(s);
+}
+
+Status CheckModelsUnchanged(const StimulusJob& job) {
+  for (const auto& [model, planned] : {std::pair{&job.left_model, &job.left_model_sha256},
+                                       std::pair{&job.right_model, &job.right_model_sha256}}) {
+    if (model->empty()) continue;
+    HW_ASSIGN_OR_RETURN(const std::string now, Sha256File(*model));
+    if (now != *planned) {
+      return InvalidInput(model->string(),
+                          "the model file changed since the plan was made (SHA-256 " +
+                              now.substr(0, 12) + "..., the plan has " + planned->substr(0, 12) +
+                              "...)",
+                          "re-plan (`headwarp stimuli plan ... --force`) so the plan and the key "
+                          "record the model the videos show, or restore the file");
+    }
+  }
+  return Status::Ok();
 }
 
 Status CheckFinishedOutput(const StimulusJob& job, double duration_tolerance_s) {
@@ -104,9 +124,9 @@ Result<RenderJobsReport> RunStimulusJobs(const std::vector<StimulusJob>& jobs,
       job.threads = report.threads_per_job;
       std::error_code ec;
       fs::remove(DonePath(job), ec);
-      Status s;
+      Status s = CheckModelsUnchanged(job);
       try {
-        s = job_fn(job);
+        if (s.ok()) s = job_fn(job);
       } catch (const std::exception& e) {
         s = Internal(std::string("exception while rendering: ") + e.what());
       }

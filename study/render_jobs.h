@@ -8,8 +8,9 @@
 //     `duration_tolerance_s` of the job's duration, and its `<output>.done` record holds this
 //     job's fingerprint (a hash of every field that changes the video). Anything else is
 //     rendered again; `force` renders everything.
-//  2. The stale `.done` record is removed, then `job_fn` renders (it must write atomically:
-//     `x.part`, then rename, as media::Mp4Writer and core::AtomicFile do).
+//  2. The stale `.done` record is removed; the job's model files must still have the SHA-256
+//     the plan recorded (CheckModelsUnchanged); then `job_fn` renders (it must write
+//     atomically: `x.part`, then rename, as media::Mp4Writer and core::AtomicFile do).
 //  3. The new output is checked as in 1 and the `.done` record written. A job whose function
 //     fails or whose output fails the check is reported; the other jobs go on.
 //
@@ -60,7 +61,11 @@ Result<RenderJobsReport> RunStimulusJobs(const std::vector<StimulusJob>& jobs,
 // Ok when `job`'s output can be kept (stage 1 above); otherwise why not.
 Status CheckFinishedOutput(const StimulusJob& job, double duration_tolerance_s);
 
-// Hex hash of the fields that determine the video (not `threads`, not the output folder).
+// Ok when every model file of `job` still has the SHA-256 recorded at plan time.
+Status CheckModelsUnchanged(const StimulusJob& job);
+
+// Hex hash of the fields that determine the video (not `threads`, not the output folder;
+// models by their SHA-256).
 std::string JobFingerprint(const StimulusJob& job);
 
 }  // namespace headwarp::study

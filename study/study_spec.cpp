@@ -161,7 +161,46 @@ Result<StorySpec> ParseStory(const json& j, const std::string& path, const fs::p
   return s;
 }
 
+// A system's model file, checked before anything is planned or rendered: it exists, is
+// JSON, and its "format" is the kind of model the source synthesises with. (The renderer
+// loads it fully; this catches a wrong or missing path at plan time.)
+Status CheckModelFile(const SystemSpec& s, const std::string& path) {
+  const std::string what = "system '" + s.id + "': model file " + s.model.string();
+  if (s.source == "mocap") {
+    return InvalidInput(path, "system '" + s.id + "' has source \"mocap\" and a \"model\"",
+                        "natural motion comes from each story's \"mocap\" file; remove "
+                        "\"model\"");
+  }
+  const Status readable = CheckReadableFile(s.model);
+  if (!readable.ok()) {
+    return NotFound(path, what + " is missing or unreadable (" + readable.message() + ")",
+                    "fix the system's \"model\" path (relative paths start at the study "
+                    "file's folder), or remove it to use the default model");
+  }
+  HW_ASSIGN_OR_RETURN(const std::string text, ReadFile(s.model));
+  const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  const std::string want =
+      s.source == "template" ? "headwarp-template-model" : "headwarp-framewise-model";
+  const std::string got = j.is_object() && j.contains("format") && j["format"].is_string()
+                              ? j["format"].get<std::string>()
+                              : "";
+  if (got != want) {
+    return InvalidInput(path,
+                        what + (j.is_discarded() ? " is not JSON"
+                                                 : " is not a " + s.source + " model (format '" +
+                                                       got + "', expected '" + want + "')"),
+                        s.source == "template"
+                            ? "give a file written by `headwarp train`"
+                            : "give a file written by `headwarp train-framewise`");
+  }
+  return Status::Ok();
+}
+
 }  // namespace
+
+std::string RenderSystemName(const SystemSpec& system) {
+  return system.source == "mocap" ? "natural" : system.source;
+}
 
 Status ValidateStudySpec(const StudySpec& spec, const std::string& path) {
   if (!ValidId(spec.name)) {
@@ -185,8 +224,24 @@ Status ValidateStudySpec(const StudySpec& spec, const std::string& path) {
       return InvalidInput(path, "system '" + s.id + "' has unknown source '" + s.source + "'",
                           "use \"source\": \"mocap\", \"template\" or \"framewise\"");
     }
-    if (!s.model.empty()) HW_RETURN_IF_ERROR(CheckReadableFile(s.model));
+    if (!s.model.empty()) HW_RETURN_IF_ERROR(CheckModelFile(s, path));
     needs_mocap = needs_mocap || s.source == "mocap";
+  }
+  if (spec.layout == Layout::kSideBySide) {
+    // One composite video renders both sides in one pass of the renderer, which holds one
+    // model per source.
+    for (size_t a = 0; a < spec.systems.size(); ++a) {
+      for (size_t b = a + 1; b < spec.systems.size(); ++b) {
+        if (spec.systems[a].source == spec.systems[b].source) {
+          return InvalidInput(path,
+                              "systems '" + spec.systems[a].id + "' and '" + spec.systems[b].id +
+                                  "' both have source '" + spec.systems[a].source +
+                                  "', which layout \"side_by_side\" cannot put in one video",
+                              "use \"layout\": \"separate\" (the page shows the two videos "
+                              "side by side)");
+        }
+      }
+    }
   }
   if (spec.stories.empty()) return InvalidInput(path, "the study lists no stories");
   std::set<std::string> story_ids;

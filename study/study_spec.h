@@ -42,11 +42,18 @@ enum class Layout { kSeparate, kSideBySide };
 std::string_view LayoutName(Layout l);
 
 struct SystemSpec {
-  std::string id;               // [A-Za-z0-9_-]+, unique; never shown to participants
-  std::string label;            // for figures and tables (default: id)
-  std::string source;           // "mocap" (natural motion), "template", "framewise"
-  std::filesystem::path model;  // optional model file for synthesising systems
+  std::string id;      // [A-Za-z0-9_-]+, unique; never shown to participants
+  std::string label;   // for figures and tables (default: id)
+  std::string source;  // "mocap" (natural motion), "template", "framewise"
+  // Optional model file of a synthesising system (absolute after loading; empty: the
+  // renderer's default for the source, models/default.json or models/framewise.json). Checked
+  // when the study is loaded: readable, JSON, and a model of the source's kind.
+  std::filesystem::path model;
+  std::string model_sha256;  // of `model`, filled by MakePlan; empty without a model
 };
+
+// The renderer's name for a system's source: "natural" for "mocap", else the source itself.
+std::string RenderSystemName(const SystemSpec& system);
 
 struct StorySpec {
   std::string id;

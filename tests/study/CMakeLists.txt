@@ -23,6 +23,6 @@ else()
 endif()
 headwarp_add_test(study_cli_test
   SOURCES study_cli_test.cpp
-  DEPS headwarp::core
+  DEPS headwarp::core nlohmann_json::nlohmann_json
   LABELS e2e)
 add_dependencies(study_cli_test headwarp)

@@ -5,7 +5,9 @@
 #include <map>
 #include <set>
 
+#include "core/file_util.h"
 #include "core/log.h"
+#include "study/render_jobs.h"
 #include "tests/common/test_support.h"
 #include "tests/study/study_test_util.h"
 
@@ -279,6 +281,68 @@ TEST(PlanTest, WritePlanOutputsAndKeyRoundTrip) {
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("different plan"), std::string::npos);
   EXPECT_TRUE(WritePlan(*other, out, /*overwrite=*/true).ok());
+}
+
+TEST(PlanTest, SystemModelsReachJobsPlanKeyAndFingerprint) {
+  TempDir dir;
+  headwarp::testing::WriteText(dir / "mine.json", "{\"format\":\"headwarp-template-model\"}");
+  const std::string json =
+      "{\"name\":\"m\",\"design\":\"all_pairs\",\"participants\":3,"
+      "\"comparisons_per_participant\":2,\"systems\":[{\"id\":\"nat\",\"source\":\"mocap\"},"
+      "{\"id\":\"tpl\",\"source\":\"template\"},{\"id\":\"mine\",\"source\":\"template\","
+      "\"model\":\"mine.json\"}],\"stories\":" +
+      WriteStories(dir.path(), 3, 2) + "}";
+  auto spec = ParseStudySpec(json, "study.json", dir.path());
+  ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+  auto plan = MakePlan(*spec);
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  auto sha = Sha256File(dir / "mine.json");
+  ASSERT_TRUE(sha.ok());
+  EXPECT_EQ(plan->spec.systems[2].model_sha256, *sha);
+  EXPECT_TRUE(plan->spec.systems[1].model_sha256.empty());
+  std::map<std::string, int> seen;
+  for (const auto& j : plan->jobs) {
+    ASSERT_TRUE(j.right_system.empty()) << "layout separate: one system per video";
+    ++seen[j.left_system];
+    if (j.left_system == "nat") {
+      EXPECT_EQ(j.left_source, "natural");
+      EXPECT_TRUE(j.left_model.empty());
+    } else if (j.left_system == "tpl") {
+      EXPECT_EQ(j.left_source, "template");
+      EXPECT_TRUE(j.left_model.empty());
+      EXPECT_TRUE(j.left_model_sha256.empty());
+    } else {
+      EXPECT_EQ(j.left_source, "template");
+      EXPECT_EQ(j.left_model, dir.path() / "mine.json");
+      EXPECT_EQ(j.left_model_sha256, *sha);
+    }
+  }
+  EXPECT_EQ(seen.size(), 3u);
+
+  const auto out = dir / "plan";
+  ASSERT_TRUE(WritePlan(*plan, out).ok());
+  auto jobs = LoadJobs(out);
+  ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
+  for (size_t i = 0; i < jobs->size(); ++i) {
+    EXPECT_EQ((*jobs)[i].left_source, plan->jobs[i].left_source);
+    EXPECT_EQ((*jobs)[i].left_model, plan->jobs[i].left_model);
+    EXPECT_EQ((*jobs)[i].left_model_sha256, plan->jobs[i].left_model_sha256);
+  }
+  auto key = ReadFile(out / "key.json");
+  ASSERT_TRUE(key.ok());
+  EXPECT_NE(key->find("\"model_sha256\": \"" + *sha + "\""), std::string::npos) << *key;
+  auto plan_json = ReadFile(out / "plan.json");
+  ASSERT_TRUE(plan_json.ok());
+  EXPECT_NE(plan_json->find("\"left_model_sha256\": \"" + *sha + "\""), std::string::npos);
+
+  // The fingerprint follows the model's content, not only its path.
+  StimulusJob job = plan->jobs[0];
+  const std::string before = JobFingerprint(job);
+  job.left_model_sha256 = "0" + job.left_model_sha256;
+  EXPECT_NE(JobFingerprint(job), before);
+  job = plan->jobs[0];
+  job.left_source = job.left_source == "template" ? "framewise" : "template";
+  EXPECT_NE(JobFingerprint(job), before);
 }
 
 TEST(PlanTest, SideBySideLayoutMakesOneCompositePerTrial) {

@@ -181,6 +181,36 @@ TEST(RenderJobsTest, FailuresAreReportedAndOthersFinish) {
   EXPECT_FALSE(CheckFinishedOutput(jobs[3], 0.25).ok());
 }
 
+TEST(RenderJobsTest, ModelChangedSincePlanningIsNotRendered) {
+  TempDir dir;
+  auto jobs = MakeJobs(dir.path(), 2);
+  headwarp::testing::WriteText(dir / "model.json", "{\"format\":\"headwarp-template-model\"}");
+  auto sha = Sha256File(dir / "model.json");
+  ASSERT_TRUE(sha.ok());
+  for (auto& j : jobs) {
+    j.left_source = "template";
+    j.left_model = dir / "model.json";
+    j.left_model_sha256 = *sha;
+  }
+  EXPECT_TRUE(CheckModelsUnchanged(jobs[0]).ok());
+  headwarp::testing::WriteText(dir / "model.json", "{\"format\":\"headwarp-template-model\"} ");
+  CountingRenderer r;
+  auto report = RunStimulusJobs(jobs, r.Fn(), {.jobs = 1, .threads_total = 1});
+  ASSERT_TRUE(report.ok());
+  EXPECT_EQ(r.calls, 0) << "nothing rendered with a model the plan does not describe";
+  EXPECT_EQ(report->failed, 2);
+  ASSERT_FALSE(report->failures.empty());
+  EXPECT_NE(report->failures[0].find("model.json: the model file changed since the plan was made"),
+            std::string::npos)
+      << report->failures[0];
+  // Restored: rendered.
+  headwarp::testing::WriteText(dir / "model.json", "{\"format\":\"headwarp-template-model\"}");
+  auto again = RunStimulusJobs(jobs, r.Fn(), {.jobs = 1, .threads_total = 1});
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->rendered, 2);
+  EXPECT_EQ(r.calls, 2);
+}
+
 TEST(RenderJobsTest, NoOversubscription) {
   TempDir dir;
   const auto jobs = MakeJobs(dir.path(), 4);

@@ -3,6 +3,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <vector>
 
 #include "core/file_util.h"
 #include "tests/common/test_support.h"
@@ -104,6 +108,72 @@ TEST(StudyCliTest, AnalyzeNamesRowsThatDoNotMatchTheKey) {
       << r.output;
   EXPECT_NE(r.output.find("answers.csv:3:"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "out" / "summary.json"));
+}
+
+// The frames of a video's picture stream, one MD5 per decoded frame (ffmpeg's framemd5).
+std::vector<std::string> FrameHashes(const fs::path& video) {
+  const auto r = RunCommand("ffmpeg -nostdin -loglevel error -i " + video.string() +
+                            " -map 0:v -f framemd5 -");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  std::vector<std::string> hashes;
+  std::istringstream lines(r.output);
+  for (std::string line; std::getline(lines, line);) {
+    if (!line.empty() && line[0] != '#') hashes.push_back(line.substr(line.rfind(',') + 1));
+  }
+  return hashes;
+}
+
+// A system's "model" reaches the renderer. One segment of real speech shown by three template
+// systems: the default model, a copy of it named in the study, and a copy whose state priors
+// are pushed to "fast". The copy must render exactly the default's frames, the changed model
+// other frames, and a study naming a missing model must fail before anything is planned.
+TEST(StudyCliTest, SystemModelsReachTheRenderer) {
+  TempDir dir;
+  auto r = RunCommand("espeak-ng -s 160 -w " + (dir / "story.wav").string() +
+                      " 'The keeper climbed the steps and lit the lamp before the storm.'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  auto text = ReadFile(headwarp::testing::SourceDir() / "models" / "default.json");
+  ASSERT_TRUE(text.ok()) << text.status().ToString();
+  WriteText(dir / "same.json", *text);
+  auto model = nlohmann::json::parse(*text);
+  for (auto& angle : model.at("angles")) angle["state_prior"] = {0.001, 0.001, 0.998};
+  WriteText(dir / "fast.json", model.dump(1));
+  const auto study = [&](const std::string& fast_model) {
+    return "{\"name\":\"models\",\"design\":\"all_pairs\",\"participants\":2,"
+           "\"comparisons_per_participant\":3,\"allow_repeat_segments\":true,"
+           "\"segment_duration_s\":1.5,\"fps\":10,\"systems\":[{\"id\":\"template\"},"
+           "{\"id\":\"same\",\"source\":\"template\",\"model\":\"same.json\"},"
+           "{\"id\":\"fast\",\"source\":\"template\",\"model\":\"" +
+           fast_model + "\"}],\"stories\":[{\"id\":\"s\",\"audio\":\"story.wav\"}]}";
+  };
+  WriteText(dir / "missing_model_study.json", study("nothere.json"));
+  r = RunCommand(Cli() + " stimuli plan " + (dir / "missing_model_study.json").string() + " -o " +
+                 (dir / "bad_plan").string());
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("system 'fast': model file " + (dir / "nothere.json").string() +
+                          " is missing or unreadable"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad_plan"));
+
+  WriteText(dir / "study.json", study("fast.json"));
+  const fs::path plan = dir / "plan";
+  r = RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " + plan.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = RunCommand(Cli() + " stimuli render " + plan.string() + " --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  auto plan_text = ReadFile(plan / "plan.json");
+  ASSERT_TRUE(plan_text.ok());
+  std::map<std::string, std::vector<std::string>> frames;
+  const auto plan_json = nlohmann::json::parse(*plan_text);
+  for (const auto& job : plan_json.at("jobs")) {
+    frames[job.at("left_system").get<std::string>()] =
+        FrameHashes(plan / job.at("output").get<std::string>());
+  }
+  ASSERT_EQ(frames.size(), 3u);
+  ASSERT_EQ(frames["template"].size(), 15u);
+  EXPECT_EQ(frames["same"], frames["template"]) << "the same model renders the same frames";
+  EXPECT_NE(frames["fast"], frames["template"]) << "the study's model was not used";
 }
 
 }  // namespace

@@ -75,6 +75,78 @@ TEST(StudySpecTest, NaturalSystemNeedsMocapForEveryStory) {
       << spec.status().message();
 }
 
+// A study whose template system names a model file: checked when the study is read.
+std::string ModelStudy(const std::string& stories, const std::string& template_system,
+                       const std::string& extra = "") {
+  return "{\"name\":\"t\",\"design\":\"paper\",\"participants\":4" + extra +
+         ",\"systems\":[{\"id\":\"natural\",\"source\":\"mocap\"}," + template_system +
+         ",{\"id\":\"framewise\"}],\"stories\":" + stories + "}";
+}
+
+TEST(StudySpecTest, SystemModelIsResolvedAndChecked) {
+  TempDir dir;
+  const std::string stories = WriteStories(dir.path(), 4, 3);
+  headwarp::testing::WriteText(dir / "models" / "mine.json",
+                               "{\"format\":\"headwarp-template-model\",\"version\":1}");
+  headwarp::testing::WriteText(dir / "models" / "fw.json",
+                               "{\"format\":\"headwarp-framewise-model\",\"version\":1}");
+  headwarp::testing::WriteText(dir / "models" / "broken.json", "{\"format\":");
+  auto ok =
+      ParseStudySpec(ModelStudy(stories, "{\"id\":\"template\",\"model\":\"models/mine.json\"}"),
+                     "study.json", dir.path());
+  ASSERT_TRUE(ok.ok()) << ok.status().ToString();
+  EXPECT_EQ(ok->systems[1].model, dir.path() / "models" / "mine.json");
+  EXPECT_TRUE(ok->systems[0].model.empty());
+
+  const auto error = [&](const std::string& system, const std::string& extra = "") {
+    auto spec = ParseStudySpec(ModelStudy(stories, system, extra), "study.json", dir.path());
+    EXPECT_FALSE(spec.ok()) << system;
+    return spec.ok() ? std::string() : spec.status().ToString();
+  };
+  const std::string missing = error("{\"id\":\"template\",\"model\":\"models/nope.json\"}");
+  EXPECT_NE(
+      missing.find("study.json: system 'template': model file " +
+                   (dir.path() / "models" / "nope.json").string() + " is missing or unreadable"),
+      std::string::npos)
+      << missing;
+  EXPECT_NE(missing.find("\"model\" path"), std::string::npos) << missing;
+  const std::string wrong_kind = error("{\"id\":\"template\",\"model\":\"models/fw.json\"}");
+  EXPECT_NE(wrong_kind.find("is not a template model (format 'headwarp-framewise-model', "
+                            "expected 'headwarp-template-model')"),
+            std::string::npos)
+      << wrong_kind;
+  EXPECT_NE(error("{\"id\":\"template\",\"model\":\"models/broken.json\"}").find("is not JSON"),
+            std::string::npos);
+  // Natural motion has no model.
+  auto natural = ParseStudySpec(
+      "{\"name\":\"t\",\"design\":\"paper\",\"participants\":4,\"systems\":[{\"id\":"
+      "\"natural\",\"source\":\"mocap\",\"model\":\"models/mine.json\"},{\"id\":\"template\"},"
+      "{\"id\":\"framewise\"}],\"stories\":" +
+          stories + "}",
+      "study.json", dir.path());
+  ASSERT_FALSE(natural.ok());
+  EXPECT_NE(natural.status().message().find("source \"mocap\" and a \"model\""), std::string::npos)
+      << natural.status().message();
+}
+
+TEST(StudySpecTest, SideBySideCannotPairTwoSystemsOfOneSource) {
+  TempDir dir;
+  const std::string stories = WriteStories(dir.path(), 4, 3);
+  headwarp::testing::WriteText(dir / "b.json", "{\"format\":\"headwarp-template-model\"}");
+  const std::string body =
+      "{\"name\":\"t\",\"design\":\"all_pairs\",\"participants\":3,"
+      "\"comparisons_per_participant\":2,\"systems\":[{\"id\":\"a\",\"source\":\"template\"},"
+      "{\"id\":\"b\",\"source\":\"template\",\"model\":\"b.json\"},{\"id\":\"framewise\"}],"
+      "\"stories\":" +
+      stories;
+  EXPECT_TRUE(ParseStudySpec(body + "}", "study.json", dir.path()).ok());
+  auto spec = ParseStudySpec(body + ",\"layout\":\"side_by_side\"}", "study.json", dir.path());
+  ASSERT_FALSE(spec.ok());
+  EXPECT_NE(spec.status().message().find("systems 'a' and 'b' both have source 'template'"),
+            std::string::npos)
+      << spec.status().message();
+}
+
 TEST(StudySpecTest, ImpossibleBalanceIsRejectedBeforePlanning) {
   TempDir dir;
   // 10 comparisons but only 2 stories x 3 segments = 6 segments.
