@@ -9,6 +9,8 @@
 #include <optional>
 #include <set>
 
+#include <unistd.h>
+
 #include "core/clock.h"
 #include "core/csv.h"
 #include "core/curve.h"
@@ -281,7 +283,13 @@ Status CheckWritableDir(const fs::path& dir) {
     return IoError(dir.string(), "cannot create the output directory: " + ec.message(),
                    "choose another --out");
   }
-  const fs::path probe = dir / ".headwarp-write-test";
+  // A name of this call's own: stimulus jobs running at once (threads of one pool, or Slurm
+  // tasks sharing the folder) probe the same directory.
+  static std::atomic<uint64_t> probes{0};
+  const fs::path probe =
+      dir / (".headwarp-write-test-" + std::to_string(::getpid()) + "-" +
+             std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()) + "-" +
+             std::to_string(probes++));
   if (Status s = WriteFileAtomic(probe, "ok"); !s.ok()) {
     return IoError(dir.string(), "the output directory is not writable", "choose another --out");
   }
