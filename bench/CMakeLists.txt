@@ -21,14 +21,15 @@ target_link_libraries(media_bench PRIVATE headwarp::media benchmark::benchmark)
 headwarp_set_warnings(media_bench)
 
 # gmm + model (issue 5): EM / density / conditional sampling; one hour of synthesis and
-# training on 4.4 min of motion against motion::Reconstruct of the same frames. Whole-process
-# training on the real data: bench/model_timing.sh.
+# training on 4.4 min of motion against motion::Reconstruct of the same frames; loading and
+# training on the real data (models/corpus_shared.json) when ../shared/data is there.
 add_executable(gmm_bench gmm_bench.cpp)
 target_link_libraries(gmm_bench PRIVATE headwarp::gmm benchmark::benchmark)
 headwarp_set_warnings(gmm_bench)
 add_executable(model_bench model_bench.cpp)
 target_include_directories(model_bench PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(model_bench PRIVATE headwarp::model headwarp::motion benchmark::benchmark)
+target_compile_definitions(model_bench PRIVATE HEADWARP_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 headwarp_set_warnings(model_bench)
 
 # baseline (issue 6): one hour of frame-wise synthesis on one thread (target >= 100x real

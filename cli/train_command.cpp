@@ -73,10 +73,11 @@ Status RunTrain(TrainArgs args) {
 
 void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::string& shape) {
   cmd.add_option("--seed", o.seed, "Seed of the EM initialisations")->capture_default_str();
-  cmd.add_option("--inputs", o.inputs,
-                 "Model inputs (comma-separated): prev_log_duration, prev_log_amplitude, "
-                 "signed_position, other_log_duration, other_log_amplitude, other_phase, "
-                 "log_energy, d_log_energy, loudness, log_f0, voicing")
+  cmd.add_option(
+         "--inputs", o.inputs,
+         "Model inputs (comma-separated): prev_log_duration, prev_log_amplitude, "
+         "signed_position, other_log_duration, other_log_amplitude, other_phase, "
+         "log_energy, d_log_energy, loudness, log_f0, voicing, log_energy_ahead, voicing_ahead")
       ->delimiter(',')
       ->capture_default_str();
   cmd.add_option("--thresholds", o.thresholds,
@@ -91,8 +92,14 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::stri
   cmd.add_option("--duration-components", o.duration_components,
                  "Mixture components of the duration model")
       ->capture_default_str();
+  cmd.add_option("--input-model", o.input_model,
+                 "State-selection model p(inputs | state): 'angle' (one per angle), 'pooled' "
+                 "(over the three angles) or 'select' (the better one by held-out likelihood "
+                 "over the training clips)")
+      ->capture_default_str();
   cmd.add_option("--input-components", o.input_components,
-                 "Mixture components of the state-selection model p(inputs | state)")
+                 "Mixture components of the state-selection model p(inputs | state) (with "
+                 "--input-model select: the most tried)")
       ->capture_default_str();
   cmd.add_option("--shrinkage-samples", o.shrinkage_samples,
                  "Pseudo-count of the pooled model that sparse states are shrunk towards")

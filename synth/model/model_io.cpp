@@ -1,5 +1,6 @@
 // JSON model files for TemplateModel (docs/model.md describes the schema).
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -146,6 +147,7 @@ std::string TemplateModel::ToJson() const {
   j["motion_normalisation"] = "per-clip mean pose removed (component-wise)";
   j["options"] = {{"duration_components", options_.duration_components},
                   {"amplitude_components", options_.amplitude_components},
+                  {"input_model", options_.input_model},
                   {"input_components", options_.input_components},
                   {"shrinkage_samples", options_.shrinkage_samples},
                   {"min_samples_per_component", options_.min_samples_per_component},
@@ -174,6 +176,20 @@ std::string TemplateModel::ToJson() const {
   j["state_counts"] = {{"slow", training_state_counts_[0]},
                        {"medium", training_state_counts_[1]},
                        {"fast", training_state_counts_[2]}};
+  json selection = json::array();
+  for (int s = 0; s < kNumStates; ++s) {
+    const InputModelSelection& sel = input_selection_[s];
+    json scores = json::object();
+    for (const auto& [candidate, score] : sel.heldout_log_likelihood) {
+      scores[candidate] = std::isfinite(score) ? json(score) : json(nullptr);
+    }
+    selection.push_back(
+        {{"state", std::string(motion::MotionStateName(static_cast<motion::MotionState>(s)))},
+         {"pooling", sel.pooling},
+         {"components", sel.components},
+         {"heldout_mean_log_likelihood", scores}});
+  }
+  j["input_selection"] = selection;
   json angles = json::array();
   for (int a = 0; a < kNumAngles; ++a) {
     const AngleModel& am = angles_[a];
@@ -261,6 +277,7 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   const std::string op = "model.options";
   HW_ASSIGN_OR_RETURN(double dc, r.Number(*opt, "duration_components", op));
   HW_ASSIGN_OR_RETURN(double ac, r.Number(*opt, "amplitude_components", op));
+  HW_ASSIGN_OR_RETURN(m.options_.input_model, r.String(*opt, "input_model", op));
   HW_ASSIGN_OR_RETURN(double ic, r.Number(*opt, "input_components", op));
   HW_ASSIGN_OR_RETURN(m.options_.shrinkage_samples, r.Number(*opt, "shrinkage_samples", op));
   HW_ASSIGN_OR_RETURN(double mspc, r.Number(*opt, "min_samples_per_component", op));
@@ -315,6 +332,29 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
         r.Number(*counts, std::string(motion::MotionStateName(static_cast<motion::MotionState>(s))),
                  "model.state_counts"));
     m.training_state_counts_[s] = static_cast<int64_t>(c);
+  }
+  HW_ASSIGN_OR_RETURN(const json* selection, r.Field(j, "input_selection", "model"));
+  if (!selection->is_array() || selection->size() != kNumStates) {
+    return r.Bad("model.input_selection", "must list exactly 3 states (slow, medium, fast)");
+  }
+  for (int s = 0; s < kNumStates; ++s) {
+    const std::string sp = "model.input_selection[" + std::to_string(s) + "]";
+    InputModelSelection& sel = m.input_selection_[s];
+    HW_ASSIGN_OR_RETURN(sel.pooling, r.String((*selection)[s], "pooling", sp));
+    if (sel.pooling != "angle" && sel.pooling != "pooled") {
+      return r.Bad(sp + ".pooling", "is neither 'angle' nor 'pooled'");
+    }
+    HW_ASSIGN_OR_RETURN(double comps, r.Number((*selection)[s], "components", sp));
+    sel.components = static_cast<int>(comps);
+    HW_ASSIGN_OR_RETURN(const json* scores,
+                        r.Field((*selection)[s], "heldout_mean_log_likelihood", sp));
+    if (!scores->is_object()) return r.Bad(sp + ".heldout_mean_log_likelihood", "is not an object");
+    for (const auto& [candidate, score] : scores->items()) {
+      // A candidate without held-out events has no score (null).
+      sel.heldout_log_likelihood.emplace_back(
+          candidate,
+          score.is_number() ? score.get<double>() : -std::numeric_limits<double>::infinity());
+    }
   }
   HW_ASSIGN_OR_RETURN(const json* angles, r.Field(j, "angles", "model"));
   if (!angles->is_array() || angles->size() != kNumAngles) {

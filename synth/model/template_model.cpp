@@ -54,6 +54,9 @@ size_t ActiveTemplate(const std::vector<Template>& t, double time_s) {
   return static_cast<size_t>(it - t.begin()) - 1;
 }
 
+// The window of the "*_ahead" inputs: the 0.5 s of speech from the change time on.
+constexpr int64_t kAheadFrames = 50;
+
 int InputWidth(const std::string& name) {
   if (name == "other_log_duration" || name == "other_log_amplitude" || name == "other_phase") {
     return kNumAngles - 1;
@@ -105,6 +108,125 @@ Result<gmm::Gmm> FitShrunk(const Eigen::MatrixXd& rows, const Eigen::VectorXd& p
   return gmm::Gmm::Create(std::move(w), std::move(mu), std::move(cov), "shrunk model");
 }
 
+Eigen::MatrixXd SelectColumns(const Eigen::MatrixXd& r, const std::vector<int>& cols) {
+  Eigen::MatrixXd o(r.rows(), static_cast<int>(cols.size()));
+  for (int c = 0; c < static_cast<int>(cols.size()); ++c) o.col(c) = r.col(cols[c]);
+  return o;
+}
+Eigen::VectorXd SelectEntries(const Eigen::VectorXd& v, const std::vector<int>& cols) {
+  Eigen::VectorXd o(static_cast<int>(cols.size()));
+  for (int c = 0; c < static_cast<int>(cols.size()); ++c) o[c] = v[cols[c]];
+  return o;
+}
+Eigen::MatrixXd SelectBlock(const Eigen::MatrixXd& mm, const std::vector<int>& cols) {
+  const int n = static_cast<int>(cols.size());
+  Eigen::MatrixXd o(n, n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) o(i, j) = mm(cols[i], cols[j]);
+  }
+  return o;
+}
+
+// The inputs u of the events `idx`, one row each.
+Eigen::MatrixXd InputRows(const std::vector<ChangeEvent>& events, const std::vector<int>& idx,
+                          int u_dims) {
+  Eigen::MatrixXd r(static_cast<int>(idx.size()), u_dims);
+  for (int k = 0; k < static_cast<int>(idx.size()); ++k) r.row(k) = events[idx[k]].inputs;
+  return r;
+}
+
+// The state-selection models p(u | s) of the three angles for one state, from the events
+// `idx` of that state (all angles) and the pooled Gaussian of u it is shrunk towards.
+Result<std::array<gmm::Gmm, kNumAngles>> FitInputModels(
+    const std::vector<ChangeEvent>& events, const std::vector<int>& idx,
+    const InputModelSelection& choice, const Eigen::VectorXd& pool_mean,
+    const Eigen::MatrixXd& pool_cov, const TrainingOptions& options, uint64_t seed) {
+  const int u_dims = static_cast<int>(pool_mean.size());
+  std::array<gmm::Gmm, kNumAngles> out;
+  if (choice.pooling == "pooled") {
+    HW_ASSIGN_OR_RETURN(gmm::Gmm g, FitShrunk(InputRows(events, idx, u_dims), pool_mean, pool_cov,
+                                              choice.components, options, seed));
+    out.fill(g);
+    return out;
+  }
+  for (int a = 0; a < kNumAngles; ++a) {
+    std::vector<int> own;
+    for (int i : idx) {
+      if (events[i].angle == a) own.push_back(i);
+    }
+    HW_ASSIGN_OR_RETURN(
+        out[a], FitShrunk(InputRows(events, own, u_dims), pool_mean, pool_cov, choice.components,
+                          options, gmm::Rng::DeriveSeed(seed, static_cast<uint64_t>(a))));
+  }
+  return out;
+}
+
+// Mean and covariance of u over the events `idx` of one state; over `fallback` (all events)
+// when the state has too few.
+void InputPool(const std::vector<ChangeEvent>& events, const std::vector<int>& idx,
+               const std::vector<int>& fallback, int u_dims, double floor_relative,
+               Eigen::VectorXd* mean, Eigen::MatrixXd* cov) {
+  const bool enough = static_cast<int>(idx.size()) >= u_dims + 4;
+  PooledGaussian(InputRows(events, enough ? idx : fallback, u_dims), floor_relative, mean, cov);
+}
+
+// TrainingOptions::input_model "select" for one state: every candidate (pooling x components)
+// is scored by the mean held-out log p(u | s) of the state's events in a leave-one-clip-out
+// over the training clips (`clip_of` gives each event's clip); the best one wins, ties to the
+// simpler candidate (listed first).
+Result<InputModelSelection> SelectInputModel(const std::vector<ChangeEvent>& events,
+                                             const std::vector<int>& clip_of, int num_clips,
+                                             int state, int u_dims, const TrainingOptions& options,
+                                             uint64_t seed) {
+  std::vector<InputModelSelection> candidates;
+  for (const char* pooling : {"angle", "pooled"}) {
+    for (int k = 1; k <= options.input_components; ++k) {
+      InputModelSelection c;
+      c.pooling = pooling;
+      c.components = k;
+      candidates.push_back(c);
+    }
+  }
+  InputModelSelection best = candidates.front();
+  double best_score = -std::numeric_limits<double>::infinity();
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    double total = 0;
+    int64_t count = 0;
+    for (int held = 0; held < num_clips; ++held) {
+      std::vector<int> train, test, train_all;
+      for (int i = 0; i < static_cast<int>(events.size()); ++i) {
+        const bool in_state = static_cast<int>(events[i].state) == state;
+        if (clip_of[i] == held) {
+          if (in_state) test.push_back(i);
+        } else {
+          train_all.push_back(i);
+          if (in_state) train.push_back(i);
+        }
+      }
+      if (test.empty() || train_all.empty()) continue;
+      Eigen::VectorXd pm;
+      Eigen::MatrixXd pc;
+      InputPool(events, train, train_all, u_dims, options.covariance_floor_relative, &pm, &pc);
+      HW_ASSIGN_OR_RETURN(
+          const auto models,
+          FitInputModels(events, train, candidates[c], pm, pc, options,
+                         gmm::Rng::DeriveSeed(seed, static_cast<uint64_t>(c * 1000 + held))));
+      for (int i : test) total += models[events[i].angle].LogDensity(events[i].inputs);
+      count += static_cast<int64_t>(test.size());
+    }
+    const double score =
+        count > 0 ? total / static_cast<double>(count) : -std::numeric_limits<double>::infinity();
+    best.heldout_log_likelihood.emplace_back(
+        candidates[c].pooling + "/" + std::to_string(candidates[c].components), score);
+    if (score > best_score) {
+      best_score = score;
+      best.pooling = candidates[c].pooling;
+      best.components = candidates[c].components;
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 const std::vector<std::string>& KnownInputNames() {
@@ -118,7 +240,9 @@ const std::vector<std::string>& KnownInputNames() {
                                                   "d_log_energy",
                                                   "loudness",
                                                   "log_f0",
-                                                  "voicing"};
+                                                  "voicing",
+                                                  "log_energy_ahead",
+                                                  "voicing_ahead"};
   return kNames;
 }
 
@@ -142,6 +266,10 @@ Status ValidateTrainingOptions(const TrainingOptions& o) {
   if (o.thresholds != "fit" && o.thresholds != "hadar") {
     return InvalidInput("", "unknown threshold method '" + o.thresholds + "'",
                         "use 'fit' or 'hadar'");
+  }
+  if (o.input_model != "angle" && o.input_model != "pooled" && o.input_model != "select") {
+    return InvalidInput("", "unknown input model '" + o.input_model + "'",
+                        "use 'angle', 'pooled' or 'select'");
   }
   if (o.duration_components < 1 || o.amplitude_components < 1 || o.input_components < 1) {
     return InvalidInput("", "mixture component counts must be >= 1");
@@ -220,6 +348,16 @@ Eigen::VectorXd ComputeInputs(const std::vector<std::string>& inputs, int angle,
       u[i++] = (At(track.log_f0_interp, frame) - norm.log_f0_mean) / norm.log_f0_sd;
     } else if (name == "voicing") {
       u[i++] = At(track.voicing_prob, frame);
+    } else if (name == "log_energy_ahead" || name == "voicing_ahead") {
+      const int64_t last = std::min<int64_t>(frame + kAheadFrames, track.size() - 1);
+      double sum = 0;
+      int64_t count = 0;
+      for (int64_t k = std::max<int64_t>(frame, 0); k <= last; ++k, ++count) {
+        const bool voiced = k < static_cast<int64_t>(track.voiced.size()) && track.voiced[k] != 0;
+        sum += name == "voicing_ahead" ? (voiced ? 1.0 : 0.0) : At(track.log_energy_smooth, k);
+      }
+      const double mean = count > 0 ? sum / static_cast<double>(count) : 0.0;
+      u[i++] = name == "voicing_ahead" ? mean : (mean - norm.log_energy_mean) / norm.log_energy_sd;
     } else {
       HW_CHECK(false) << "unknown input " << name;
     }
@@ -331,10 +469,14 @@ Result<TemplateModel> TemplateModel::Train(const std::vector<TrainingClip>& clip
 
   // Stage 3: tuples.
   std::vector<ChangeEvent> events;
-  for (const TrainingClip& clip : clips) {
+  std::vector<int> clip_of;
+  for (int c = 0; c < static_cast<int>(clips.size()); ++c) {
     ClipEvents ce =
-        ExtractEvents(clip, options.inputs, m.shape_, options.segmentation, m.thresholds_);
-    for (auto& e : ce.events) events.push_back(std::move(e));
+        ExtractEvents(clips[c], options.inputs, m.shape_, options.segmentation, m.thresholds_);
+    for (auto& e : ce.events) {
+      events.push_back(std::move(e));
+      clip_of.push_back(c);
+    }
   }
   if (events.size() < 6) {
     return InvalidInput(
@@ -375,7 +517,48 @@ Result<TemplateModel> TemplateModel::Train(const std::vector<TrainingClip>& clip
     PooledGaussian(pool_rows[s], options.covariance_floor_relative, &pool_mean[s], &pool_cov[s]);
   }
 
-  // Stage 4: the nine (angle, state) fits, in parallel, each with its own seed.
+  // Stage 4a: the state-selection models p(u | s), per state: pooling and component count
+  // fixed by the options or chosen by held-out likelihood over the training clips.
+  const std::vector<int> u_cols = [&] {
+    std::vector<int> c(u_dims);
+    std::iota(c.begin(), c.end(), 2);
+    return c;
+  }();
+  std::array<std::array<gmm::Gmm, kNumAngles>, kNumStates> input_models;
+  std::vector<Status> input_errors(kNumStates);
+  ParallelFor(kNumStates, options.threads, [&](int64_t task) {
+    const int s = static_cast<int>(task);
+    const uint64_t seed = gmm::Rng::DeriveSeed(options.seed, 1000 + static_cast<uint64_t>(s));
+    InputModelSelection choice;
+    choice.pooling = options.input_model == "pooled" ? "pooled" : "angle";
+    choice.components = options.input_components;
+    if (options.input_model == "select" && clips.size() >= 2) {
+      auto selected = SelectInputModel(events, clip_of, static_cast<int>(clips.size()), s, u_dims,
+                                       options, seed);
+      if (!selected.ok()) {
+        input_errors[s] = selected.status();
+        return;
+      }
+      choice = std::move(*selected);
+    }
+    auto models = FitInputModels(events, by_state[s], choice, SelectEntries(pool_mean[s], u_cols),
+                                 SelectBlock(pool_cov[s], u_cols), options, seed + 1);
+    if (!models.ok()) {
+      input_errors[s] = models.status();
+      return;
+    }
+    input_models[s] = std::move(*models);
+    m.input_selection_[s] = std::move(choice);
+  });
+  for (int s = 0; s < kNumStates; ++s) {
+    if (!input_errors[s].ok()) {
+      return input_errors[s].WithContext(
+          "state-selection model, state " +
+          std::string(motion::MotionStateName(static_cast<MotionState>(s))));
+    }
+  }
+
+  // Stage 4b: the nine (angle, state) emission fits, in parallel, each with its own seed.
   std::vector<Status> errors(kNumAngles * kNumStates);
   ParallelFor(kNumAngles * kNumStates, options.threads, [&](int64_t task) {
     const int a = static_cast<int>(task / kNumStates);
@@ -392,41 +575,19 @@ Result<TemplateModel> TemplateModel::Train(const std::vector<TrainingClip>& clip
     sm.min_log_duration = range_rows.col(1).minCoeff();
     sm.max_log_duration = range_rows.col(1).maxCoeff();
     const uint64_t seed = gmm::Rng::DeriveSeed(options.seed, static_cast<uint64_t>(task) * 3);
-    // Input model p(u | s): the trailing u_dims columns.
-    std::vector<int> u_cols(u_dims), du_cols(u_dims + 1);
-    std::iota(u_cols.begin(), u_cols.end(), 2);
+    // Duration model p(log d, u | s): the trailing u_dims + 1 columns.
+    std::vector<int> du_cols(u_dims + 1);
     std::iota(du_cols.begin(), du_cols.end(), 1);
-    auto sub = [](const Eigen::MatrixXd& r, const std::vector<int>& cols) {
-      Eigen::MatrixXd o(r.rows(), static_cast<int>(cols.size()));
-      for (int c = 0; c < static_cast<int>(cols.size()); ++c) o.col(c) = r.col(cols[c]);
-      return o;
-    };
-    auto sub_v = [](const Eigen::VectorXd& v, const std::vector<int>& cols) {
-      Eigen::VectorXd o(static_cast<int>(cols.size()));
-      for (int c = 0; c < static_cast<int>(cols.size()); ++c) o[c] = v[cols[c]];
-      return o;
-    };
-    auto sub_m = [](const Eigen::MatrixXd& mm, const std::vector<int>& cols) {
-      const int n = static_cast<int>(cols.size());
-      Eigen::MatrixXd o(n, n);
-      for (int i = 0; i < n; ++i) {
-        for (int j = 0; j < n; ++j) o(i, j) = mm(cols[i], cols[j]);
-      }
-      return o;
-    };
-    auto input = FitShrunk(sub(rows, u_cols), sub_v(pool_mean[s], u_cols),
-                           sub_m(pool_cov[s], u_cols), options.input_components, options, seed);
-    auto duration =
-        FitShrunk(sub(rows, du_cols), sub_v(pool_mean[s], du_cols), sub_m(pool_cov[s], du_cols),
-                  options.duration_components, options, seed + 1);
+    auto duration = FitShrunk(SelectColumns(rows, du_cols), SelectEntries(pool_mean[s], du_cols),
+                              SelectBlock(pool_cov[s], du_cols), options.duration_components,
+                              options, seed + 1);
     auto amplitude =
         FitShrunk(rows, pool_mean[s], pool_cov[s], options.amplitude_components, options, seed + 2);
-    if (!input.ok() || !duration.ok() || !amplitude.ok()) {
-      errors[task] =
-          !input.ok() ? input.status() : (!duration.ok() ? duration.status() : amplitude.status());
+    if (!duration.ok() || !amplitude.ok()) {
+      errors[task] = !duration.ok() ? duration.status() : amplitude.status();
       return;
     }
-    sm.input_model = std::move(*input);
+    sm.input_model = input_models[s][a];
     sm.duration_model = std::move(*duration);
     sm.amplitude_model = std::move(*amplitude);
   });

@@ -18,7 +18,9 @@
 //      3 components (gmm::FitGmm); each shrunk towards the pooled Gaussian of the same state
 //      over all angles with weight n / (n + shrinkage_samples), and with fewer mixture
 //      components when there are few samples; a state with no samples at all is the pooled
-//      model (never dropped). Sample counts are kept;
+//      model (never dropped). Sample counts are kept. The input model's pooling (per angle or
+//      over all angles) and component count are chosen per state by held-out likelihood in a
+//      leave-one-clip-out over the training clips (TrainingOptions::input_model);
 //   5. per angle: the state prior and the range of natural positions and amplitudes.
 //
 // Synthesis (TemplateModel::Synthesize): event-driven, each angle on its own template clock.
@@ -50,9 +52,9 @@
 
 namespace headwarp::model {
 
-inline constexpr int kNumAngles = 3;  // rotation-vector components: 0 pitch, 1 yaw, 2 roll
-inline constexpr int kNumStates = 3;  // motion::MotionState slow, medium, fast
-inline constexpr int kModelFormatVersion = 1;
+inline constexpr int kNumAngles = 3;           // rotation-vector components: 0 pitch, 1 yaw, 2 roll
+inline constexpr int kNumStates = 3;           // motion::MotionState slow, medium, fast
+inline constexpr int kModelFormatVersion = 2;  // 2: input_model / input_selection
 
 // The names of the inputs a model can condition on (TrainingOptions::inputs):
 //   "prev_log_duration", "prev_log_amplitude"  the template of the same angle that just ended
@@ -63,6 +65,10 @@ inline constexpr int kModelFormatVersion = 1;
 //   "log_energy", "d_log_energy", "loudness"   smoothed (13-frame) channels, z-scored per clip
 //   "log_f0"                                   log F0 interpolated through unvoiced, z-scored
 //   "voicing"                                  voicing probability (raw, [0, 1])
+//   "log_energy_ahead", "voicing_ahead"        mean z-scored smoothed log-energy and voiced
+//                                              fraction over the 0.5 s from the change on
+//                                              (the paper's "window X_s around tau_s",
+//                                              Eq. 14; frames at 100 Hz)
 const std::vector<std::string>& KnownInputNames();
 std::vector<std::string> DefaultInputs();
 
@@ -75,7 +81,16 @@ struct TrainingOptions {
   std::vector<std::string> inputs = DefaultInputs();
   int duration_components = 1;   // the paper's duration model
   int amplitude_components = 3;  // the paper's amplitude model
-  int input_components = 1;      // the state-selection model p(u | s)
+  // The state-selection model p(u | s), per state:
+  //   "angle":  one GMM per angle with `input_components` components, shrunk towards the
+  //             pooled Gaussian of the state (like the duration and amplitude models);
+  //   "pooled": one GMM over the events of all three angles, `input_components` components;
+  //   "select": the candidate among {angle, pooled} x {1 .. input_components} components with
+  //             the highest held-out log-likelihood log p(u | s) in a leave-one-clip-out over
+  //             the TRAINING clips only (InputModelSelection records the scores). With fewer
+  //             than 2 training clips: "angle" with `input_components`.
+  std::string input_model = "select";
+  int input_components = 3;
   // Pseudo-count of the pooled model in the shrinkage (see the header comment).
   double shrinkage_samples = 20.0;
   // A mixture component needs about this many samples; fewer samples use fewer components.
@@ -150,6 +165,15 @@ struct StateModel {
   double min_log_amplitude = 0, max_log_amplitude = 0;
 };
 
+// How the state-selection model of one state was chosen (TrainingOptions::input_model).
+struct InputModelSelection {
+  std::string pooling = "angle";  // "angle" or "pooled"
+  int components = 1;
+  // Held-out mean log p(u | s) per candidate ("angle/1", "pooled/2", ...); empty when the
+  // choice was fixed by the options.
+  std::vector<std::pair<std::string, double>> heldout_log_likelihood;
+};
+
 struct AngleModel {
   std::array<double, kNumStates> state_prior{};  // training proportions (with +1 smoothing)
   std::array<StateModel, kNumStates> states;
@@ -222,6 +246,7 @@ class TemplateModel {
   const std::vector<std::string>& inputs() const { return options_.inputs; }
   const TrainingOptions& options() const { return options_; }
   const AngleModel& angle(int a) const { return angles_[a]; }
+  const InputModelSelection& input_selection(int state) const { return input_selection_[state]; }
   const Provenance& provenance() const { return provenance_; }
   void set_provenance(Provenance p) { provenance_ = std::move(p); }
   double min_amplitude_rad() const { return options_.segmentation.min_excursion_rad; }
@@ -235,6 +260,7 @@ class TemplateModel {
   std::array<AngleModel, kNumAngles> angles_;
   Provenance provenance_;
   std::array<int64_t, kNumStates> training_state_counts_{};
+  std::array<InputModelSelection, kNumStates> input_selection_;
 
   // Derived at load/train time (not saved).
   struct Conditioners {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "synth/motion/motion_io.h"
@@ -236,6 +237,86 @@ TEST(TemplateModelTest, SaveLoadGivesSameCurve) {
   EXPECT_EQ(*motion::FormatMotion(*a, "csv"), *motion::FormatMotion(*b, "csv"));
 }
 
+TEST(TemplateModelTest, InputModelSelectionIsHeldOutAndRecorded) {
+  // The default "select": every candidate scored over the training clips, the best one used.
+  const TemplateModel& m = SharedModel();
+  ASSERT_EQ(m.options().input_model, "select");
+  for (int s = 0; s < kNumStates; ++s) {
+    const InputModelSelection& sel = m.input_selection(s);
+    ASSERT_EQ(sel.heldout_log_likelihood.size(), 2u * m.options().input_components) << s;
+    double best = -std::numeric_limits<double>::infinity();
+    std::string best_name;
+    for (const auto& [name, score] : sel.heldout_log_likelihood) {
+      EXPECT_TRUE(std::isfinite(score)) << name;
+      if (score > best) {
+        best = score;
+        best_name = name;
+      }
+    }
+    EXPECT_EQ(best_name, sel.pooling + "/" + std::to_string(sel.components)) << "state " << s;
+    // A pooled choice is one model for all three angles.
+    const auto& g0 = m.angle(0).states[s].input_model;
+    const auto& g1 = m.angle(1).states[s].input_model;
+    if (sel.pooling == "pooled") {
+      EXPECT_EQ(g0.means()[0], g1.means()[0]) << "state " << s;
+    }
+    EXPECT_LE(g0.num_components(), sel.components);
+  }
+  // The record survives a save and load.
+  auto loaded = TemplateModel::FromJson(m.ToJson(), "test.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  for (int s = 0; s < kNumStates; ++s) {
+    EXPECT_EQ(loaded->input_selection(s).pooling, m.input_selection(s).pooling);
+    EXPECT_EQ(loaded->input_selection(s).heldout_log_likelihood,
+              m.input_selection(s).heldout_log_likelihood);
+  }
+}
+
+TEST(TemplateModelTest, FixedInputModelOptions) {
+  const auto clips = KnownClips(KnownProcess(), 3, 60.0, 8);
+  TrainingOptions o = TestOptions();
+  o.input_model = "pooled";
+  o.input_components = 1;
+  auto pooled = TemplateModel::Train(clips, o);
+  o.input_model = "angle";
+  auto per_angle = TemplateModel::Train(clips, o);
+  ASSERT_TRUE(pooled.ok() && per_angle.ok());
+  for (int s = 0; s < kNumStates; ++s) {
+    EXPECT_TRUE(pooled->input_selection(s).heldout_log_likelihood.empty());
+    EXPECT_EQ(pooled->input_selection(s).pooling, "pooled");
+    EXPECT_EQ(per_angle->input_selection(s).pooling, "angle");
+    const auto& p0 = pooled->angle(0).states[s].input_model;
+    const auto& p2 = pooled->angle(2).states[s].input_model;
+    EXPECT_EQ(p0.means()[0], p2.means()[0]);
+    EXPECT_EQ(p0.covariances()[0], p2.covariances()[0]);
+    // Per angle: each angle's own data (the three angles' samples differ).
+    EXPECT_NE(per_angle->angle(0).states[s].input_model.means()[0],
+              per_angle->angle(2).states[s].input_model.means()[0]);
+  }
+  o.input_model = "both";
+  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+}
+
+TEST(TemplateModelTest, AheadInputsAverageTheNextHalfSecond) {
+  // Voiced and loud for the first 100 frames, silent after.
+  features::FeatureTrack t = SyntheticFeatures(400, 3);
+  for (int64_t i = 0; i < t.size(); ++i) {
+    t.voiced[i] = i < 100 ? 1 : 0;
+    t.log_energy_smooth[i] = i < 100 ? -2.0 : -8.0;
+  }
+  const FeatureNormalisation norm = ComputeNormalisation(t);
+  std::array<AngleContext, kNumAngles> ctx;
+  for (auto& c : ctx) c.current.duration_s = 0.3;
+  const auto u = ComputeInputs({"voicing_ahead", "log_energy_ahead"}, 0, ctx, t, norm, 75, 0.005);
+  // Frames 75..125: 25 of 51 voiced.
+  EXPECT_NEAR(u[0], 25.0 / 51.0, 1e-12);
+  const double mean = (25.0 * -2.0 + 26.0 * -8.0) / 51.0;
+  EXPECT_NEAR(u[1], (mean - norm.log_energy_mean) / norm.log_energy_sd, 1e-9);
+  // At the end of the track the window is cut short, not read past the end.
+  const auto end = ComputeInputs({"voicing_ahead"}, 0, ctx, t, norm, 399, 0.005);
+  EXPECT_EQ(end[0], 0.0);
+}
+
 std::string Replace(std::string s, const std::string& from, const std::string& to) {
   const size_t pos = s.find(from);
   EXPECT_NE(pos, std::string::npos) << from;
@@ -250,7 +331,7 @@ TEST(TemplateModelTest, LoadRejectsBadFiles) {
     std::string expect;
   };
   const std::vector<Case> cases = {
-      {Replace(good, "\"version\": 1", "\"version\": 2"), "version 2"},
+      {Replace(good, "\"version\": 2", "\"version\": 3"), "version 3"},
       {Replace(good, "\"template_shape\"", "\"template_shapes\""), "template_shape is missing"},
       {Replace(good, "\"min_position_rad\": ", "\"min_position_rad\": null, \"x\": "),
        "not a number"},
