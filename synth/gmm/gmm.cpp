@@ -94,7 +94,11 @@ Result<Gmm> Gmm::Create(std::vector<double> weights, std::vector<Eigen::VectorXd
   if (!(total > 0.0)) return InvalidInput(w, "mixture weights sum to 0");
   Gmm g;
   g.dims_ = static_cast<int>(d);
-  for (double& x : weights) x /= total;
+  // Weights that already sum to 1 up to rounding are kept as given, so a saved and reloaded
+  // mixture is the same to the bit (dividing by a sum 1 ulp off 1 would change them).
+  if (std::abs(total - 1.0) > 1e-12) {
+    for (double& x : weights) x /= total;
+  }
   g.weights_ = std::move(weights);
   g.means_ = std::move(means);
   g.covariances_ = std::move(covariances);

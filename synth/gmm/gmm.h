@@ -51,8 +51,9 @@ class Gmm {
   Gmm() = default;
 
   // Validates and builds a mixture: equal sizes, finite numbers, weights >= 0 with a positive
-  // sum (renormalised to 1), covariances symmetric (relative tolerance 1e-8, then symmetrised)
-  // and positive definite. `what` names the source (a model file) in error messages.
+  // sum (renormalised to 1 unless they sum to 1 within 1e-12: then kept to the bit), covariances
+  // symmetric (relative tolerance 1e-8, then symmetrised) and positive definite. `what` names the
+  // source (a model file) in error messages.
   static Result<Gmm> Create(std::vector<double> weights, std::vector<Eigen::VectorXd> means,
                             std::vector<Eigen::MatrixXd> covariances,
                             std::string_view what = "GMM");

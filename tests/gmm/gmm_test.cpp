@@ -56,6 +56,20 @@ TEST(GmmTest, LogDensityMatchesDirectFormula) {
   EXPECT_NEAR(g.LogDensity(x), std::log(p), 1e-10);
 }
 
+TEST(GmmTest, CreateKeepsWeightsThatSumToOneAndRenormalisesOthers) {
+  // Three weights as EM wrote them into a model file: their double sum is 1 - 1 ulp, and
+  // dividing by it would change them in the last bit (a reloaded model would differ).
+  const std::vector<double> w = {0.4006719046649407, 0.5300604790004215, 0.06926761633463765};
+  const std::vector<Eigen::VectorXd> mu(3, Eigen::VectorXd::Zero(1));
+  const std::vector<Eigen::MatrixXd> cov(3, Eigen::MatrixXd::Identity(1, 1));
+  auto kept = Gmm::Create(w, mu, cov);
+  ASSERT_TRUE(kept.ok());
+  EXPECT_EQ(kept->weights(), w);
+  auto scaled = Gmm::Create({2.0, 6.0, 2.0}, mu, cov);
+  ASSERT_TRUE(scaled.ok());
+  EXPECT_EQ(scaled->weights(), (std::vector<double>{0.2, 0.6, 0.2}));
+}
+
 TEST(GmmTest, GradientMatchesFiniteDifferences) {
   const Gmm g = KnownMixture();
   for (const Eigen::VectorXd& x : {Vec({1.0, 2.0}), Vec({5.0, 0.0}), Vec({-1.0, 6.0})}) {
