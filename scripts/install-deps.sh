@@ -2,6 +2,8 @@
 # Installs every Debian 12 package headwarp needs to build, test, benchmark and run its
 # browser tests. Idempotent: installs only what is missing, and runs apt-get update only
 # when something is. Needs root (or sudo).
+#   scripts/install-deps.sh          # what building and the test suite need
+#   scripts/install-deps.sh --ci     # also Blender, so the BVH import check runs (.ci/run)
 set -euo pipefail
 
 packages=(
@@ -19,6 +21,9 @@ packages=(
   # browser tests (headless Chromium)
   chromium chromium-driver
 )
+# Blender (about 90 MB) only checks that Blender imports our BVH (tests/motion): CI installs
+# it so the check runs there; elsewhere the test skips with a message when it is absent.
+if [ "${1:-}" = "--ci" ]; then packages+=(blender); fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -16,8 +16,8 @@ headwarp_add_test(motion_cli_test
 # headwarp_add_test's ENVIRONMENT list (only its first entry survives).
 target_compile_definitions(motion_cli_test PRIVATE HEADWARP_CLI_PATH="$<TARGET_FILE:headwarp>")
 add_dependencies(motion_cli_test headwarp)
-# Blender's BVH importer against the exported BVH: runs where blender is installed (a manual
-# verification aid; CI has no blender and the test skips with a message).
+# Blender's BVH importer against the exported BVH: runs where blender is installed (CI
+# installs it: scripts/install-deps.sh --ci); elsewhere the test skips with a message.
 headwarp_add_test(motion_blender_test
   SOURCES blender_import_test.cpp
   DEPS headwarp::motion
