@@ -119,10 +119,16 @@ inline std::vector<TrainingClip> KnownClips(const KnownProcess& p, int count, do
   return clips;
 }
 
+// The tests' training options: the per-angle one-component input model instead of the
+// default "select" (which fits every candidate over held-out clips, about 30 times the work;
+// it has its own test, InputModelSelectionIsHeldOutAndRecorded), so that the tests of
+// everything else stay quick under the sanitizers.
 inline TrainingOptions TestOptions() {
   TrainingOptions o;
   o.shape = motion::TemplateShape::kHalfCosine;
   o.thresholds = "hadar";
+  o.input_model = "angle";
+  o.input_components = 1;
   return o;
 }
 

@@ -239,7 +239,12 @@ TEST(TemplateModelTest, SaveLoadGivesSameCurve) {
 
 TEST(TemplateModelTest, InputModelSelectionIsHeldOutAndRecorded) {
   // The default "select": every candidate scored over the training clips, the best one used.
-  const TemplateModel& m = SharedModel();
+  TrainingOptions o = TestOptions();
+  o.input_model = TrainingOptions().input_model;
+  o.input_components = TrainingOptions().input_components;
+  auto trained = TemplateModel::Train(KnownClips(KnownProcess(), 3, 100.0, 5), o);
+  ASSERT_TRUE(trained.ok()) << trained.status().ToString();
+  const TemplateModel& m = *trained;
   ASSERT_EQ(m.options().input_model, "select");
   for (int s = 0; s < kNumStates; ++s) {
     const InputModelSelection& sel = m.input_selection(s);

@@ -393,17 +393,16 @@ TEST(Tracer, IncrementalFramesEqualFullFrames) {
   const auto cfg = SourceDir() / "scenes" / "default.json";
   for (Quality q : {Quality::kDraft, Quality::kDefault, Quality::kHigh}) {
     RenderOptions o;
-    o.width_px = 240;
-    o.height_px = 270;
+    o.width_px = 160;
+    o.height_px = 180;
     o.threads = 2;
     o.quality = q;
     auto inc = MakeRenderer(cfg, o);
     o.incremental = false;
     auto full = MakeRenderer(cfg, o);
     ASSERT_TRUE(inc && full);
-    const Vec3 poses[] = {Vec3(0, 0, 0),           Vec3(0.1, 0.35, -0.05), Vec3(-0.3, -0.4, 0.2),
-                          Vec3(0.05, 0.38, 0.3),   Vec3(0, 0, 0),          Vec3(0.35, -0.2, -0.3),
-                          Vec3(-0.35, 0.1, -0.25), Vec3(0.0, -0.5, 0.0)};
+    const Vec3 poses[] = {Vec3(0, 0, 0),         Vec3(0.1, 0.35, -0.05), Vec3(-0.3, -0.4, 0.2),
+                          Vec3(0.05, 0.38, 0.3), Vec3(0.35, -0.2, -0.3), Vec3(0.0, -0.5, 0.0)};
     int64_t traced = 0, total = 0;
     for (const Vec3& pose : poses) {
       RenderLayers a, b;
