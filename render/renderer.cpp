@@ -329,7 +329,7 @@ struct Renderer::Impl {
     V3 normal;
     V3 pos;                        // the hit point (world)
     V3 shadow_org;                 // where the soft-shadowed light's shadow ray starts
-    V3 color_lit, color_shadowed;  // `color` with that light's visibility at 1 and at 0
+    V3 color_lit, color_shadowed;  // `color` with that light at visibility 1 and 0 (cache only)
     bool head;
   };
   // `vis_in[i]` >= 0 gives the soft-shadowed light's visibility for lane i (no shadow ray)
@@ -620,9 +620,11 @@ void Renderer::Impl::SetPose(const Vec3& r) {
   rtcSetGeometryTransform(head_instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
   rtcCommitGeometry(head_instance);
   rtcCommitScene(top);
-  rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
-  rtcCommitGeometry(head_instance2);
-  rtcCommitScene(head_top);
+  if (incremental) {  // the head alone, for shadow-only blocks
+    rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+    rtcCommitGeometry(head_instance2);
+    rtcCommitScene(head_top);
+  }
   head_rot = rot.cast<float>();
   head_t = t.cast<float>();
   // Project the corners of the static box and of the posed head box; when all lie in front of
@@ -833,14 +835,19 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
       if (soft) {
         out[i].key_light = term;
         out[i].vis = unshadowed[i];
-        // The same sums a binary visibility would give (x + term * 0 == x).
-        out[i].color_lit = out[i].color + term;
-        out[i].color_shadowed = out[i].color;
+        // The same sums a binary visibility would give (x + term * 0 == x); only the cache
+        // keeps them.
+        if (building_cache) {
+          out[i].color_lit = out[i].color + term;
+          out[i].color_shadowed = out[i].color;
+        }
         out[i].color += term * unshadowed[i];
       } else {
         out[i].color += term * unshadowed[i];
-        out[i].color_lit += term;
-        out[i].color_shadowed += term;
+        if (building_cache) {
+          out[i].color_lit += term;
+          out[i].color_shadowed += term;
+        }
       }
     }
   }

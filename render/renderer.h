@@ -9,6 +9,9 @@
 //        a fixed pattern of extra samples (which also sample the area lights' discs, so
 //        shadow edges are soft and noise-free)
 //     -> sRGB 8-bit.
+//   Incremental frames (the default) run these stages only on the 4x4 blocks the posed
+//   head or its shadow can reach and take the rest from a render without the head made in
+//   Create() (renderer.cpp, docs/render.md); the images equal a full trace bit for bit.
 //
 // The rotation is the project's convention (core/curve.h): a rotation vector in radians of
 // the head relative to the torso in glTF axes (+X subject's left, +Y up, +Z out of the
