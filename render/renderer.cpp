@@ -10,6 +10,7 @@
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/task_arena.h>
 #include <xmmintrin.h>
 
@@ -281,8 +282,10 @@ struct Renderer::Impl {
   std::vector<V3> head_rest;                         // the head's vertices (world, rest pose)
   std::vector<uint32_t> head_tris;                   // its triangles, indexing head_rest
   std::vector<Eigen::Vector2f> head_px, head_light;  // per frame: in pixels, in the light plane
-  std::vector<Eigen::AlignedBox3f> hit_boxes;        // per block: the static surface points it sees
-  std::vector<Eigen::AlignedBox2f> hit_light;        // the same in the soft light's plane
+  TriangleClusters head_clusters;                    // groups of nearby head triangles
+  std::vector<Eigen::AlignedBox2f> head_px_boxes, head_light_boxes;  // per frame, per group
+  std::vector<Eigen::AlignedBox3f> hit_boxes;  // per block: the static surface points it sees
+  std::vector<Eigen::AlignedBox2f> hit_light;  // the same in the soft light's plane
   CoverageGrid shadow_grid;
   // Blocks whose camera rays may meet the head (primary), those plus the blocks whose shadow
   // rays may (trace), and their reach (post); the same of the previous frame.
@@ -291,7 +294,7 @@ struct Renderer::Impl {
   std::unique_ptr<tbb::task_arena> arena;
   SrgbEncoder encoder;
   RenderStats stats;
-  std::atomic<int64_t> shadow_rays{0}, refined_pixels{0}, traced_pixels{0};
+  std::atomic<int64_t> shadow_rays{0}, refined_pixels{0}, refine_samples{0}, traced_pixels{0};
 
   ~Impl() {
     if (head_instance) rtcReleaseGeometry(head_instance);
@@ -495,6 +498,7 @@ Status Renderer::Impl::Build() {
   }
   rtcCommitScene(static_scene);
   rtcCommitScene(head_scene);
+  head_clusters.Build(head_rest, head_tris, 8);
   top = rtcNewScene(device);
   {
     RTCGeometry s = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
@@ -694,70 +698,80 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
   return acc;
 }
 
+// The packet's shading runs on 16-lane arrays (Eigen vectorises them with SSE): only the
+// lookups of each hit's mesh data are per lane.
 void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const float* vis_in,
                                  const uint32_t* key_in, SampleOut* out) {
+  using F16 = Eigen::Array<float, 16, 1>;
+  using B16 = Eigen::Array<bool, 16, 1>;
+  using Map16 = Eigen::Map<F16, Eigen::Aligned64>;
   alignas(64) int valid[16];
   alignas(64) RTCRayHit16 rh;
+  F16 fx, fy;
   for (int i = 0; i < 16; ++i) {
     valid[i] = i < n ? -1 : 0;
-    float org[3] = {0, 0, 0}, dir[3] = {0, 0, 1};
-    if (i < n) PixelRay(px[i], py[i], org, dir);
-    SetPacketLane(rh, i, org, dir);
+    fx[i] = i < n ? px[i] : 0.5f;
+    fy[i] = i < n ? py[i] : 0.5f;
+  }
+  {
+    const F16 sx = (2.0f * fx / float(width) - 1.0f) * tan_half_h;
+    const F16 sy = (1.0f - 2.0f * fy / float(height)) * tan_half_v;
+    const F16 dx = cam_fwd.x() + sx * cam_right.x() + sy * cam_up.x();
+    const F16 dy = cam_fwd.y() + sx * cam_right.y() + sy * cam_up.y();
+    const F16 dz = cam_fwd.z() + sx * cam_right.z() + sy * cam_up.z();
+    const F16 inv = 1.0f / (dx * dx + dy * dy + dz * dz).sqrt();
+    Map16(rh.ray.dir_x) = dx * inv;
+    Map16(rh.ray.dir_y) = dy * inv;
+    Map16(rh.ray.dir_z) = dz * inv;
+    Map16(rh.ray.org_x).setConstant(cam_pos.x());
+    Map16(rh.ray.org_y).setConstant(cam_pos.y());
+    Map16(rh.ray.org_z).setConstant(cam_pos.z());
+    Map16(rh.ray.tnear).setZero();
+    Map16(rh.ray.tfar).setConstant(kInf);
+    Map16(rh.ray.time).setZero();
+    for (int i = 0; i < 16; ++i) {
+      rh.ray.mask[i] = 0xFFFFFFFFu;
+      rh.ray.id[i] = static_cast<unsigned>(i);
+      rh.ray.flags[i] = 0;
+      rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+    }
   }
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   rtcIntersect16(valid, top, &ctx, &rh);
 
-  // Shading inputs per lane.
-  V3 pos[16], nrm[16], ng[16], albedo[16], view[16];
-  float shin[16];
-  bool hit[16];
+  // Per lane: what was hit, the interpolated normal, the base colour.
+  B16 hit = B16::Constant(false), head = B16::Constant(false);
+  F16 snx = F16::Zero(), sny = F16::Zero(), snz = F16::Zero();
+  F16 br = F16::Zero(), bg = F16::Zero(), bb = F16::Zero(), shin = F16::Ones();
   for (int i = 0; i < n; ++i) {
     SampleOut& o = out[i];
-    hit[i] = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-    const V3 dir(rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]);
-    view[i] = -dir;
     o.key_light = V3::Zero();
     o.vis = 1;
     o.shadow_org = V3::Zero();
+    hit[i] = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
     if (!hit[i]) {
       const int row = std::clamp(static_cast<int>(py[i]), 0, height - 1);
       o.color = background_rows[row];
       o.key = kMissKey;
       o.depth = kInf;
       o.normal = V3::Zero();
+      o.color_lit = o.color_shadowed = o.color;
       o.head = false;
       continue;
     }
-    const unsigned inst = rh.hit.instID[0][i];
-    const bool is_head = inst == head_inst_id;
-    const GeomData& g = (is_head ? head_geoms : static_geoms)[rh.hit.geomID[i]];
-    const unsigned prim = rh.hit.primID[i];
-    const uint32_t* tri = &g.indices[size_t(prim) * 3];
+    head[i] = rh.hit.instID[0][i] == head_inst_id;
+    const GeomData& g = (head[i] ? head_geoms : static_geoms)[rh.hit.geomID[i]];
+    const uint32_t* tri = &g.indices[size_t(rh.hit.primID[i]) * 3];
     const float u = rh.hit.u[i], v = rh.hit.v[i], w = 1 - u - v;
-    V3 sn = w * V3(&g.normals[tri[0] * 3]) + u * V3(&g.normals[tri[1] * 3]) +
-            v * V3(&g.normals[tri[2] * 3]);
-    V3 gn(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]);
-    if (is_head) {
-      sn = head_rot * sn;
-      gn = head_rot * gn;
-    }
-    gn.normalize();
-    const float sl = sn.norm();
-    sn = sl > 0 ? V3(sn / sl) : gn;
-    // Double-sided: face both normals towards the viewer.
-    if (gn.dot(dir) > 0) gn = -gn;
-    if (sn.dot(gn) < 0) sn = -sn;
-    // Keep the shading normal from facing away from the viewer (bent normals at silhouettes).
-    const float vn = sn.dot(view[i]);
-    if (vn < 0.02f) {
-      sn = (sn + (0.02f - vn) * view[i]).normalized();
-    }
-    nrm[i] = sn;
-    ng[i] = gn;
-    pos[i] = V3(rh.ray.org_x[i], rh.ray.org_y[i], rh.ray.org_z[i]) + rh.ray.tfar[i] * dir;
-    o.pos = pos[i];
+    const float* n0 = &g.normals[tri[0] * 3];
+    const float* n1 = &g.normals[tri[1] * 3];
+    const float* n2 = &g.normals[tri[2] * 3];
+    snx[i] = w * n0[0] + u * n1[0] + v * n2[0];
+    sny[i] = w * n0[1] + u * n1[1] + v * n2[1];
+    snz[i] = w * n0[2] + u * n1[2] + v * n2[2];
     const ShadeMaterial& m = materials[g.material];
     V3 base = m.base;
     if (m.texture >= 0 && !g.uvs.empty()) {
@@ -766,89 +780,188 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
           w * g.uvs[tri[0] * 2 + 1] + u * g.uvs[tri[1] * 2 + 1] + v * g.uvs[tri[2] * 2 + 1];
       base = base.cwiseProduct(SampleTexture(scene.textures[m.texture], tu, tv));
     }
-    albedo[i] = base * (1 - m.metallic);
+    br[i] = base.x() * (1 - m.metallic);
+    bg[i] = base.y() * (1 - m.metallic);
+    bb[i] = base.z() * (1 - m.metallic);
     shin[i] = m.shininess;
-    o.key = (is_head ? 0x80000000u : 0u) | (rh.hit.geomID[i] & 0x7FFFFFFFu);
+    o.key = (head[i] ? 0x80000000u : 0u) | (rh.hit.geomID[i] & 0x7FFFFFFFu);
     o.depth = rh.ray.tfar[i];
-    o.normal = sn;
-    o.head = is_head;
-    // Hemisphere ambient: sky above, ground below.
-    const float t = 0.5f + 0.5f * sn.y();
-    o.color = albedo[i].cwiseProduct(t * sky + (1 - t) * ground);
-    o.color_lit = o.color_shadowed = o.color;
+    o.head = head[i];
   }
+  if (!hit.any()) return;
+
+  const Map16 dx(rh.ray.dir_x), dy(rh.ray.dir_y), dz(rh.ray.dir_z);
+  F16 gnx = Map16(rh.hit.Ng_x), gny = Map16(rh.hit.Ng_y), gnz = Map16(rh.hit.Ng_z);
+  // The head's normals turn with it.
+  {
+    const Eigen::Matrix3f& R = head_rot;
+    auto rotate = [&](F16& x, F16& y, F16& z) {
+      const F16 rx = R(0, 0) * x + R(0, 1) * y + R(0, 2) * z;
+      const F16 ry = R(1, 0) * x + R(1, 1) * y + R(1, 2) * z;
+      const F16 rz = R(2, 0) * x + R(2, 1) * y + R(2, 2) * z;
+      x = head.select(rx, x);
+      y = head.select(ry, y);
+      z = head.select(rz, z);
+    };
+    if (head.any()) {
+      rotate(snx, sny, snz);
+      rotate(gnx, gny, gnz);
+    }
+  }
+  const F16 gl2 = gnx * gnx + gny * gny + gnz * gnz;
+  const F16 ginv = (gl2 > 0.0f).select(1.0f / gl2.sqrt(), F16::Ones());
+  gnx *= ginv;
+  gny *= ginv;
+  gnz *= ginv;
+  const F16 sl2 = snx * snx + sny * sny + snz * snz;
+  const B16 has_sn = sl2 > 0.0f;
+  const F16 sinv = has_sn.select(1.0f / sl2.sqrt(), F16::Zero());
+  snx = has_sn.select(snx * sinv, gnx);
+  sny = has_sn.select(sny * sinv, gny);
+  snz = has_sn.select(snz * sinv, gnz);
+  // Double-sided: face both normals towards the viewer.
+  const F16 gflip = ((gnx * dx + gny * dy + gnz * dz) > 0.0f).select(F16::Constant(-1.0f), 1.0f);
+  gnx *= gflip;
+  gny *= gflip;
+  gnz *= gflip;
+  const F16 sflip = ((snx * gnx + sny * gny + snz * gnz) < 0.0f).select(F16::Constant(-1.0f), 1.0f);
+  snx *= sflip;
+  sny *= sflip;
+  snz *= sflip;
+  // Keep the shading normal from facing away from the viewer (bent normals at silhouettes).
+  const F16 vx = -dx, vy = -dy, vz = -dz;
+  const F16 vn = snx * vx + sny * vy + snz * vz;
+  const B16 bend = vn < 0.02f;
+  if (bend.any()) {
+    const F16 k = (0.02f - vn).max(0.0f);
+    const F16 bx = snx + k * vx, by = sny + k * vy, bz = snz + k * vz;
+    const F16 binv = 1.0f / (bx * bx + by * by + bz * bz).sqrt();
+    snx = bend.select(bx * binv, snx);
+    sny = bend.select(by * binv, sny);
+    snz = bend.select(bz * binv, snz);
+  }
+  const Map16 tfar(rh.ray.tfar);
+  const F16 posx = Map16(rh.ray.org_x) + tfar * dx;
+  const F16 posy = Map16(rh.ray.org_y) + tfar * dy;
+  const F16 posz = Map16(rh.ray.org_z) + tfar * dz;
+  // Hemisphere ambient: sky above, ground below.
+  const F16 ta = 0.5f + 0.5f * sny;
+  F16 cr = br * (ta * sky.x() + (1 - ta) * ground.x());
+  F16 cg = bg * (ta * sky.y() + (1 - ta) * ground.y());
+  F16 cb = bb * (ta * sky.z() + (1 - ta) * ground.z());
+  F16 lit_r = cr, lit_g = cg, lit_b = cb, sh_r = cr, sh_g = cg, sh_b = cb;
+  F16 kl_r = F16::Zero(), kl_g = F16::Zero(), kl_b = F16::Zero(), vis = F16::Ones();
+  F16 so_x = F16::Zero(), so_y = F16::Zero(), so_z = F16::Zero();
+
   for (size_t li = 0; li < lights.size(); ++li) {
     const Light& l = lights[li];
     const bool soft = static_cast<int>(li) == soft_light;
-    float unshadowed[16];
-    alignas(64) int svalid[16];
-    alignas(64) RTCRay16 sr;
-    int nshadow = 0;
     const V3& d = l.dir;
-    for (int i = 0; i < 16; ++i) {
-      svalid[i] = 0;
-      unshadowed[i] = 0;
-      SetShadowLane(sr, i, V3::Zero(), d, 0.0f);
-      if (i >= n || !hit[i]) continue;
-      if (nrm[i].dot(d) <= 0) continue;
-      unshadowed[i] = 1;
-      if (!l.shadows) continue;
-      if (ng[i].dot(d) <= 0) {  // the face turns away from the light: in shadow
-        unshadowed[i] = 0;
-        continue;
-      }
-      if (soft) out[i].shadow_org = pos[i] + ng[i] * shadow_eps;
-      if (soft && vis_in && vis_in[i] >= 0 && out[i].key == key_in[i]) {
-        unshadowed[i] = vis_in[i];
-        continue;
-      }
-      svalid[i] = -1;
-      ++nshadow;
-      SetShadowLane(sr, i, pos[i] + ng[i] * shadow_eps, d, kInf);
-    }
-    if (nshadow > 0) {
-      RTCIntersectContext sctx;
-      rtcInitIntersectContext(&sctx);
-      rtcOccluded16(svalid, top, &sctx, &sr);
-      shadow_rays.fetch_add(nshadow, std::memory_order_relaxed);
-      for (int i = 0; i < n; ++i)
-        if (svalid[i] && sr.tfar[i] < 0) unshadowed[i] = 0;
-    }
-    for (int i = 0; i < n; ++i) {
-      if (!hit[i]) continue;
-      const float nl = nrm[i].dot(d);
-      if (nl <= 0) {
-        if (soft) out[i].vis = 0;
-        continue;
-      }
-      // Diffuse plus a normalised Blinn-Phong lobe for a dielectric (F0 = 0.04) whose
-      // exponent follows the roughness: a documented simplification of glTF's BRDF.
-      const V3 h = (d + view[i]).normalized();
-      const float nh = std::max(0.0f, nrm[i].dot(h));
-      const float vh = std::max(0.0f, view[i].dot(h));
-      const float m1 = 1.0f - vh, m2 = m1 * m1;
-      const float fres = 0.04f + 0.96f * m2 * m2 * m1;  // Schlick's Fresnel
-      // Schlick's rational approximation of nh^shin (no pow in the inner loop).
-      const float lobe = nh / (shin[i] - shin[i] * nh + nh);
-      const float spec = fres * (shin[i] + 8.0f) / 8.0f * lobe;
-      const V3 term = (albedo[i] * nl + V3::Constant(spec * nl)).cwiseProduct(l.radiance);
+    const F16 nl = snx * d.x() + sny * d.y() + snz * d.z();
+    const B16 lit = hit && nl > 0.0f;
+    F16 unshadowed = lit.cast<float>();
+    if (l.shadows) {
+      // A face that turns away from the light is in shadow; the others cast a ray.
+      const B16 faces = (gnx * d.x() + gny * d.y() + gnz * d.z()) > 0.0f;
+      unshadowed = faces.select(unshadowed, 0.0f);
+      const F16 ox = posx + gnx * shadow_eps, oy = posy + gny * shadow_eps,
+                oz = posz + gnz * shadow_eps;
+      const B16 cast = lit && faces;
       if (soft) {
-        out[i].key_light = term;
-        out[i].vis = unshadowed[i];
-        // The same sums a binary visibility would give (x + term * 0 == x); only the cache
-        // keeps them.
-        if (building_cache) {
-          out[i].color_lit = out[i].color + term;
-          out[i].color_shadowed = out[i].color;
-        }
-        out[i].color += term * unshadowed[i];
-      } else {
-        out[i].color += term * unshadowed[i];
-        if (building_cache) {
-          out[i].color_lit += term;
-          out[i].color_shadowed += term;
-        }
+        so_x = cast.select(ox, 0.0f);
+        so_y = cast.select(oy, 0.0f);
+        so_z = cast.select(oz, 0.0f);
       }
+      alignas(64) int svalid[16];
+      alignas(64) RTCRay16 sr;
+      int nshadow = 0;
+      for (int i = 0; i < 16; ++i) {
+        svalid[i] = 0;
+        if (!cast[i]) continue;
+        if (soft && vis_in && vis_in[i] >= 0 && out[i].key == key_in[i]) {
+          unshadowed[i] = vis_in[i];
+          continue;
+        }
+        svalid[i] = -1;
+        ++nshadow;
+      }
+      if (nshadow > 0) {
+        const Eigen::Map<const Eigen::Array<int, 16, 1>, Eigen::Aligned64> sv(svalid);
+        const B16 on = sv != 0;
+        Map16(sr.org_x) = on.select(ox, 0.0f);
+        Map16(sr.org_y) = on.select(oy, 0.0f);
+        Map16(sr.org_z) = on.select(oz, 0.0f);
+        Map16(sr.dir_x).setConstant(d.x());
+        Map16(sr.dir_y).setConstant(d.y());
+        Map16(sr.dir_z).setConstant(d.z());
+        Map16(sr.tnear).setZero();
+        Map16(sr.tfar) = on.select(F16::Constant(kInf), 0.0f);
+        Map16(sr.time).setZero();
+        for (int i = 0; i < 16; ++i) {
+          sr.mask[i] = 0xFFFFFFFFu;
+          sr.id[i] = static_cast<unsigned>(i);
+          sr.flags[i] = 0;
+        }
+        RTCIntersectContext sctx;
+        rtcInitIntersectContext(&sctx);
+        rtcOccluded16(svalid, top, &sctx, &sr);
+        shadow_rays.fetch_add(nshadow, std::memory_order_relaxed);
+        unshadowed = (on && Map16(sr.tfar) < 0.0f).select(F16::Zero(), unshadowed);
+      }
+    }
+    // Diffuse plus a normalised Blinn-Phong lobe for a dielectric (F0 = 0.04) whose exponent
+    // follows the roughness: a documented simplification of glTF's BRDF.
+    const F16 hx = d.x() + vx, hy = d.y() + vy, hz = d.z() + vz;
+    const F16 h2 = hx * hx + hy * hy + hz * hz;
+    const F16 hinv = (h2 > 0.0f).select(1.0f / h2.sqrt(), F16::Zero());
+    const F16 nh = ((snx * hx + sny * hy + snz * hz) * hinv).max(0.0f);
+    const F16 vh = ((vx * hx + vy * hy + vz * hz) * hinv).max(0.0f);
+    const F16 m1 = 1.0f - vh, m2 = m1 * m1;
+    const F16 fres = 0.04f + 0.96f * m2 * m2 * m1;  // Schlick's Fresnel
+    // Schlick's rational approximation of nh^shin (no pow in the inner loop).
+    const F16 lobe = nh / (shin - shin * nh + nh);
+    const F16 spec = fres * (shin + 8.0f) * 0.125f * lobe;
+    const F16 nlc = lit.select(nl, 0.0f);
+    const F16 tr = (br * nlc + spec * nlc) * l.radiance.x();
+    const F16 tg = (bg * nlc + spec * nlc) * l.radiance.y();
+    const F16 tb = (bb * nlc + spec * nlc) * l.radiance.z();
+    if (soft) {
+      kl_r = tr;
+      kl_g = tg;
+      kl_b = tb;
+      vis = hit.select(unshadowed, 1.0f);
+      // The same sums a binary visibility would give (x + term * 0 == x); only the cache
+      // keeps them.
+      lit_r = cr + tr;
+      lit_g = cg + tg;
+      lit_b = cb + tb;
+      sh_r = cr;
+      sh_g = cg;
+      sh_b = cb;
+    } else {
+      lit_r += tr;
+      lit_g += tg;
+      lit_b += tb;
+      sh_r += tr;
+      sh_g += tg;
+      sh_b += tb;
+    }
+    cr += tr * unshadowed;
+    cg += tg * unshadowed;
+    cb += tb * unshadowed;
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!hit[i]) continue;
+    SampleOut& o = out[i];
+    o.color = V3(cr[i], cg[i], cb[i]);
+    o.key_light = V3(kl_r[i], kl_g[i], kl_b[i]);
+    o.vis = vis[i];
+    o.normal = V3(snx[i], sny[i], snz[i]);
+    o.pos = V3(posx[i], posy[i], posz[i]);
+    o.shadow_org = V3(so_x[i], so_y[i], so_z[i]);
+    if (building_cache) {
+      o.color_lit = V3(lit_r[i], lit_g[i], lit_b[i]);
+      o.color_shadowed = V3(sh_r[i], sh_g[i], sh_b[i]);
     }
   }
 }
@@ -961,14 +1074,17 @@ void Renderer::Impl::TraceShadowOnly(int bx, int ex, int by, int ey) {
 }
 
 // Refinement: the marked pixels (an edge in object, depth or colour) of the tile's blocks
-// in the post mask get a fixed pattern of extra samples.
+// in the post mask get a fixed pattern of extra samples, adaptively: the first half of the
+// pattern everywhere, the second half only where those samples disagree with the pixel's
+// centre (another object, or a colour farther than the edge threshold). A pixel marked only
+// because its neighbour lies across an edge stops after the first half.
 void Renderer::Impl::RefineTile(int tile) {
   ScopedFtzDaz ftz;
   const int tiles_x = (width + kTile - 1) / kTile;
   const int x0 = (tile % tiles_x) * kTile, y0 = (tile / tiles_x) * kTile;
   const int x1 = std::min(width, x0 + kTile), y1 = std::min(height, y0 + kTile);
   Layers& L = cur;
-  const int ns = qs.extra_samples;
+  const int ns = qs.extra_samples, first = (ns + 1) / 2;
   std::vector<int> todo;
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x)
@@ -977,42 +1093,60 @@ void Renderer::Impl::RefineTile(int tile) {
   if (todo.empty()) return;
   // Every pixel's samples go through packets in a fixed order; accumulate per pixel.
   std::vector<V3> sum(todo.size(), V3::Zero());
-  std::vector<int> hits(todo.size(), 0);
-  const int total = static_cast<int>(todo.size()) * ns;
-  float px[16], py[16], vin[16];
-  uint32_t kin[16];
-  int owner[16];
-  SampleOut out[16];
-  for (int s0 = 0; s0 < total; s0 += 16) {
-    const int n = std::min(16, total - s0);
-    for (int i = 0; i < n; ++i) {
-      const int s = s0 + i, t = s / ns, k = s % ns;
-      const int p = todo[t];
-      const auto off = SubpixelOffset(k);
-      px[i] = (p % width) + off[0];
-      py[i] = (p / width) + off[1];
-      vin[i] = soft_light >= 0 && soft_radius_px > 0 ? L.vis_blur[p] : -1.0f;
-      kin[i] = L.key[p];
-      owner[i] = t;
-    }
-    TracePacket(n, px, py, vin, kin, out);
-    for (int i = 0; i < n; ++i) {
-      sum[owner[i]] += out[i].color;
-      hits[owner[i]] += out[i].key != kMissKey;
-      if (building_cache && out[i].key != kMissKey) {
-        const int p = todo[owner[i]];
-        hit_boxes[((p / width) / kBlock) * blocks_x + (p % width) / kBlock].extend(out[i].pos);
+  std::vector<int> hits(todo.size(), 0), taken(todo.size(), 0);
+  std::vector<uint8_t> differs(todo.size(), 0);
+  const float thr = qs.edge_threshold;
+  // Samples k0..k1-1 of the pixels todo[which[j]].
+  auto run = [&](const std::vector<int>& which, int k0, int k1) {
+    const int per = k1 - k0, total = static_cast<int>(which.size()) * per;
+    float px[16], py[16], vin[16];
+    uint32_t kin[16];
+    int owner[16];
+    SampleOut out[16];
+    for (int s0 = 0; s0 < total; s0 += 16) {
+      const int n = std::min(16, total - s0);
+      for (int i = 0; i < n; ++i) {
+        const int s = s0 + i, t = which[s / per], k = k0 + s % per;
+        const int p = todo[t];
+        const auto off = SubpixelOffset(k);
+        px[i] = (p % width) + off[0];
+        py[i] = (p / width) + off[1];
+        vin[i] = soft_light >= 0 && soft_radius_px > 0 ? L.vis_blur[p] : -1.0f;
+        kin[i] = L.key[p];
+        owner[i] = t;
+      }
+      TracePacket(n, px, py, vin, kin, out);
+      for (int i = 0; i < n; ++i) {
+        const int t = owner[i], p = todo[t];
+        sum[t] += out[i].color;
+        hits[t] += out[i].key != kMissKey;
+        ++taken[t];
+        const V3& c = out[i].color;
+        const float luma = std::sqrt(std::max(0.0f, c[0] * 0.3f + c[1] * 0.59f + c[2] * 0.11f));
+        if (out[i].key != L.key[p] || std::abs(luma - L.luma[p]) > thr) differs[t] = 1;
+        if (building_cache && out[i].key != kMissKey)
+          hit_boxes[((p / width) / kBlock) * blocks_x + (p % width) / kBlock].extend(out[i].pos);
       }
     }
-  }
+  };
+  std::vector<int> all(todo.size());
+  for (size_t t = 0; t < todo.size(); ++t) all[t] = static_cast<int>(t);
+  run(all, 0, first);
+  std::vector<int> more;
+  for (size_t t = 0; t < todo.size(); ++t)
+    if (differs[t]) more.push_back(static_cast<int>(t));
+  if (first < ns) run(more, first, ns);
+  int64_t samples = 0;
   for (size_t t = 0; t < todo.size(); ++t) {
     const int p = todo[t];
-    const float inv = 1.0f / (ns + 1);
+    const float inv = 1.0f / (taken[t] + 1);
     for (int c = 0; c < 3; ++c) L.color[p * 3 + c] = (L.color[p * 3 + c] + sum[t][c]) * inv;
     L.coverage[p] = (L.coverage[p] + hits[t]) * inv;
     L.refined[p] = 1;
+    samples += taken[t];
   }
   refined_pixels.fetch_add(static_cast<int64_t>(todo.size()), std::memory_order_relaxed);
+  refine_samples.fetch_add(samples, std::memory_order_relaxed);
 }
 
 // Soft shadow edges without noise: the key light's binary visibility from pass 1 is
@@ -1207,34 +1341,59 @@ void Renderer::Impl::ComputeMasks() {
   const size_t nv = head_rest.size();
   head_px.resize(nv);
   head_light.resize(nv);
-  bool behind = false;
+  std::atomic<bool> behind{false};
   const Light* l = soft_light >= 0 ? &lights[soft_light] : nullptr;
-  for (size_t i = 0; i < nv; ++i) {
-    const V3 w = head_rot * head_rest[i] + head_t;
-    const V3 d = w - cam_pos;
-    const float z = d.dot(cam_fwd);
-    if (z <= 1e-6f) {
-      behind = true;
-      break;
-    }
-    head_px[i] = Eigen::Vector2f((d.dot(cam_right) / z / tan_half_h + 1.0f) * 0.5f * width,
-                                 (1.0f - d.dot(cam_up) / z / tan_half_v) * 0.5f * height);
-    if (l) head_light[i] = Eigen::Vector2f(w.dot(l->t1), w.dot(l->t2));
-  }
+  arena->execute([&] {
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, nv, 2048), [&](const tbb::blocked_range<size_t>& r) {
+          for (size_t i = r.begin(); i < r.end(); ++i) {
+            const V3 w = head_rot * head_rest[i] + head_t;
+            const V3 d = w - cam_pos;
+            const float z = d.dot(cam_fwd);
+            if (z <= 1e-6f) {
+              behind = true;
+              head_px[i] = Eigen::Vector2f::Zero();
+            } else {
+              head_px[i] =
+                  Eigen::Vector2f((d.dot(cam_right) / z / tan_half_h + 1.0f) * 0.5f * width,
+                                  (1.0f - d.dot(cam_up) / z / tan_half_v) * 0.5f * height);
+            }
+            if (l) head_light[i] = Eigen::Vector2f(w.dot(l->t1), w.dot(l->t2));
+          }
+        });
+  });
   if (behind) {
     primary_mask.SetAll();
     trace_mask = primary_mask;
   } else {
+    // The camera's blocks and the light's coverage grid are independent: build both at once.
     // One pixel of margin covers rounding in the projection and in the ray directions.
-    MarkTriangleBoxes(head_px, head_tris, kBlock, 1.0f, &primary_mask);
+    arena->execute([&] {
+      tbb::parallel_invoke(
+          [&] {
+            head_clusters.Boxes(head_px, &head_px_boxes);
+            MarkBoxes(head_px_boxes, kBlock, 1.0f, &primary_mask);
+          },
+          [&] {
+            if (!l) return;
+            head_clusters.Boxes(head_light, &head_light_boxes);
+            shadow_grid.Build(head_light_boxes, 256, 1e-4f * scene_scale);
+          });
+    });
     trace_mask = primary_mask;
     if (l) {
-      shadow_grid.Build(head_light, head_tris, 256, 1e-4f * scene_scale);
-      for (int b = 0; b < blocks_x * blocks_y; ++b) {
-        if (trace_mask.bits()[b] || hit_light[b].isEmpty()) continue;
-        if (shadow_grid.AnyInBox(hit_light[b].min(), hit_light[b].max()))
-          trace_mask.Set(b % blocks_x, b / blocks_x);
-      }
+      arena->execute([&] {
+        tbb::parallel_for(tbb::blocked_range<int>(0, blocks_y, 8),
+                          [&](const tbb::blocked_range<int>& r) {
+                            for (int by = r.begin(); by < r.end(); ++by)
+                              for (int bx = 0; bx < blocks_x; ++bx) {
+                                const int b = by * blocks_x + bx;
+                                if (primary_mask.bits()[b] || hit_light[b].isEmpty()) continue;
+                                if (shadow_grid.AnyInBox(hit_light[b].min(), hit_light[b].max()))
+                                  trace_mask.Set(bx, by);
+                              }
+                          });
+      });
     }
   }
   post_mask = trace_mask;
@@ -1265,6 +1424,7 @@ void Renderer::Impl::RenderFrame() {
   const int tiles = ((width + kTile - 1) / kTile) * ((height + kTile - 1) / kTile);
   shadow_rays = 0;
   refined_pixels = 0;
+  refine_samples = 0;
   traced_pixels = 0;
   if (cache_ready) {
     ComputeMasks();
@@ -1290,7 +1450,7 @@ void Renderer::Impl::RenderFrame() {
                         });
     });
   }
-  stats.primary_rays = traced_pixels.load() + refined_pixels.load() * qs.extra_samples;
+  stats.primary_rays = traced_pixels.load() + refine_samples.load();
   stats.shadow_rays = shadow_rays.load();
   stats.refined_pixels = refined_pixels.load();
   stats.traced_blocks = trace_mask.Count();
