@@ -33,104 +33,30 @@ BlockMask BlockMask::Minus(const BlockMask& other) const {
   return out;
 }
 
-namespace {
-
-// Marks the blocks that [x0, x1] x [y0, y1] (pixels) overlaps; an empty or NaN box marks none.
-void MarkPixelBox(float x0, float x1, float y0, float y1, int block_px, BlockMask* mask) {
-  const int w = mask->width(), h = mask->height();
-  if (!(x1 >= x0 && y1 >= y0 && x1 >= 0 && y1 >= 0 && x0 < w * block_px && y0 < h * block_px))
-    return;
-  const float inv = 1.0f / block_px;
-  const int bx0 = std::max(0, static_cast<int>(std::floor(x0 * inv)));
-  const int bx1 = std::min(w - 1, static_cast<int>(std::floor(x1 * inv)));
-  const int by0 = std::max(0, static_cast<int>(std::floor(y0 * inv)));
-  const int by1 = std::min(h - 1, static_cast<int>(std::floor(y1 * inv)));
-  for (int by = by0; by <= by1; ++by)
-    for (int bx = bx0; bx <= bx1; ++bx) mask->Set(bx, by);
-}
-
-}  // namespace
-
 void MarkTriangleBoxes(const std::vector<Eigen::Vector2f>& pixels,
                        const std::vector<uint32_t>& indices, int block_px, float margin_px,
                        BlockMask* mask) {
+  const float inv = 1.0f / block_px;
+  // Locals: a byte store may alias the mask's own fields, which would be reloaded each time.
+  const int w = mask->width(), h = mask->height();
+  uint8_t* const bits = mask->data();
   for (size_t t = 0; t + 2 < indices.size(); t += 3) {
     const Eigen::Vector2f& a = pixels[indices[t]];
     const Eigen::Vector2f& b = pixels[indices[t + 1]];
     const Eigen::Vector2f& c = pixels[indices[t + 2]];
-    MarkPixelBox(std::min({a.x(), b.x(), c.x()}) - margin_px,
-                 std::max({a.x(), b.x(), c.x()}) + margin_px,
-                 std::min({a.y(), b.y(), c.y()}) - margin_px,
-                 std::max({a.y(), b.y(), c.y()}) + margin_px, block_px, mask);
-  }
-}
-
-void MarkBoxes(const std::vector<Eigen::AlignedBox2f>& boxes, int block_px, float margin_px,
-               BlockMask* mask) {
-  for (const Eigen::AlignedBox2f& b : boxes)
-    MarkPixelBox(b.min().x() - margin_px, b.max().x() + margin_px, b.min().y() - margin_px,
-                 b.max().y() + margin_px, block_px, mask);
-}
-
-namespace {
-
-// Interleaves the low 10 bits of x, y and z (a 30-bit Morton code).
-uint32_t Morton3(uint32_t x, uint32_t y, uint32_t z) {
-  auto spread = [](uint32_t v) {
-    v &= 0x3FFu;
-    v = (v | (v << 16)) & 0x030000FFu;
-    v = (v | (v << 8)) & 0x0300F00Fu;
-    v = (v | (v << 4)) & 0x030C30C3u;
-    v = (v | (v << 2)) & 0x09249249u;
-    return v;
-  };
-  return spread(x) | (spread(y) << 1) | (spread(z) << 2);
-}
-
-}  // namespace
-
-void TriangleClusters::Build(const std::vector<Eigen::Vector3f>& vertices,
-                             const std::vector<uint32_t>& indices, int triangles_per_cluster) {
-  offsets_.clear();
-  vertices_.clear();
-  const size_t nt = indices.size() / 3;
-  if (nt == 0 || vertices.empty()) return;
-  Eigen::AlignedBox3f box;
-  for (const Eigen::Vector3f& v : vertices) box.extend(v);
-  const Eigen::Vector3f scale =
-      (1023.0f / box.sizes().array().max(1e-12f)).matrix();  // to 10 bits per axis
-  std::vector<std::pair<uint32_t, uint32_t>> order(nt);      // (code, triangle)
-  for (size_t t = 0; t < nt; ++t) {
-    const Eigen::Vector3f c =
-        (vertices[indices[3 * t]] + vertices[indices[3 * t + 1]] + vertices[indices[3 * t + 2]]) /
-        3.0f;
-    const Eigen::Vector3f q = (c - box.min()).cwiseProduct(scale);
-    order[t] = {Morton3(static_cast<uint32_t>(q.x()), static_cast<uint32_t>(q.y()),
-                        static_cast<uint32_t>(q.z())),
-                static_cast<uint32_t>(t)};
-  }
-  std::sort(order.begin(), order.end());  // ties by triangle index: a fixed order
-  const size_t per = static_cast<size_t>(std::max(1, triangles_per_cluster));
-  std::vector<uint32_t> used;
-  for (size_t a = 0; a < nt; a += per) {
-    used.clear();
-    for (size_t k = a; k < std::min(nt, a + per); ++k)
-      for (int j = 0; j < 3; ++j) used.push_back(indices[3 * order[k].second + j]);
-    std::sort(used.begin(), used.end());
-    used.erase(std::unique(used.begin(), used.end()), used.end());
-    offsets_.push_back(static_cast<uint32_t>(vertices_.size()));
-    vertices_.insert(vertices_.end(), used.begin(), used.end());
-  }
-  offsets_.push_back(static_cast<uint32_t>(vertices_.size()));
-}
-
-void TriangleClusters::Boxes(const std::vector<Eigen::Vector2f>& points,
-                             std::vector<Eigen::AlignedBox2f>* boxes) const {
-  boxes->resize(size());
-  for (size_t c = 0; c + 1 < offsets_.size(); ++c) {
-    Eigen::AlignedBox2f b;
-    for (uint32_t k = offsets_[c]; k < offsets_[c + 1]; ++k) b.extend(points[vertices_[k]]);
-    (*boxes)[c] = b;
+    const float x0 = std::min({a.x(), b.x(), c.x()}) - margin_px;
+    const float x1 = std::max({a.x(), b.x(), c.x()}) + margin_px;
+    const float y0 = std::min({a.y(), b.y(), c.y()}) - margin_px;
+    const float y1 = std::max({a.y(), b.y(), c.y()}) + margin_px;
+    if (!(x1 >= 0 && y1 >= 0 && x0 < w * block_px && y0 < h * block_px)) continue;  // also NaN
+    // Clamped first, then truncated, which is the floor for values >= 0 (std::floor is a
+    // library call without SSE4.1, and this runs for every head triangle of every frame).
+    const int bx0 = static_cast<int>(std::max(0.0f, x0 * inv));
+    const int bx1 = static_cast<int>(std::min(float(w - 1), x1 * inv));
+    const int by0 = static_cast<int>(std::max(0.0f, y0 * inv));
+    const int by1 = static_cast<int>(std::min(float(h - 1), y1 * inv));
+    for (int by = by0; by <= by1; ++by)
+      for (int bx = bx0; bx <= bx1; ++bx) bits[by * w + bx] = 1;
   }
 }
 
@@ -142,23 +68,13 @@ int CoverageGrid::Cell(float v, float origin, int n) const {
 
 void CoverageGrid::Build(const std::vector<Eigen::Vector2f>& points,
                          const std::vector<uint32_t>& indices, int cells, float margin) {
-  std::vector<Eigen::AlignedBox2f> boxes;
-  boxes.reserve(indices.size() / 3);
-  for (size_t t = 0; t + 2 < indices.size(); t += 3) {
-    Eigen::AlignedBox2f b(points[indices[t]]);
-    b.extend(points[indices[t + 1]]);
-    b.extend(points[indices[t + 2]]);
-    boxes.push_back(b);
-  }
-  Build(boxes, cells, margin);
-}
-
-void CoverageGrid::Build(const std::vector<Eigen::AlignedBox2f>& boxes, int cells, float margin) {
   nx_ = ny_ = 0;
-  Eigen::AlignedBox2f all;
-  for (const Eigen::AlignedBox2f& b : boxes) all.extend(b);
-  if (all.isEmpty()) return;
-  Eigen::Vector2f lo = all.min(), hi = all.max();
+  if (points.empty() || indices.size() < 3) return;
+  Eigen::Vector2f lo = points[0], hi = points[0];
+  for (const Eigen::Vector2f& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
   lo.array() -= margin;
   hi.array() += margin;
   const Eigen::Vector2f size = hi - lo;
@@ -168,14 +84,24 @@ void CoverageGrid::Build(const std::vector<Eigen::AlignedBox2f>& boxes, int cell
   nx_ = static_cast<int>(std::ceil(size.x() / cell_)) + 1;
   ny_ = static_cast<int>(std::ceil(size.y() / cell_)) + 1;
   covered_.assign(size_t(nx_) * ny_, 0);
-  for (const Eigen::AlignedBox2f& b : boxes) {
-    if (b.isEmpty()) continue;
-    const int x0 = Cell(b.min().x() - margin, origin_.x(), nx_);
-    const int x1 = Cell(b.max().x() + margin, origin_.x(), nx_);
-    const int y0 = Cell(b.min().y() - margin, origin_.y(), ny_);
-    const int y1 = Cell(b.max().y() + margin, origin_.y(), ny_);
+  uint8_t* const covered = covered_.data();  // a local: see MarkTriangleBoxes
+  const int nx = nx_, ny = ny_;
+  const float ox = origin_.x(), oy = origin_.y(), inv = inv_cell_;
+  auto cell = [inv](float v, float origin, int n) {  // Cell() on the locals
+    const float c = (v - origin) * inv;
+    if (!(c > 0)) return 0;
+    return c >= float(n - 1) ? n - 1 : static_cast<int>(c);
+  };
+  for (size_t t = 0; t + 2 < indices.size(); t += 3) {
+    const Eigen::Vector2f& a = points[indices[t]];
+    const Eigen::Vector2f& b = points[indices[t + 1]];
+    const Eigen::Vector2f& c = points[indices[t + 2]];
+    const int x0 = cell(std::min({a.x(), b.x(), c.x()}) - margin, ox, nx);
+    const int x1 = cell(std::max({a.x(), b.x(), c.x()}) + margin, ox, nx);
+    const int y0 = cell(std::min({a.y(), b.y(), c.y()}) - margin, oy, ny);
+    const int y1 = cell(std::max({a.y(), b.y(), c.y()}) + margin, oy, ny);
     for (int y = y0; y <= y1; ++y)
-      for (int x = x0; x <= x1; ++x) covered_[size_t(y) * nx_ + x] = 1;
+      for (int x = x0; x <= x1; ++x) covered[size_t(y) * nx + x] = 1;
   }
   sat_.assign(size_t(nx_ + 1) * (ny_ + 1), 0);
   for (int y = 0; y < ny_; ++y) {

@@ -1,14 +1,10 @@
 // Conservative image regions for incremental frames: which 4x4 pixel blocks a moving head
 // can change (render/renderer.cpp, "Incremental frames").
 //
-//   TriangleClusters clusters;                         // once: groups of nearby triangles
-//   clusters.Build(head_rest_vertices, head_indices, 8);
-//   mask.Clear();                                      // per frame:
-//   clusters.Boxes(head_vertices_in_pixels, &boxes);
-//   MarkBoxes(boxes, 4, 1.0f, &mask);                  // camera rays
-//   clusters.Boxes(head_vertices_in_light_plane, &light_boxes);
+//   mask.Clear();
+//   MarkTriangleBoxes(head_vertices_in_pixels, head_indices, 4, 0.5f, &mask);  // camera rays
 //   CoverageGrid shadow;                               // the head seen from the key light
-//   shadow.Build(light_boxes, 256, margin);
+//   shadow.Build(head_vertices_in_light_plane, head_indices, 256);
 //   if (shadow.AnyInBox(block_points_in_light_plane)) mask.Set(bx, by);
 //   mask.Dilate(2);                                    // the later stages' pixel reach
 //
@@ -16,7 +12,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <cstdint>
 #include <vector>
@@ -40,6 +35,7 @@ class BlockMask {
   // Blocks marked here and not in `other`.
   BlockMask Minus(const BlockMask& other) const;
   const std::vector<uint8_t>& bits() const { return bits_; }
+  uint8_t* data() { return bits_.data(); }  // row-major, width() per row
 
  private:
   int w_ = 0, h_ = 0;
@@ -53,27 +49,6 @@ class BlockMask {
 void MarkTriangleBoxes(const std::vector<Eigen::Vector2f>& pixels,
                        const std::vector<uint32_t>& indices, int block_px, float margin_px,
                        BlockMask* mask);
-// The same for boxes in pixels (grown by `margin_px`); empty or non-finite boxes mark nothing.
-void MarkBoxes(const std::vector<Eigen::AlignedBox2f>& boxes, int block_px, float margin_px,
-               BlockMask* mask);
-
-// Groups of nearby triangles, in the order of a Morton curve over their centroids, with the
-// vertices each group uses. The 2-D box of a group's projected vertices contains the boxes of
-// all its triangles, so a frame marks one box per group instead of one per triangle (a few
-// pixels looser, the same guarantee).
-class TriangleClusters {
- public:
-  void Build(const std::vector<Eigen::Vector3f>& vertices, const std::vector<uint32_t>& indices,
-             int triangles_per_cluster);
-  size_t size() const { return offsets_.empty() ? 0 : offsets_.size() - 1; }
-  // boxes[c]: the bounding box of cluster c's vertices under `points` (one per vertex).
-  void Boxes(const std::vector<Eigen::Vector2f>& points,
-             std::vector<Eigen::AlignedBox2f>* boxes) const;
-
- private:
-  std::vector<uint32_t> offsets_;   // cluster c uses vertices_[offsets_[c], offsets_[c + 1])
-  std::vector<uint32_t> vertices_;  // each cluster's distinct vertices
-};
 
 // Which cells of a plane the triangles' 2-D bounding boxes cover, with a summed-area table
 // for box queries: the head's footprint as seen along a directional light.
@@ -83,8 +58,6 @@ class CoverageGrid {
   // along its longer side.
   void Build(const std::vector<Eigen::Vector2f>& points, const std::vector<uint32_t>& indices,
              int cells, float margin);
-  // The same from boxes that each bound some of the triangles (TriangleClusters::Boxes).
-  void Build(const std::vector<Eigen::AlignedBox2f>& boxes, int cells, float margin);
   // Whether any covered cell overlaps the box [lo, hi].
   bool AnyInBox(const Eigen::Vector2f& lo, const Eigen::Vector2f& hi) const;
   bool empty() const { return nx_ == 0; }

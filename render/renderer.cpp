@@ -149,12 +149,18 @@ struct SrgbEncoder {
           static_cast<uint8_t>(std::lround(LinearToSrgb(Shoulder(kMax * i / kSize)) * 255.0f));
     }
   }
-  uint8_t operator()(float v) const {
-    if (!(v > 0.0f)) return 0;
-    if (v >= kMax) return code[kSize];
-    if (v < 0.002f) return static_cast<uint8_t>(std::lround(LinearToSrgb(v) * 255.0f));
-    return code[static_cast<int>(v * (kSize / kMax) + 0.5f)];
-  }
+  // The lookup through a raw pointer (copy it into a local before a loop of byte stores).
+  struct Table {
+    const uint8_t* code;
+    uint8_t operator()(float v) const {
+      if (!(v > 0.0f)) return 0;
+      if (v >= kMax) return code[kSize];
+      if (v < 0.002f) return static_cast<uint8_t>(std::lround(LinearToSrgb(v) * 255.0f));
+      return code[static_cast<int>(v * (kSize / kMax) + 0.5f)];
+    }
+  };
+  Table table() const { return Table{code.data()}; }
+  uint8_t operator()(float v) const { return table()(v); }
 };
 
 // Every per-pixel value of a frame. Pass 1 writes the first group for each traced block;
@@ -168,6 +174,8 @@ struct Layers {
   std::vector<float> depth;      // hit distance of the centre sample
   std::vector<float> vis;        // the soft-shadowed light's visibility at the centre
   std::vector<uint8_t> head_flag;
+  std::vector<uint8_t> cast;      // the soft light's shadow ray is needed at the centre
+  std::vector<float> shadow_org;  // xyz: where it starts (written by pass 1 only)
   // Later stages.
   std::vector<float> vis_tmp, vis_blur;  // the visibility filtered along rows, then columns
   std::vector<float> luma;               // sqrt of luminance after the filter (edge measure)
@@ -184,6 +192,8 @@ struct Layers {
     depth.assign(np, kInf);
     vis.assign(np, 1);
     head_flag.assign(np, 0);
+    cast.assign(np, 0);
+    shadow_org.assign(np * 3, 0);
     vis_tmp.assign(np, 1);
     vis_blur.assign(np, 1);
     luma.assign(np, 0);
@@ -212,6 +222,7 @@ void CopyPass1(const Layers& f, Layers* t, int width, int x0, int x1, int y0, in
   CopyRect(f.depth, &t->depth, 1, width, x0, x1, y0, y1);
   CopyRect(f.vis, &t->vis, 1, width, x0, x1, y0, y1);
   CopyRect(f.head_flag, &t->head_flag, 1, width, x0, x1, y0, y1);
+  CopyRect(f.cast, &t->cast, 1, width, x0, x1, y0, y1);
 }
 
 void CopyPost(const Layers& f, Layers* t, int width, int x0, int x1, int y0, int y1) {
@@ -278,14 +289,19 @@ struct Renderer::Impl {
   // Cache-only layers of the centre samples: the colour with the soft light lit and
   // shadowed, and where its shadow ray starts.
   std::vector<float> cache_lit, cache_shadowed, cache_shadow_org;
+  // The soft light's shadow ray of every centre sample of the scene without the head (1 lit,
+  // 0 occluded, -1 none needed).
+  std::vector<float> cache_ray_vis;
+  // Shadow rays on a checkerboard: with a filtered (soft) shadow, the centre samples with
+  // odd x + y take their visibility from their four neighbours when those agree
+  // (ResolveShadows); only where they do not is the ray traced.
+  bool defer_shadows = false;
   int blocks_x = 0, blocks_y = 0, post_margin_blocks = 0;
   std::vector<V3> head_rest;                         // the head's vertices (world, rest pose)
   std::vector<uint32_t> head_tris;                   // its triangles, indexing head_rest
   std::vector<Eigen::Vector2f> head_px, head_light;  // per frame: in pixels, in the light plane
-  TriangleClusters head_clusters;                    // groups of nearby head triangles
-  std::vector<Eigen::AlignedBox2f> head_px_boxes, head_light_boxes;  // per frame, per group
-  std::vector<Eigen::AlignedBox3f> hit_boxes;  // per block: the static surface points it sees
-  std::vector<Eigen::AlignedBox2f> hit_light;  // the same in the soft light's plane
+  std::vector<Eigen::AlignedBox3f> hit_boxes;        // per block: the static surface points it sees
+  std::vector<Eigen::AlignedBox2f> hit_light;        // the same in the soft light's plane
   CoverageGrid shadow_grid;
   // Blocks whose camera rays may meet the head (primary), those plus the blocks whose shadow
   // rays may (trace), and their reach (post); the same of the previous frame.
@@ -334,11 +350,21 @@ struct Renderer::Impl {
     V3 shadow_org;                 // where the soft-shadowed light's shadow ray starts
     V3 color_lit, color_shadowed;  // `color` with that light at visibility 1 and 0 (cache only)
     bool head;
+    bool cast;      // the soft-shadowed light needs a shadow ray here (lit, facing it)
+    float ray_vis;  // that ray's result when it was traced, else -1
   };
   // `vis_in[i]` >= 0 gives the soft-shadowed light's visibility for lane i (no shadow ray)
-  // when the lane hits object `key_in[i]`.
+  // when the lane hits object `key_in[i]`. `defer[i]` != 0 leaves that light's visibility of
+  // lane i to ResolveShadows (vis 0 and `color` without the term for now); while building the
+  // cache the ray is traced anyway and reported in `ray_vis`.
   void TracePacket(int n, const float* px, const float* py, const float* vis_in,
-                   const uint32_t* key_in, SampleOut* out);
+                   const uint32_t* key_in, const uint8_t* defer, SampleOut* out);
+  void ResolveShadows();
+  // The soft light's visibility v of centre sample p: colour = base + term * v.
+  void SetShadowVis(int p, float v, const float* base);
+  // Traces the shadow rays of the centre samples `list` (against the head alone from the
+  // cache's origins, or against the whole scene from this frame's) and sets their visibility.
+  void TraceShadowBatch(const std::vector<int>& list, bool head_only);
   void BlurVisibility();
   V3 SampleTexture(const Texture& t, float u, float v) const;
   void TraceTile(int tile);
@@ -498,7 +524,6 @@ Status Renderer::Impl::Build() {
   }
   rtcCommitScene(static_scene);
   rtcCommitScene(head_scene);
-  head_clusters.Build(head_rest, head_tris, 8);
   top = rtcNewScene(device);
   {
     RTCGeometry s = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
@@ -605,7 +630,11 @@ Status Renderer::Impl::Build() {
   // filter's radius, one more pixel for the edge marks).
   blocks_x = (width + kBlock - 1) / kBlock;
   blocks_y = (height + kBlock - 1) / kBlock;
-  const int reach_px = (soft_radius_px > 0 ? soft_radius_px : 0) + (qs.extra_samples > 0 ? 1 : 0);
+  defer_shadows = soft_light >= 0 && soft_radius_px > 0;
+  // Each later stage reads this far from a pixel: the checkerboard's neighbours, the shadow
+  // filter, the edge marks.
+  const int reach_px = (defer_shadows ? 1 : 0) + (soft_radius_px > 0 ? soft_radius_px : 0) +
+                       (qs.extra_samples > 0 ? 1 : 0);
   post_margin_blocks = (reach_px + kBlock - 1) / kBlock;
   primary_mask = trace_mask = post_mask = prev_trace = prev_post = BlockMask(blocks_x, blocks_y);
   arena = std::make_unique<tbb::task_arena>(threads);
@@ -701,7 +730,7 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
 // The packet's shading runs on 16-lane arrays (Eigen vectorises them with SSE): only the
 // lookups of each hit's mesh data are per lane.
 void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const float* vis_in,
-                                 const uint32_t* key_in, SampleOut* out) {
+                                 const uint32_t* key_in, const uint8_t* defer, SampleOut* out) {
   using F16 = Eigen::Array<float, 16, 1>;
   using B16 = Eigen::Array<bool, 16, 1>;
   using Map16 = Eigen::Map<F16, Eigen::Aligned64>;
@@ -751,6 +780,8 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
     o.key_light = V3::Zero();
     o.vis = 1;
     o.shadow_org = V3::Zero();
+    o.cast = false;
+    o.ray_vis = -1;
     hit[i] = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
     if (!hit[i]) {
       const int row = std::clamp(static_cast<int>(py[i]), 0, height - 1);
@@ -849,9 +880,11 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
   F16 cr = br * (ta * sky.x() + (1 - ta) * ground.x());
   F16 cg = bg * (ta * sky.y() + (1 - ta) * ground.y());
   F16 cb = bb * (ta * sky.z() + (1 - ta) * ground.z());
-  F16 lit_r = cr, lit_g = cg, lit_b = cb, sh_r = cr, sh_g = cg, sh_b = cb;
+  F16 lit_r, lit_g, lit_b, sh_r, sh_g, sh_b;
   F16 kl_r = F16::Zero(), kl_g = F16::Zero(), kl_b = F16::Zero(), vis = F16::Ones();
   F16 so_x = F16::Zero(), so_y = F16::Zero(), so_z = F16::Zero();
+  F16 soft_unshadowed = F16::Zero(), ray_vis = F16::Constant(-1.0f);
+  B16 soft_cast = B16::Constant(false);
 
   for (size_t li = 0; li < lights.size(); ++li) {
     const Light& l = lights[li];
@@ -871,16 +904,22 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
         so_x = cast.select(ox, 0.0f);
         so_y = cast.select(oy, 0.0f);
         so_z = cast.select(oz, 0.0f);
+        soft_cast = cast;
       }
       alignas(64) int svalid[16];
       alignas(64) RTCRay16 sr;
       int nshadow = 0;
+      B16 deferred = B16::Constant(false);
       for (int i = 0; i < 16; ++i) {
         svalid[i] = 0;
         if (!cast[i]) continue;
         if (soft && vis_in && vis_in[i] >= 0 && out[i].key == key_in[i]) {
           unshadowed[i] = vis_in[i];
           continue;
+        }
+        if (soft && defer && defer[i]) {
+          deferred[i] = true;
+          if (!building_cache) continue;
         }
         svalid[i] = -1;
         ++nshadow;
@@ -907,7 +946,9 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
         rtcOccluded16(svalid, top, &sctx, &sr);
         shadow_rays.fetch_add(nshadow, std::memory_order_relaxed);
         unshadowed = (on && Map16(sr.tfar) < 0.0f).select(F16::Zero(), unshadowed);
+        if (soft) ray_vis = on.select(unshadowed, -1.0f);
       }
+      unshadowed = deferred.select(F16::Zero(), unshadowed);
     }
     // Diffuse plus a normalised Blinn-Phong lobe for a dielectric (F0 = 0.04) whose exponent
     // follows the roughness: a documented simplification of glTF's BRDF.
@@ -925,30 +966,29 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
     const F16 tr = (br * nlc + spec * nlc) * l.radiance.x();
     const F16 tg = (bg * nlc + spec * nlc) * l.radiance.y();
     const F16 tb = (bb * nlc + spec * nlc) * l.radiance.z();
-    if (soft) {
+    if (soft) {  // added last, below, so that colour = (the rest) + term * visibility
       kl_r = tr;
       kl_g = tg;
       kl_b = tb;
       vis = hit.select(unshadowed, 1.0f);
-      // The same sums a binary visibility would give (x + term * 0 == x); only the cache
-      // keeps them.
-      lit_r = cr + tr;
-      lit_g = cg + tg;
-      lit_b = cb + tb;
-      sh_r = cr;
-      sh_g = cg;
-      sh_b = cb;
+      soft_unshadowed = unshadowed;
     } else {
-      lit_r += tr;
-      lit_g += tg;
-      lit_b += tb;
-      sh_r += tr;
-      sh_g += tg;
-      sh_b += tb;
+      cr += tr * unshadowed;
+      cg += tg * unshadowed;
+      cb += tb * unshadowed;
     }
-    cr += tr * unshadowed;
-    cg += tg * unshadowed;
-    cb += tb * unshadowed;
+  }
+  // The same sums a binary visibility gives (x + term * 0 == x); only the cache keeps them.
+  sh_r = cr;
+  sh_g = cg;
+  sh_b = cb;
+  lit_r = cr + kl_r;
+  lit_g = cg + kl_g;
+  lit_b = cb + kl_b;
+  if (soft_light >= 0) {
+    cr += kl_r * soft_unshadowed;
+    cg += kl_g * soft_unshadowed;
+    cb += kl_b * soft_unshadowed;
   }
   for (int i = 0; i < n; ++i) {
     if (!hit[i]) continue;
@@ -959,6 +999,8 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
     o.normal = V3(snx[i], sny[i], snz[i]);
     o.pos = V3(posx[i], posy[i], posz[i]);
     o.shadow_org = V3(so_x[i], so_y[i], so_z[i]);
+    o.cast = soft_cast[i];
+    o.ray_vis = ray_vis[i];
     if (building_cache) {
       o.color_lit = V3(lit_r[i], lit_g[i], lit_b[i]);
       o.color_shadowed = V3(sh_r[i], sh_g[i], sh_b[i]);
@@ -973,9 +1015,13 @@ void Renderer::Impl::TraceTile(int tile) {
   const int x1 = std::min(width, x0 + kTile), y1 = std::min(height, y0 + kTile);
   float px[16], py[16];
   int pix[16];
+  uint8_t defer[16];
   SampleOut out[16];
   Layers& L = cur;
   int64_t traced = 0;
+  // The soft light's shadow rays of the samples with even x + y, traced at the end of the
+  // tile in full packets (ResolveShadows does the others).
+  std::vector<int> even[2];  // against the whole scene, against the head alone
   for (int by = y0; by < y1; by += kBlock) {
     for (int bx = x0; bx < x1; bx += kBlock) {
       const int block = (by / kBlock) * blocks_x + bx / kBlock;
@@ -983,6 +1029,13 @@ void Renderer::Impl::TraceTile(int tile) {
       const int ex = std::min(bx + kBlock, x1), ey = std::min(by + kBlock, y1);
       if (!primary_mask.bits()[block]) {
         TraceShadowOnly(bx, ex, by, ey);
+        if (defer_shadows) {
+          for (int y = by; y < ey; ++y)
+            for (int x = bx + ((bx + y) & 1); x < ex; x += 2) {
+              const int p = y * width + x;
+              if (cache.cast[p] && cache_ray_vis[p] > 0) even[1].push_back(p);
+            }
+        }
         continue;
       }
       if (cull && (ex < cull_x0 || bx > cull_x1 || ey < cull_y0 || by > cull_y1)) {
@@ -999,6 +1052,7 @@ void Renderer::Impl::TraceTile(int tile) {
             L.depth[p] = kInf;
             L.vis[p] = 1;
             L.head_flag[p] = 0;
+            L.cast[p] = 0;
           }
         continue;
       }
@@ -1008,22 +1062,38 @@ void Renderer::Impl::TraceTile(int tile) {
           px[n] = x + 0.5f;
           py[n] = y + 0.5f;
           pix[n] = y * width + x;
+          defer[n] = defer_shadows;
           ++n;
         }
-      TracePacket(n, px, py, nullptr, nullptr, out);
+      TracePacket(n, px, py, nullptr, nullptr, defer, out);
       traced += n;
+      // Raw pointers: the byte stores would make the compiler reload every vector's fields.
+      float *color1 = L.color1.data(), *normal = L.normal.data(), *kl = L.key_light.data();
+      float *depth = L.depth.data(), *vis = L.vis.data(), *sorg = L.shadow_org.data();
+      uint32_t* key = L.key.data();
+      uint8_t *head_flag = L.head_flag.data(), *cast = L.cast.data();
       for (int i = 0; i < n; ++i) {
         const int p = pix[i];
         for (int c = 0; c < 3; ++c) {
-          L.color1[p * 3 + c] = out[i].color[c];
-          L.normal[p * 3 + c] = out[i].normal[c];
-          L.key_light[p * 3 + c] = out[i].key_light[c];
+          color1[p * 3 + c] = out[i].color[c];
+          normal[p * 3 + c] = out[i].normal[c];
+          kl[p * 3 + c] = out[i].key_light[c];
+          sorg[p * 3 + c] = out[i].shadow_org[c];
         }
-        L.key[p] = out[i].key;
-        L.depth[p] = out[i].depth;
-        L.vis[p] = out[i].vis;
-        L.head_flag[p] = out[i].head ? 1 : 0;
+        key[p] = out[i].key;
+        depth[p] = out[i].depth;
+        vis[p] = out[i].vis;
+        head_flag[p] = out[i].head ? 1 : 0;
+        cast[p] = out[i].cast ? 1 : 0;
+        if (out[i].cast && defer_shadows && !((p % width + p / width) & 1)) {
+          if (building_cache) {
+            SetShadowVis(p, out[i].ray_vis, &L.color1[p * 3]);
+          } else {
+            even[0].push_back(p);
+          }
+        }
         if (building_cache) {
+          cache_ray_vis[p] = out[i].ray_vis;
           for (int c = 0; c < 3; ++c) {
             cache_lit[p * 3 + c] = out[i].color_lit[c];
             cache_shadowed[p * 3 + c] = out[i].color_shadowed[c];
@@ -1034,6 +1104,8 @@ void Renderer::Impl::TraceTile(int tile) {
       }
     }
   }
+  TraceShadowBatch(even[0], false);
+  TraceShadowBatch(even[1], true);
   traced_pixels.fetch_add(traced, std::memory_order_relaxed);
 }
 
@@ -1042,6 +1114,7 @@ void Renderer::Impl::TraceTile(int tile) {
 // casts) is tested against the head alone where the static scene leaves the pixel lit.
 void Renderer::Impl::TraceShadowOnly(int bx, int ex, int by, int ey) {
   CopyPass1(cache, &cur, width, bx, ex, by, ey);
+  if (defer_shadows) return;  // ResolveShadows traces them
   alignas(64) int valid[16];
   alignas(64) RTCRay16 sr;
   int pix[16], n = 0, nshadow = 0;
@@ -1115,7 +1188,7 @@ void Renderer::Impl::RefineTile(int tile) {
         kin[i] = L.key[p];
         owner[i] = t;
       }
-      TracePacket(n, px, py, vin, kin, out);
+      TracePacket(n, px, py, vin, kin, nullptr, out);
       for (int i = 0; i < n; ++i) {
         const int t = owner[i], p = todo[t];
         sum[t] += out[i].color;
@@ -1147,6 +1220,95 @@ void Renderer::Impl::RefineTile(int tile) {
   }
   refined_pixels.fetch_add(static_cast<int64_t>(todo.size()), std::memory_order_relaxed);
   refine_samples.fetch_add(samples, std::memory_order_relaxed);
+}
+
+void Renderer::Impl::SetShadowVis(int p, float v, const float* base) {
+  cur.vis[p] = v;
+  for (int c = 0; c < 3; ++c) cur.color1[p * 3 + c] = base[c] + cur.key_light[p * 3 + c] * v;
+}
+
+void Renderer::Impl::TraceShadowBatch(const std::vector<int>& list, bool head_only) {
+  const V3& d = lights[soft_light].dir;
+  const std::vector<float>& org = head_only ? cache_shadow_org : cur.shadow_org;
+  const std::vector<float>& base = head_only ? cache_shadowed : cur.color1;
+  for (size_t s0 = 0; s0 < list.size(); s0 += 16) {
+    const int n = static_cast<int>(std::min<size_t>(16, list.size() - s0));
+    alignas(64) int valid[16];
+    alignas(64) RTCRay16 sr;
+    for (int i = 0; i < 16; ++i) {
+      valid[i] = i < n ? -1 : 0;
+      if (i < n) {
+        const float* o = &org[list[s0 + i] * 3];
+        SetShadowLane(sr, i, V3(o[0], o[1], o[2]), d, kInf);
+      } else {
+        SetShadowLane(sr, i, V3::Zero(), d, 0.0f);
+      }
+    }
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    rtcOccluded16(valid, head_only ? head_top : top, &ctx, &sr);
+    for (int i = 0; i < n; ++i) {
+      const int p = list[s0 + i];
+      SetShadowVis(p, sr.tfar[i] < 0 ? 0.0f : 1.0f, &base[p * 3]);
+    }
+    shadow_rays.fetch_add(n, std::memory_order_relaxed);
+  }
+}
+
+// The soft light's shadow rays of the centre samples run on a checkerboard (when the shadow
+// is filtered): those with even x + y are traced at the end of each tile of pass 1, in full
+// packets; those with odd x + y take the visibility of their four neighbours here when all
+// of them need a ray too, hit the same object and agree. Elsewhere the ray decides: traced
+// against the whole scene in the blocks where the camera may see the head, against the head
+// alone in the blocks only its shadow may reach (the static part is known from the cache),
+// and taken from the cache in the rest, which the head cannot change.
+void Renderer::Impl::ResolveShadows() {
+  if (!defer_shadows) return;
+  Layers& L = cur;
+  arena->execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
+      ScopedFtzDaz ftz;
+      std::vector<int> pending[2];  // against the whole scene, against the head alone
+      const uint8_t* cast = L.cast.data();
+      const uint32_t* key = L.key.data();
+      const float* vis = L.vis.data();
+      auto visit = [&](int x0, int x1, int y) {
+        for (int x = x0 + ((x0 + y + 1) & 1); x < x1; x += 2) {  // odd x + y
+          const int p = y * width + x;
+          if (!cast[p]) continue;
+          const int bx = x / kBlock, by = y / kBlock;
+          const bool fresh = !cache_ready || primary_mask.Get(bx, by);
+          const float* base = fresh ? &L.color1[p * 3] : &cache_shadowed[p * 3];
+          if (x > 0 && y > 0 && x + 1 < width && y + 1 < height) {
+            const float v = vis[p - 1];
+            const uint32_t k = key[p];
+            if (cast[p - 1] && cast[p + 1] && cast[p - width] && cast[p + width] &&
+                key[p - 1] == k && key[p + 1] == k && key[p - width] == k && key[p + width] == k &&
+                vis[p + 1] == v && vis[p - width] == v && vis[p + width] == v) {
+              SetShadowVis(p, v, base);
+              continue;
+            }
+          }
+          if (building_cache) {
+            SetShadowVis(p, cache_ray_vis[p], base);
+          } else if (fresh) {
+            pending[0].push_back(p);
+          } else if (trace_mask.Get(bx, by) && cache_ray_vis[p] > 0) {
+            pending[1].push_back(p);
+          } else {
+            SetShadowVis(p, std::max(0.0f, cache_ray_vis[p]), base);
+          }
+        }
+      };
+      if (cache_ready) {
+        ForEachSpan(post_mask, r.begin(), r.end(), visit);
+      } else {
+        for (int y = r.begin(); y < r.end(); ++y) visit(0, width, y);
+      }
+      TraceShadowBatch(pending[0], false);
+      TraceShadowBatch(pending[1], true);
+    });
+  });
 }
 
 // Soft shadow edges without noise: the key light's binary visibility from pass 1 is
@@ -1234,19 +1396,25 @@ void Renderer::Impl::Combine() {
   arena->execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
+          // Raw pointers: the byte stores below could alias the vectors' own fields.
+          const float *vis_blur = L.vis_blur.data(), *vis = L.vis.data();
+          const float *color1 = L.color1.data(), *key_light = L.key_light.data();
+          const uint32_t* key = L.key.data();
+          float *color = L.color.data(), *luma = L.luma.data(), *coverage = L.coverage.data();
+          uint8_t *refined = L.refined.data(), *flags = L.flags.data();
           ForEachSpan(post_mask, r.begin(), r.end(), [&](int x0, int x1, int y) {
             for (int p = y * width + x0; p < y * width + x1; ++p) {
-              const float dv = blur ? L.vis_blur[p] - L.vis[p] : 0.0f;
+              const float dv = blur ? vis_blur[p] - vis[p] : 0.0f;
               for (int c = 0; c < 3; ++c) {
-                float v = L.color1[p * 3 + c];
-                if (dv != 0) v += dv * L.key_light[p * 3 + c];
-                L.color[p * 3 + c] = v;
+                float v = color1[p * 3 + c];
+                if (dv != 0) v += dv * key_light[p * 3 + c];
+                color[p * 3 + c] = v;
               }
-              const float* c = &L.color[p * 3];
-              L.luma[p] = std::sqrt(std::max(0.0f, c[0] * 0.3f + c[1] * 0.59f + c[2] * 0.11f));
-              L.coverage[p] = L.key[p] == kMissKey ? 0.0f : 1.0f;
-              L.refined[p] = 0;
-              L.flags[p] = 0;
+              const float* c = &color[p * 3];
+              luma[p] = std::sqrt(std::max(0.0f, c[0] * 0.3f + c[1] * 0.59f + c[2] * 0.11f));
+              coverage[p] = key[p] == kMissKey ? 0.0f : 1.0f;
+              refined[p] = 0;
+              flags[p] = 0;
             }
           });
         });
@@ -1261,25 +1429,28 @@ void Renderer::Impl::MarkEdges() {
   const float thr = qs.edge_threshold;
   arena->execute([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
+      const uint32_t* key = L.key.data();  // locals: the flag stores could alias the vectors
+      const float* luma = L.luma.data();
+      uint8_t* flags = L.flags.data();
       ForEachSpan(post_mask, r.begin(), r.end(), [&](int sx0, int sx1, int y) {
         const int y0 = std::max(0, y - 1), y1 = std::min(height - 1, y + 1);
         for (int x = sx0; x < sx1; ++x) {
           const int p = y * width + x;
           const int x0 = std::max(0, x - 1), x1 = std::min(width - 1, x + 1);
-          const uint32_t k0 = L.key[p];
-          const float l0 = L.luma[p];
+          const uint32_t k0 = key[p];
+          const float l0 = luma[p];
           uint8_t f = 0;
           for (int yy = y0; yy <= y1 && !f; ++yy) {
             for (int xx = x0; xx <= x1; ++xx) {
               const int q = yy * width + xx;
               // Background pixels only test keys: the gradient never crosses the threshold.
-              if (L.key[q] != k0 || (k0 != kMissKey && std::abs(L.luma[q] - l0) > thr)) {
+              if (key[q] != k0 || (k0 != kMissKey && std::abs(luma[q] - l0) > thr)) {
                 f = 1;
                 break;
               }
             }
           }
-          L.flags[p] = f;
+          flags[p] = f;
         }
       });
     });
@@ -1303,6 +1474,7 @@ void Renderer::Impl::BuildCache() {
   cache_lit.assign(np * 3, 0);
   cache_shadowed.assign(np * 3, 0);
   cache_shadow_org.assign(np * 3, 0);
+  cache_ray_vis.assign(np, -1);
   building_cache = true;
   RenderFrame();
   building_cache = false;
@@ -1370,14 +1542,9 @@ void Renderer::Impl::ComputeMasks() {
     // One pixel of margin covers rounding in the projection and in the ray directions.
     arena->execute([&] {
       tbb::parallel_invoke(
+          [&] { MarkTriangleBoxes(head_px, head_tris, kBlock, 1.0f, &primary_mask); },
           [&] {
-            head_clusters.Boxes(head_px, &head_px_boxes);
-            MarkBoxes(head_px_boxes, kBlock, 1.0f, &primary_mask);
-          },
-          [&] {
-            if (!l) return;
-            head_clusters.Boxes(head_light, &head_light_boxes);
-            shadow_grid.Build(head_light_boxes, 256, 1e-4f * scene_scale);
+            if (l) shadow_grid.Build(head_light, head_tris, 256, 1e-4f * scene_scale);
           });
     });
     trace_mask = primary_mask;
@@ -1439,6 +1606,7 @@ void Renderer::Impl::RenderFrame() {
       for (int t = r.begin(); t < r.end(); ++t) TraceTile(t);
     });
   });
+  ResolveShadows();
   if (soft_light >= 0 && soft_radius_px > 0) BlurVisibility();
   Combine();
   if (qs.extra_samples > 0) {
@@ -1477,9 +1645,11 @@ void Renderer::Impl::Encode(ImageU8* out) {
   arena->execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
+          const SrgbEncoder::Table lut = encoder.table();  // locals: dst's bytes alias the rest
+          const float* src = color.data();
           ForEachSpan(post_mask, r.begin(), r.end(), [&](int x0, int x1, int y) {
             for (size_t i = (size_t(y) * width + x0) * 3; i < (size_t(y) * width + x1) * 3; ++i)
-              dst[i] = encoder(color[i]);
+              dst[i] = lut(src[i]);
           });
         });
   });

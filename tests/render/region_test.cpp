@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include <limits>
 #include <random>
 
 namespace headwarp::render {
@@ -78,60 +77,6 @@ TEST(Region, TriangleBoxesMarkEveryCoveredBlock) {
   EXPECT_GT(g.Count(), m.Count());
   MarkTriangleBoxes({V2(-50, -50), V2(-40, -50), V2(-45, -30)}, {0, 1, 2}, 4, 1.0f, &out);
   EXPECT_EQ(out.Count(), 0);
-}
-
-// A mesh-like surface: a grid of small triangles sharing vertices, as the head is.
-Triangles GridMesh(int nx, int ny, float step, V2 origin) {
-  Triangles t;
-  for (int y = 0; y <= ny; ++y)
-    for (int x = 0; x <= nx; ++x) t.pts.push_back(origin + step * V2(float(x), float(y)));
-  auto at = [&](int x, int y) { return static_cast<uint32_t>(y * (nx + 1) + x); };
-  for (int y = 0; y < ny; ++y)
-    for (int x = 0; x < nx; ++x) {
-      t.idx.insert(t.idx.end(), {at(x, y), at(x + 1, y), at(x, y + 1)});
-      t.idx.insert(t.idx.end(), {at(x + 1, y), at(x + 1, y + 1), at(x, y + 1)});
-    }
-  return t;
-}
-
-TEST(Region, ClusterBoxesMarkWhatTheTrianglesMarkAndLittleMore) {
-  const Triangles t = GridMesh(60, 40, 1.3f, V2(20.3f, 15.7f));
-  std::vector<Eigen::Vector3f> rest;
-  for (const V2& p : t.pts) rest.emplace_back(p.x(), p.y(), 0.01f * p.x());
-  TriangleClusters clusters;
-  clusters.Build(rest, t.idx, 8);
-  EXPECT_EQ(clusters.size(), (t.idx.size() / 3 + 7) / 8);
-  std::vector<Eigen::AlignedBox2f> boxes;
-  clusters.Boxes(t.pts, &boxes);
-  ASSERT_EQ(boxes.size(), clusters.size());
-  BlockMask by_tri(40, 30), by_box(40, 30);
-  MarkTriangleBoxes(t.pts, t.idx, 4, 1.0f, &by_tri);
-  MarkBoxes(boxes, 4, 1.0f, &by_box);
-  ASSERT_GT(by_tri.Count(), 100);
-  EXPECT_EQ(by_tri.Minus(by_box).Count(), 0);  // never fewer blocks
-  EXPECT_LE(by_box.Count(), by_tri.Count() * 11 / 10);
-  // Every point of every triangle lies in its cluster's box (up to the rounding of the
-  // points themselves): the boxes cover the mesh.
-  ForPointsInTriangles(t, [&](const V2& p) {
-    bool in = false;
-    for (const auto& b : boxes)
-      in |= (p.array() >= b.min().array() - 1e-4f).all() &&
-            (p.array() <= b.max().array() + 1e-4f).all();
-    EXPECT_TRUE(in) << p.transpose();
-  });
-  // Empty and non-finite boxes mark nothing.
-  BlockMask none(40, 30);
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  MarkBoxes({Eigen::AlignedBox2f(), Eigen::AlignedBox2f(V2(nan, 1), V2(nan, 2))}, 4, 1.0f, &none);
-  EXPECT_EQ(none.Count(), 0);
-  // The coverage grid built from the boxes answers yes wherever the triangle one does.
-  CoverageGrid from_tri, from_box;
-  from_tri.Build(t.pts, t.idx, 64, 1e-3f);
-  from_box.Build(boxes, 64, 1e-3f);
-  ForPointsInTriangles(t, [&](const V2& p) {
-    EXPECT_TRUE(from_box.AnyInBox(p - V2(1e-4f, 1e-4f), p + V2(1e-4f, 1e-4f))) << p.transpose();
-  });
-  EXPECT_FALSE(from_box.AnyInBox(V2(0, 0), V2(10, 10)));
 }
 
 TEST(Region, CoverageGridFindsEveryBoxThatOverlapsATriangle) {
