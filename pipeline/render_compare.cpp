@@ -363,9 +363,26 @@ Result<std::map<System, RotationCurve>> ComputeCurves(const RenderCompareOptions
   return curves;
 }
 
+// One renderer per system: each follows its own curve from frame to frame, so an incremental
+// frame only restores and retraces what that head moved since its previous frame (one shared
+// renderer would alternate between two heads' regions every frame).
+using Renderers = std::map<System, std::unique_ptr<render::Renderer>>;
+
+Result<Renderers> CreateRenderers(const RenderCompareOptions& o, const Inputs& in) {
+  render::RenderOptions ro;
+  ro.width_px = o.width_px;
+  ro.height_px = o.height_px;
+  ro.threads = o.threads;
+  Renderers renderers;
+  for (System s : o.systems) {
+    HW_ASSIGN_OR_RETURN(renderers[s], render::Renderer::Create(in.scene, ro));
+  }
+  return renderers;
+}
+
 // Stage 4 for one segment: the files of `files` whose `made` is set, under `out_dir`. Each
 // system they show is rendered once per frame; every writer that shows it gets the frame.
-Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, render::Renderer& renderer,
+Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, Renderers& renderers,
                     std::map<System, RotationCurve>& curves, const SegmentPlan& seg,
                     const std::vector<PlannedFile>& files, const fs::path& out_dir,
                     const std::string& overlay, ProgressReporter& progress,
@@ -410,7 +427,7 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, render:
     {
       StageTimer timer(&report.render_s);
       for (System s : needed) {
-        HW_RETURN_IF_ERROR(renderer.Render(curves[s].At(t), &frames[s]));
+        HW_RETURN_IF_ERROR(renderers.at(s)->Render(curves[s].At(t), &frames[s]));
         if (o.labels) {
           const std::string name(SystemName(s));
           render::DrawLabel(frames[s], name,
@@ -421,6 +438,10 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, render:
     }
     StageTimer timer(&report.encode_wait_s);
     for (auto& [file, writer] : writers) {
+      if (file->shows.size() == 1 && overlay.empty()) {  // the rendered frame as it is
+        HW_RETURN_IF_ERROR(writer->AddFrame(frames[file->shows[0]]));
+        continue;
+      }
       pair_frame = file->shows.size() == 1
                        ? frames[file->shows[0]]
                        : render::SideBySide(frames[file->shows[0]], frames[file->shows[1]]);
@@ -469,11 +490,7 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
                         "give motion covering the audio, a shorter --segment-s, or --pad to "
                         "hold the last pose");
   }
-  render::RenderOptions ro;
-  ro.width_px = o.width_px;
-  ro.height_px = o.height_px;
-  ro.threads = o.threads;
-  HW_ASSIGN_OR_RETURN(auto renderer, render::Renderer::Create(in.scene, ro));
+  HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in));
   HW_RETURN_IF_ERROR(CheckWritableDir(o.out_dir));
   const Json settings = Settings(o, in);
 
@@ -513,7 +530,7 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
       LogInfo("render-compare: " + seg_dir.string() + " is complete; kept (use --force to redo)");
       continue;
     }
-    HW_RETURN_IF_ERROR(RenderVideos(o, wave, *renderer, curves, seg, w.files, o.out_dir,
+    HW_RETURN_IF_ERROR(RenderVideos(o, wave, renderers, curves, seg, w.files, o.out_dir,
                                     /*overlay=*/"", progress, report));
     report.frames_rendered += seg.num_frames;
 
@@ -622,11 +639,7 @@ Status RenderStimulus(const StimulusRequest& r) {
   if (in.natural && in.natural->duration_s() + 1.0 / o.fps < seg.start_s + seg.duration_s) {
     return InvalidInput(o.mocap.string(), "the motion ends before the stimulus does");
   }
-  render::RenderOptions ro;
-  ro.width_px = o.width_px;
-  ro.height_px = o.height_px;
-  ro.threads = o.threads;
-  HW_ASSIGN_OR_RETURN(auto renderer, render::Renderer::Create(in.scene, ro));
+  HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in));
   HW_RETURN_IF_ERROR(CheckWritableDir(o.out_dir));
   HW_ASSIGN_OR_RETURN(auto curves, ComputeCurves(o, in, report));
   PlannedFile f;
@@ -636,7 +649,7 @@ Status RenderStimulus(const StimulusRequest& r) {
   f.shows = o.systems;
   ProgressReporter progress(r.output.filename().string(), seg.num_frames, "frames");
   progress.set_enabled(false);  // the job pool reports overall progress
-  return RenderVideos(o, wave, *renderer, curves, seg, {f}, o.out_dir, r.overlay_text, progress,
+  return RenderVideos(o, wave, renderers, curves, seg, {f}, o.out_dir, r.overlay_text, progress,
                       report);
 }
 
