@@ -284,6 +284,7 @@ struct Renderer::Impl {
   int soft_light = -1;  // index of the light whose shadow is softened, or -1
   int soft_radius_px = 0;
   bool incremental = true;
+  bool checkerboard_shadows = true;
   bool cache_ready = false;
   bool building_cache = false;  // while rendering the cache: collect the cache-only layers
   // Cache-only layers of the centre samples: the colour with the soft light lit and
@@ -630,7 +631,7 @@ Status Renderer::Impl::Build() {
   // filter's radius, one more pixel for the edge marks).
   blocks_x = (width + kBlock - 1) / kBlock;
   blocks_y = (height + kBlock - 1) / kBlock;
-  defer_shadows = soft_light >= 0 && soft_radius_px > 0;
+  defer_shadows = checkerboard_shadows && soft_light >= 0 && soft_radius_px > 0;
   // Each later stage reads this far from a pixel: the checkerboard's neighbours, the shadow
   // filter, the edge marks.
   const int reach_px = (defer_shadows ? 1 : 0) + (soft_radius_px > 0 ? soft_radius_px : 0) +
@@ -1674,6 +1675,7 @@ Result<std::unique_ptr<Renderer>> Renderer::Create(const SceneConfig& config,
   impl->quality = options.quality.value_or(config.quality);
   impl->qs = SettingsFor(impl->quality);
   impl->incremental = options.incremental;
+  impl->checkerboard_shadows = options.checkerboard_shadows;
   HW_ASSIGN_OR_RETURN(impl->scene, LoadGltf(config.gltf));
   HW_RETURN_IF_ERROR(impl->Build());
   return std::unique_ptr<Renderer>(new Renderer(std::move(impl)));

@@ -48,6 +48,11 @@ struct RenderOptions {
   // rest from a render of the scene without the head. The images are the same as with
   // false (tests/render check it bit for bit); false traces every pixel of every frame.
   bool incremental = true;
+  // Shadow rays on a checkerboard where the shadow is filtered (default and high quality):
+  // pixels with odd x + y take their four neighbours' visibility when those agree
+  // (renderer.cpp, ResolveShadows). false traces every pixel's ray; the images differ in a
+  // few pixels by a level or so (tests/render check it).
+  bool checkerboard_shadows = true;
 };
 
 // Per-pixel layers for tests and tools, all at the final resolution.

@@ -429,6 +429,43 @@ TEST(Tracer, IncrementalFramesEqualFullFrames) {
   }
 }
 
+// The checkerboard of shadow rays (odd pixels take their four agreeing neighbours'
+// visibility) is an approximation: against tracing every pixel's ray it must save about half
+// the rays and change almost nothing, incremental or not.
+TEST(Tracer, CheckerboardShadowsMatchEveryRayTraced) {
+  const auto cfg = SourceDir() / "scenes" / "default.json";
+  RenderOptions o;
+  o.width_px = 320;
+  o.height_px = 360;
+  o.threads = 2;
+  o.quality = Quality::kDefault;
+  auto board = MakeRenderer(cfg, o);
+  o.checkerboard_shadows = false;
+  auto every = MakeRenderer(cfg, o);
+  ASSERT_TRUE(board && every);
+  for (const Vec3& pose : {Vec3(0, 0, 0), Vec3(0.1, 0.35, -0.05), Vec3(-0.25, -0.3, 0.15)}) {
+    RenderLayers a, b;
+    ASSERT_TRUE(board->RenderWithLayers(pose, &a).ok());
+    const int64_t rays_board = board->last_stats().shadow_rays;
+    ASSERT_TRUE(every->RenderWithLayers(pose, &b).ok());
+    const int64_t rays_every = every->last_stats().shadow_rays;
+    EXPECT_LT(rays_board, rays_every * 6 / 10) << pose.transpose();
+    EXPECT_GT(rays_board, rays_every * 4 / 10) << pose.transpose();
+    ImageU8 ia, ib;
+    ASSERT_TRUE(board->Render(pose, &ia).ok());
+    ASSERT_TRUE(every->Render(pose, &ib).ok());
+    int64_t differ = 0, worst = 0;
+    for (size_t i = 0; i < ia.data.size(); ++i) {
+      const int d = std::abs(int(ia.data[i]) - int(ib.data[i]));
+      differ += d > 0;
+      worst = std::max<int64_t>(worst, d);
+    }
+    const int64_t px = int64_t(o.width_px) * o.height_px;
+    EXPECT_LT(differ, px / 1000) << pose.transpose();  // fewer than 0.1 % of the values
+    EXPECT_LE(worst, 8) << pose.transpose();
+  }
+}
+
 TEST(Tracer, PrimaryOnlyCountsTheSameHitsAsTheLayers) {
   TempDir dir;
   WriteText(dir / "b.gltf", GltfJson(UnitBox()));
