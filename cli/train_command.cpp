@@ -52,12 +52,12 @@ Status RunTrain(TrainArgs args) {
   m.set_provenance(prov);
   HW_RETURN_IF_ERROR(m.Save(args.output));
   std::fprintf(stderr,
-               "trained on %zu clips (%.1f s of motion): thresholds %.3f / %.3f Hz (%s, %s); "
-               "loading %.2f s, fitting %.2f s -> %s\n",
+               "trained on %zu clips (%.1f s of motion): thresholds %.3f / %.3f Hz (%s, %s), "
+               "transition weight %g (%s); loading %.2f s, fitting %.2f s -> %s\n",
                clips.size(), seconds, m.thresholds().slow_medium_hz, m.thresholds().medium_fast_hz,
                m.options().thresholds.c_str(),
-               std::string(motion::TemplateShapeName(m.shape())).c_str(),
-               std::chrono::duration<double>(t1 - t0).count(),
+               std::string(motion::TemplateShapeName(m.shape())).c_str(), m.transition_weight(),
+               m.options().transition.c_str(), std::chrono::duration<double>(t1 - t0).count(),
                std::chrono::duration<double>(t2 - t1).count(), args.output.c_str());
   for (int a = 0; a < model::kNumAngles; ++a) {
     const char* names[] = {"pitch", "yaw", "roll"};
@@ -81,7 +81,8 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::stri
       ->delimiter(',')
       ->capture_default_str();
   cmd.add_option("--thresholds", o.thresholds,
-                 "State thresholds: 'fit' (3-component mixture on log frequency) or 'hadar'")
+                 "State thresholds: 'stable_fit' (3-component mixture on log frequency, one EM "
+                 "run from fixed quantiles), 'fit' (the same, best of many starts) or 'hadar'")
       ->capture_default_str();
   cmd.add_option("--shape", shape,
                  "Template shape: quarter_cosine (Eq. 18), half_cosine, minimum_jerk "
@@ -100,6 +101,11 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::stri
   cmd.add_option("--input-components", o.input_components,
                  "Mixture components of the state-selection model p(inputs | state) (with "
                  "--input-model select: the most tried)")
+      ->capture_default_str();
+  cmd.add_option("--transition", o.transition,
+                 "Transition term P(state | previous state) of the state choice: 'none', "
+                 "'markov' (weight 1) or 'select' (weight 0, 0.5, 1 or 2 by held-out balanced "
+                 "accuracy over the training clips)")
       ->capture_default_str();
   cmd.add_option("--shrinkage-samples", o.shrinkage_samples,
                  "Pseudo-count of the pooled model that sparse states are shrunk towards")

@@ -134,6 +134,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     ConfusionMatrix ml, sampled;
     std::vector<TemplateSample> templates;
     motion::StateThresholds thresholds;
+    double transition_weight = 0;
     motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
     RotationCurve curve;
   };
@@ -153,14 +154,15 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
       return;
     }
     fold.thresholds = model->thresholds();
+    fold.transition_weight = model->transition_weight();
     fold.shape = model->shape();
     const ClipEvents ce = ExtractEvents(clips[f], model->inputs(), model->shape(),
                                         model->options().segmentation, model->thresholds());
     gmm::Rng rng(gmm::Rng::DeriveSeed(options.synthesis_seed, static_cast<uint64_t>(f)));
     for (const ChangeEvent& e : ce.events) {
       const int truth = static_cast<int>(e.state);
-      fold.ml.Add(truth, static_cast<int>(model->MostLikelyState(e.angle, e.inputs)));
-      const auto p = model->StatePosterior(e.angle, e.inputs);
+      fold.ml.Add(truth, static_cast<int>(model->MostLikelyState(e.angle, e.prev_state, e.inputs)));
+      const auto p = model->StatePosterior(e.angle, e.prev_state, e.inputs);
       fold.sampled.Add(truth, rng.Categorical(Eigen::Map<const Eigen::VectorXd>(p.data(), 3)));
     }
     SynthesisOptions so;
@@ -187,6 +189,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     r.sampled.Add(folds[f].sampled);
     r.templates.insert(r.templates.end(), folds[f].templates.begin(), folds[f].templates.end());
     r.fold_thresholds.push_back(folds[f].thresholds);
+    r.fold_transition_weights.push_back(folds[f].transition_weight);
     r.shape = folds[f].shape;
     r.fold_curves.push_back(std::move(folds[f].curve));
   }
@@ -263,6 +266,9 @@ Status WriteEvaluation(const EvaluationResult& r, const std::filesystem::path& d
     folds.push_back({{"held_out", r.clips[f]},
                      {"slow_medium_hz", r.fold_thresholds[f].slow_medium_hz},
                      {"medium_fast_hz", r.fold_thresholds[f].medium_fast_hz},
+                     {"transition_weight", f < r.fold_transition_weights.size()
+                                               ? nlohmann::json(r.fold_transition_weights[f])
+                                               : nlohmann::json(nullptr)},
                      {"most_likely", ConfusionJson(r.fold_most_likely[f])},
                      {"sampled", ConfusionJson(r.fold_sampled[f])}});
   }

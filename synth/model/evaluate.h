@@ -2,8 +2,9 @@
 // for each clip, a model is trained on all the other clips (same TrainingOptions) and
 //   1. state prediction (Table 1): at every natural template change of the held-out clip, the
 //      true state (from the natural template's frequency) against the state the model picks
-//      from the inputs: the most likely (argmax p(u | s)) and, as in synthesis, a sample of
-//      p(s | u) ∝ prior_s p(u | s). Counts, per-state recall, balanced accuracy;
+//      from the inputs and the state of the ended natural template: the most likely
+//      (TemplateModel::MostLikelyState) and, as in synthesis, a sample of p(s | s_prev, u)
+//      (TemplateModel::StatePosterior). Counts, per-state recall, balanced accuracy;
 //   2. distributions (Fig. 3): the held-out audio is synthesised (seeded), the synthetic curve
 //      segmented like natural motion, and template frequency (Hz) and amplitude (degrees)
 //      compared per angle with the held-out natural templates: 1-D Wasserstein distance and
@@ -71,7 +72,8 @@ struct EvaluationResult {
   std::vector<DistributionDistance> distances;
   motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
   std::vector<motion::StateThresholds> fold_thresholds;
-  std::vector<RotationCurve> fold_curves;  // per fold, the synthesised held-out clip
+  std::vector<double> fold_transition_weights;  // TemplateModel::transition_weight per fold
+  std::vector<RotationCurve> fold_curves;       // per fold, the synthesised held-out clip
 };
 
 Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>& clips,

@@ -1,5 +1,6 @@
 // JSON model files for TemplateModel (docs/model.md describes the schema).
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <string>
 
@@ -16,6 +17,14 @@ using nlohmann::json;
 
 constexpr const char* kFormatName = "headwarp-template-model";
 const char* const kAngleNames[kNumAngles] = {"pitch", "yaw", "roll"};
+
+// "0", "0.5", "1", "2": the keys of transition_selection.heldout_balanced_accuracy.
+std::string FormatTransitionWeight(double w) {
+  std::string t = std::to_string(w);
+  t.erase(t.find_last_not_of('0') + 1);
+  if (!t.empty() && t.back() == '.') t.pop_back();
+  return t;
+}
 
 json VecJson(const Eigen::VectorXd& v) {
   json a = json::array();
@@ -149,6 +158,7 @@ std::string TemplateModel::ToJson() const {
                   {"amplitude_components", options_.amplitude_components},
                   {"input_model", options_.input_model},
                   {"input_components", options_.input_components},
+                  {"transition", options_.transition},
                   {"shrinkage_samples", options_.shrinkage_samples},
                   {"min_samples_per_component", options_.min_samples_per_component},
                   {"covariance_floor_relative", options_.covariance_floor_relative},
@@ -190,12 +200,21 @@ std::string TemplateModel::ToJson() const {
          {"heldout_mean_log_likelihood", scores}});
   }
   j["input_selection"] = selection;
+  {
+    json scores = json::object();
+    for (const auto& [w, score] : transition_selection_.heldout_balanced_accuracy) {
+      scores[FormatTransitionWeight(w)] = score;
+    }
+    j["transition_selection"] = {{"weight", transition_selection_.weight},
+                                 {"heldout_balanced_accuracy", scores}};
+  }
   json angles = json::array();
   for (int a = 0; a < kNumAngles; ++a) {
     const AngleModel& am = angles_[a];
     json aj;
     aj["name"] = kAngleNames[a];
     aj["state_prior"] = am.state_prior;
+    aj["transition"] = am.transition;  // [s_prev][s_new]
     aj["min_position_rad"] = am.min_position_rad;
     aj["max_position_rad"] = am.max_position_rad;
     aj["typical_log_duration"] = am.typical_log_duration;
@@ -243,13 +262,16 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
     return InvalidInput(what, "format is '" + format + "', not '" + kFormatName + "'");
   }
   HW_ASSIGN_OR_RETURN(double version, r.Number(j, "version", "model"));
-  if (version != kModelFormatVersion) {
+  // Version 2 has no transition term: it loads as transition "none" (weight 0), which is
+  // exactly the model it was.
+  if (version != kModelFormatVersion && version != 2) {
     return Unsupported(what,
                        "model format version " + std::to_string(static_cast<int>(version)) +
-                           " is not supported (this headwarp reads version " +
+                           " is not supported (this headwarp reads versions 2 and " +
                            std::to_string(kModelFormatVersion) + ")",
                        "retrain the model with this headwarp version");
   }
+  const bool has_transitions = version >= 3;
   TemplateModel m;
   HW_ASSIGN_OR_RETURN(std::string shape_name, r.String(j, "template_shape", "model"));
   auto shape = motion::ParseTemplateShape(shape_name);
@@ -279,6 +301,11 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   HW_ASSIGN_OR_RETURN(double ac, r.Number(*opt, "amplitude_components", op));
   HW_ASSIGN_OR_RETURN(m.options_.input_model, r.String(*opt, "input_model", op));
   HW_ASSIGN_OR_RETURN(double ic, r.Number(*opt, "input_components", op));
+  if (has_transitions) {
+    HW_ASSIGN_OR_RETURN(m.options_.transition, r.String(*opt, "transition", op));
+  } else {
+    m.options_.transition = "none";
+  }
   HW_ASSIGN_OR_RETURN(m.options_.shrinkage_samples, r.Number(*opt, "shrinkage_samples", op));
   HW_ASSIGN_OR_RETURN(double mspc, r.Number(*opt, "min_samples_per_component", op));
   HW_ASSIGN_OR_RETURN(m.options_.covariance_floor_relative,
@@ -356,6 +383,24 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
           score.is_number() ? score.get<double>() : -std::numeric_limits<double>::infinity());
     }
   }
+  m.transition_selection_ = TransitionSelection{};
+  m.transition_selection_.weight = 0.0;
+  if (has_transitions) {
+    const std::string tp = "model.transition_selection";
+    HW_ASSIGN_OR_RETURN(const json* ts, r.Field(j, "transition_selection", "model"));
+    HW_ASSIGN_OR_RETURN(m.transition_selection_.weight, r.Number(*ts, "weight", tp));
+    if (!(m.transition_selection_.weight >= 0)) return r.Bad(tp + ".weight", "is negative");
+    HW_ASSIGN_OR_RETURN(const json* scores, r.Field(*ts, "heldout_balanced_accuracy", tp));
+    if (!scores->is_object()) return r.Bad(tp + ".heldout_balanced_accuracy", "is not an object");
+    for (const auto& [candidate, score] : scores->items()) {
+      char* end = nullptr;
+      const double w = std::strtod(candidate.c_str(), &end);
+      if (end == candidate.c_str() || *end != '\0' || !score.is_number()) {
+        return r.Bad(tp + ".heldout_balanced_accuracy." + candidate, "is not weight: number");
+      }
+      m.transition_selection_.heldout_balanced_accuracy.emplace_back(w, score.get<double>());
+    }
+  }
   HW_ASSIGN_OR_RETURN(const json* angles, r.Field(j, "angles", "model"));
   if (!angles->is_array() || angles->size() != kNumAngles) {
     return r.Bad("model.angles", "must list exactly 3 angles (pitch, yaw, roll)");
@@ -369,6 +414,22 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
     for (int s = 0; s < kNumStates; ++s) {
       if (!(pv[s] > 0)) return r.Bad(ap + ".state_prior", "has a non-positive entry");
       am.state_prior[s] = pv[s];
+    }
+    if (has_transitions) {
+      HW_ASSIGN_OR_RETURN(const json* tj, r.Field(aj, "transition", ap));
+      if (!tj->is_array() || tj->size() != kNumStates) {
+        return r.Bad(ap + ".transition", "is not a 3x3 matrix");
+      }
+      for (int p = 0; p < kNumStates; ++p) {
+        const std::string rp = ap + ".transition[" + std::to_string(p) + "]";
+        HW_ASSIGN_OR_RETURN(Eigen::VectorXd row, r.Vector((*tj)[p], rp, kNumStates));
+        if (!(row.minCoeff() > 0) || std::abs(row.sum() - 1.0) > 1e-9) {
+          return r.Bad(rp, "is not a probability row (positive entries summing to 1)");
+        }
+        for (int s = 0; s < kNumStates; ++s) am.transition[p][s] = row[s];
+      }
+    } else {
+      for (auto& row : am.transition) row = am.state_prior;  // no transition information
     }
     HW_ASSIGN_OR_RETURN(am.min_position_rad, r.Number(aj, "min_position_rad", ap));
     HW_ASSIGN_OR_RETURN(am.max_position_rad, r.Number(aj, "max_position_rad", ap));

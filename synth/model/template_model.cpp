@@ -227,6 +227,123 @@ Result<InputModelSelection> SelectInputModel(const std::vector<ChangeEvent>& eve
   return best;
 }
 
+// Per angle: the state prior (training proportions, +1 smoothing) and the transition matrix
+// P(s_new | s_prev) (+1 per cell) of the events `idx` whose ended template has a state.
+void StatePriorsAndTransitions(const std::vector<ChangeEvent>& events, const std::vector<int>& idx,
+                               std::array<std::array<double, kNumStates>, kNumAngles>* prior,
+                               std::array<TransitionMatrix, kNumAngles>* transition) {
+  std::array<std::array<double, kNumStates>, kNumAngles> counts{};
+  std::array<TransitionMatrix, kNumAngles> pair_counts{};
+  for (int i : idx) {
+    const ChangeEvent& e = events[i];
+    const int s = static_cast<int>(e.state);
+    counts[e.angle][s] += 1;
+    if (e.prev_state >= 0) pair_counts[e.angle][e.prev_state][s] += 1;
+  }
+  for (int a = 0; a < kNumAngles; ++a) {
+    double n = 0;
+    for (int s = 0; s < kNumStates; ++s) n += counts[a][s];
+    for (int s = 0; s < kNumStates; ++s) (*prior)[a][s] = (counts[a][s] + 1.0) / (n + kNumStates);
+    for (int p = 0; p < kNumStates; ++p) {
+      double row = 0;
+      for (int s = 0; s < kNumStates; ++s) row += pair_counts[a][p][s] + 1.0;
+      for (int s = 0; s < kNumStates; ++s) {
+        (*transition)[a][p][s] = (pair_counts[a][p][s] + 1.0) / row;
+      }
+    }
+  }
+}
+
+// The transition term of StateEvidence: w (log P(s | s_prev) - log prior_s), 0 when s_prev is
+// unknown.
+double TransitionTerm(const TransitionMatrix& t, const std::array<double, kNumStates>& prior,
+                      int prev_state, int s, double weight) {
+  if (prev_state < 0 || weight == 0.0) return 0.0;
+  return weight * (std::log(t[prev_state][s]) - std::log(prior[s]));
+}
+
+// TrainingOptions::transition "select": for each clip of the training set, the state-selection
+// models (with the pooling and components already chosen per state), priors and transitions
+// are refitted on the other clips; each candidate weight predicts the most likely state of the
+// held-out clip's events; the weight with the highest balanced accuracy (pooled over the
+// held-out clips) wins, ties to the smaller weight.
+Result<TransitionSelection> SelectTransitionWeight(
+    const std::vector<ChangeEvent>& events, const std::vector<int>& clip_of, int num_clips,
+    const std::array<InputModelSelection, kNumStates>& choices, int u_dims,
+    const TrainingOptions& options, uint64_t seed) {
+  const int n = static_cast<int>(events.size());
+  std::vector<std::array<double, kNumStates>> log_lik(n), log_ratio(n);
+  std::vector<Status> errors(num_clips);
+  ParallelFor(num_clips, options.threads, [&](int64_t held) {
+    std::vector<int> train_all, test;
+    std::array<std::vector<int>, kNumStates> train;
+    for (int i = 0; i < n; ++i) {
+      if (clip_of[i] == held) {
+        test.push_back(i);
+      } else {
+        train_all.push_back(i);
+        train[static_cast<int>(events[i].state)].push_back(i);
+      }
+    }
+    if (test.empty() || train_all.empty()) return;
+    for (int s = 0; s < kNumStates; ++s) {
+      Eigen::VectorXd pm;
+      Eigen::MatrixXd pc;
+      InputPool(events, train[s], train_all, u_dims, options.covariance_floor_relative, &pm, &pc);
+      auto models =
+          FitInputModels(events, train[s], choices[s], pm, pc, options,
+                         gmm::Rng::DeriveSeed(seed, static_cast<uint64_t>(held * kNumStates + s)));
+      if (!models.ok()) {
+        errors[held] = models.status();
+        return;
+      }
+      for (int i : test) log_lik[i][s] = (*models)[events[i].angle].LogDensity(events[i].inputs);
+    }
+    std::array<std::array<double, kNumStates>, kNumAngles> prior;
+    std::array<TransitionMatrix, kNumAngles> transition;
+    StatePriorsAndTransitions(events, train_all, &prior, &transition);
+    for (int i : test) {
+      const ChangeEvent& e = events[i];
+      for (int s = 0; s < kNumStates; ++s) {
+        log_ratio[i][s] = TransitionTerm(transition[e.angle], prior[e.angle], e.prev_state, s, 1.0);
+      }
+    }
+  });
+  for (const Status& st : errors) HW_RETURN_IF_ERROR(st);
+  TransitionSelection best;
+  double best_score = -1;
+  for (double w : kTransitionWeights) {
+    std::array<std::array<int64_t, kNumStates>, kNumStates> counts{};
+    for (int i = 0; i < n; ++i) {
+      int arg = 0;
+      double mx = -std::numeric_limits<double>::infinity();
+      for (int s = 0; s < kNumStates; ++s) {
+        const double v = log_lik[i][s] + w * log_ratio[i][s];
+        if (v > mx) {
+          mx = v;
+          arg = s;
+        }
+      }
+      ++counts[static_cast<int>(events[i].state)][arg];
+    }
+    double recall_sum = 0;
+    int present = 0;
+    for (int t = 0; t < kNumStates; ++t) {
+      const int64_t row = counts[t][0] + counts[t][1] + counts[t][2];
+      if (row == 0) continue;
+      recall_sum += static_cast<double>(counts[t][t]) / static_cast<double>(row);
+      ++present;
+    }
+    const double score = present > 0 ? recall_sum / present : 0.0;
+    best.heldout_balanced_accuracy.emplace_back(w, score);
+    if (score > best_score) {
+      best_score = score;
+      best.weight = w;
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 const std::vector<std::string>& KnownInputNames() {
@@ -263,9 +380,13 @@ Status ValidateTrainingOptions(const TrainingOptions& o) {
       return InvalidInput("", "model input '" + name + "' is listed twice");
     }
   }
-  if (o.thresholds != "fit" && o.thresholds != "hadar") {
+  if (o.thresholds != "stable_fit" && o.thresholds != "fit" && o.thresholds != "hadar") {
     return InvalidInput("", "unknown threshold method '" + o.thresholds + "'",
-                        "use 'fit' or 'hadar'");
+                        "use 'stable_fit', 'fit' or 'hadar'");
+  }
+  if (o.transition != "none" && o.transition != "markov" && o.transition != "select") {
+    return InvalidInput("", "unknown transition term '" + o.transition + "'",
+                        "use 'none', 'markov' or 'select'");
   }
   if (o.input_model != "angle" && o.input_model != "pooled" && o.input_model != "select") {
     return InvalidInput("", "unknown input model '" + o.input_model + "'",
@@ -407,6 +528,11 @@ ClipEvents ExtractEvents(const TrainingClip& clip, const std::vector<std::string
       e.angle = a;
       e.time_s = tau;
       e.state = motion::StateOf(motion::TemplateFrequencyHz(t, shape), thresholds);
+      const Template& ended = tl[i - 1];
+      if (!ended.boundary && ended.duration_s > 0) {
+        e.prev_state = static_cast<int>(
+            motion::StateOf(motion::TemplateFrequencyHz(ended, shape), thresholds));
+      }
       e.log_duration = std::log(t.duration_s);
       e.log_amplitude = SafeLog(t.amplitude, seg.min_excursion_rad);
       e.inputs =
@@ -459,7 +585,10 @@ Result<TemplateModel> TemplateModel::Train(const std::vector<TrainingClip>& clip
   if (options.thresholds == "hadar") {
     m.thresholds_ = motion::HadarThresholds();
   } else {
-    auto th = motion::FitStateThresholds(freqs);
+    motion::MixtureOptions mo;
+    mo.start = options.thresholds == "stable_fit" ? motion::MixtureStart::kQuantiles
+                                                  : motion::MixtureStart::kGrid;
+    auto th = motion::FitStateThresholds(freqs, mo);
     if (!th.ok()) {
       return InvalidInput("", "cannot fit state thresholds: " + th.status().message(),
                           "use more training motion or --thresholds hadar");
@@ -599,14 +728,26 @@ Result<TemplateModel> TemplateModel::Train(const std::vector<TrainingClip>& clip
     }
   }
 
-  // Stage 5: priors, ranges, typical values.
+  // Stage 5: priors, transitions and their weight, ranges, typical values.
+  {
+    std::array<std::array<double, kNumStates>, kNumAngles> prior;
+    std::array<TransitionMatrix, kNumAngles> transition;
+    StatePriorsAndTransitions(events, all, &prior, &transition);
+    for (int a = 0; a < kNumAngles; ++a) {
+      m.angles_[a].state_prior = prior[a];
+      m.angles_[a].transition = transition[a];
+    }
+    m.transition_selection_ = TransitionSelection{};
+    m.transition_selection_.weight = options.transition == "none" ? 0.0 : 1.0;
+    if (options.transition == "select" && clips.size() >= 2) {
+      HW_ASSIGN_OR_RETURN(m.transition_selection_,
+                          SelectTransitionWeight(events, clip_of, static_cast<int>(clips.size()),
+                                                 m.input_selection_, u_dims, options,
+                                                 gmm::Rng::DeriveSeed(options.seed, 2000)));
+    }
+  }
   for (int a = 0; a < kNumAngles; ++a) {
     AngleModel& am = m.angles_[a];
-    int64_t n = 0;
-    for (int s = 0; s < kNumStates; ++s) n += m.angles_[a].states[s].samples;
-    for (int s = 0; s < kNumStates; ++s) {
-      am.state_prior[s] = (static_cast<double>(am.states[s].samples) + 1.0) / (n + kNumStates);
-    }
     am.min_position_rad = pos_lo[a];
     am.max_position_rad = pos_hi[a];
     std::vector<double> ld, la;
@@ -653,14 +794,26 @@ std::array<double, kNumStates> TemplateModel::StateLogLikelihoods(int angle,
   return ll;
 }
 
-MotionState TemplateModel::MostLikelyState(int angle, const Eigen::VectorXd& u) const {
-  const auto ll = StateLogLikelihoods(angle, u);
+std::array<double, kNumStates> TemplateModel::StateEvidence(int angle, int prev_state,
+                                                            const Eigen::VectorXd& u) const {
+  HW_CHECK(prev_state >= -1 && prev_state < kNumStates) << "prev_state " << prev_state;
+  auto ll = StateLogLikelihoods(angle, u);
+  const AngleModel& am = angles_[angle];
+  for (int s = 0; s < kNumStates; ++s) {
+    ll[s] += TransitionTerm(am.transition, am.state_prior, prev_state, s, transition_weight());
+  }
+  return ll;
+}
+
+MotionState TemplateModel::MostLikelyState(int angle, int prev_state,
+                                           const Eigen::VectorXd& u) const {
+  const auto ll = StateEvidence(angle, prev_state, u);
   return static_cast<MotionState>(std::max_element(ll.begin(), ll.end()) - ll.begin());
 }
 
-std::array<double, kNumStates> TemplateModel::StatePosterior(int angle,
+std::array<double, kNumStates> TemplateModel::StatePosterior(int angle, int prev_state,
                                                              const Eigen::VectorXd& u) const {
-  const auto ll = StateLogLikelihoods(angle, u);
+  const auto ll = StateEvidence(angle, prev_state, u);
   std::array<double, kNumStates> lp{};
   double mx = -std::numeric_limits<double>::infinity();
   for (int s = 0; s < kNumStates; ++s) {
@@ -699,6 +852,8 @@ Result<RotationCurve> TemplateModel::Synthesize(const features::FeatureTrack& tr
   std::array<std::vector<Template>, kNumAngles> tl;
   std::array<std::vector<MotionState>, kNumAngles> states;
   std::array<double, kNumAngles> next_change{};
+  std::array<int, kNumAngles> prev_state;
+  prev_state.fill(-1);  // the held start has no state
   for (int a = 0; a < kNumAngles; ++a) {
     // A held start: value 0, a typical duration, a random phase, a random first direction,
     // so the three clocks do not tick together.
@@ -728,9 +883,9 @@ Result<RotationCurve> TemplateModel::Synthesize(const features::FeatureTrack& tr
     const Eigen::VectorXd u = ComputeInputs(options_.inputs, a, ctx, track, norm, frame, min_amp);
     int s = 0;
     if (options.state_selection == StateSelection::kMostLikely) {
-      s = static_cast<int>(MostLikelyState(a, u));
+      s = static_cast<int>(MostLikelyState(a, prev_state[a], u));
     } else {
-      const auto p = StatePosterior(a, u);
+      const auto p = StatePosterior(a, prev_state[a], u);
       s = rng.Categorical(Eigen::Map<const Eigen::VectorXd>(p.data(), kNumStates));
     }
     const StateModel& sm = angles_[a].states[s];
@@ -761,6 +916,7 @@ Result<RotationCurve> TemplateModel::Synthesize(const features::FeatureTrack& tr
     next.boundary = false;
     tl[a].push_back(next);
     states[a].push_back(static_cast<MotionState>(s));
+    prev_state[a] = s;
     next_change[a] = tau + next.duration_s;
   }
 

@@ -21,16 +21,24 @@
 //      model (never dropped). Sample counts are kept. The input model's pooling (per angle or
 //      over all angles) and component count are chosen per state by held-out likelihood in a
 //      leave-one-clip-out over the training clips (TrainingOptions::input_model);
-//   5. per angle: the state prior and the range of natural positions and amplitudes.
+//   5. per angle: the state prior, the state transition matrix P(s_new | s_prev) (the
+//      Markov part of the IOMM: s_prev is the state of the template that just ended; +1
+//      smoothing per cell) and the range of natural positions and amplitudes; the weight w of
+//      the transition term is fixed by the options or chosen by held-out balanced accuracy in
+//      a leave-one-clip-out over the training clips (TrainingOptions::transition).
 //
 // Synthesis (TemplateModel::Synthesize): event-driven, each angle on its own template clock.
 // At the earliest pending change time tau (ties: lower angle first) that angle only gets a
-// new template: the state is SAMPLED from p(s | u) ∝ prior_s p(u | s) (or, for analysis, the
-// most likely), then log d from the duration model conditioned on u (redrawn until it falls
-// in the state's frequency band, else clamped), then log a from the amplitude model
-// conditioned on (log d, u), clamped to the natural amplitude range and so that the end value
-// stays in the natural position range. The offset follows from continuity (Eq. 4,
-// motion::NextTemplate). Rendering evaluates the chosen template shape at every 100 Hz frame.
+// new template: the state is SAMPLED from
+//   p(s | s_prev, u) ∝ prior_s (P(s | s_prev) / prior_s)^w p(u | s)
+// (w = 1: the input-output Markov model P(s | s_prev) p(u | s); w = 0: no transition term; an
+// unknown s_prev, at the start, has no transition term) or, for analysis, the most likely
+// state (argmax of the same expression divided by prior_s), then log d from the duration
+// model conditioned on u (redrawn until it falls in the state's frequency band, else
+// clamped), then log a from the amplitude model conditioned on (log d, u), clamped to the
+// natural amplitude range and so that the end value stays in the natural position range. The
+// offset follows from continuity (Eq. 4, motion::NextTemplate). Rendering evaluates the
+// chosen template shape at every 100 Hz frame.
 // Results depend only on the inputs and the seed.
 #pragma once
 
@@ -54,7 +62,8 @@ namespace headwarp::model {
 
 inline constexpr int kNumAngles = 3;           // rotation-vector components: 0 pitch, 1 yaw, 2 roll
 inline constexpr int kNumStates = 3;           // motion::MotionState slow, medium, fast
-inline constexpr int kModelFormatVersion = 2;  // 2: input_model / input_selection
+inline constexpr int kModelFormatVersion = 3;  // 2: input_model / input_selection
+                                               // 3: transitions (v2 loads without)
 
 // The names of the inputs a model can condition on (TrainingOptions::inputs):
 //   "prev_log_duration", "prev_log_amplitude"  the template of the same angle that just ended
@@ -75,9 +84,13 @@ std::vector<std::string> DefaultInputs();
 struct TrainingOptions {
   std::optional<motion::TemplateShape> shape;  // empty: motion::DefaultTemplateShape()
   motion::SegmentationOptions segmentation;
-  // "fit": 3-component mixture on log frequency (motion::FitStateThresholds) of the training
-  // templates; "hadar": Hadar et al.'s bands (1.85 / 3.65 Hz).
-  std::string thresholds = "fit";
+  // "stable_fit": 3-component mixture on log frequency (motion::FitStateThresholds) of the
+  // training templates, one EM run from the 1/6, 1/2, 5/6 quantiles (MixtureStart::kQuantiles:
+  // moves continuously with the data, so leave-one-clip-out folds share one definition);
+  // "fit": the same mixture, best of many starts (MixtureStart::kGrid; on the real data it
+  // jumps between two optima of nearly equal likelihood from fold to fold);
+  // "hadar": Hadar et al.'s bands (1.85 / 3.65 Hz).
+  std::string thresholds = "stable_fit";
   std::vector<std::string> inputs = DefaultInputs();
   int duration_components = 1;   // the paper's duration model
   int amplitude_components = 3;  // the paper's amplitude model
@@ -91,6 +104,14 @@ struct TrainingOptions {
   //             than 2 training clips: "angle" with `input_components`.
   std::string input_model = "select";
   int input_components = 3;
+  // The transition term of the state choice (see the header comment), weight w:
+  //   "none": w = 0 (p(s | u) ∝ prior_s p(u | s) only);
+  //   "markov": w = 1 (the input-output Markov model);
+  //   "select": w from kTransitionWeights with the highest balanced accuracy of the most
+  //             likely state in a leave-one-clip-out over the TRAINING clips only (input
+  //             models refitted per held-out clip with the chosen pooling and components;
+  //             TransitionSelection records the scores). With fewer than 2 clips: "markov".
+  std::string transition = "select";
   // Pseudo-count of the pooled model in the shrinkage (see the header comment).
   double shrinkage_samples = 20.0;
   // A mixture component needs about this many samples; fewer samples use fewer components.
@@ -126,6 +147,7 @@ struct ChangeEvent {
   int angle = 0;
   double time_s = 0;
   motion::MotionState state = motion::MotionState::kSlow;
+  int prev_state = -1;  // state of the ended template; -1 when it is a clip-boundary part
   double log_duration = 0;
   double log_amplitude = 0;
   Eigen::VectorXd inputs;
@@ -174,8 +196,21 @@ struct InputModelSelection {
   std::vector<std::pair<std::string, double>> heldout_log_likelihood;
 };
 
+// Candidate weights of the transition term for TrainingOptions::transition "select".
+inline constexpr std::array<double, 4> kTransitionWeights = {0.0, 0.5, 1.0, 2.0};
+
+// How the transition weight was chosen (TrainingOptions::transition).
+struct TransitionSelection {
+  double weight = 1.0;
+  // Held-out balanced accuracy per candidate weight; empty when fixed by the options.
+  std::vector<std::pair<double, double>> heldout_balanced_accuracy;
+};
+
+using TransitionMatrix = std::array<std::array<double, kNumStates>, kNumStates>;
+
 struct AngleModel {
   std::array<double, kNumStates> state_prior{};  // training proportions (with +1 smoothing)
+  TransitionMatrix transition{};  // [s_prev][s_new] = P(s_new | s_prev), rows sum to 1
   std::array<StateModel, kNumStates> states;
   double min_position_rad = 0, max_position_rad = 0;           // natural range of the centred angle
   double typical_log_duration = 0, typical_log_amplitude = 0;  // medians, for the start
@@ -229,10 +264,16 @@ class TemplateModel {
 
   // log p(u | s) for each state of `angle` (the state-selection likelihoods).
   std::array<double, kNumStates> StateLogLikelihoods(int angle, const Eigen::VectorXd& u) const;
-  // The most likely state given u (argmax of StateLogLikelihoods).
-  motion::MotionState MostLikelyState(int angle, const Eigen::VectorXd& u) const;
-  // p(s | u) ∝ prior_s p(u | s).
-  std::array<double, kNumStates> StatePosterior(int angle, const Eigen::VectorXd& u) const;
+  // log of (P(s | s_prev) / prior_s)^w p(u | s) per state: the evidence for each state
+  // beyond its prior. prev_state -1 (unknown): log p(u | s).
+  std::array<double, kNumStates> StateEvidence(int angle, int prev_state,
+                                               const Eigen::VectorXd& u) const;
+  // The most likely state: argmax of StateEvidence (the Bayes decision with equal state
+  // costs per true state, i.e. the one that maximises balanced accuracy).
+  motion::MotionState MostLikelyState(int angle, int prev_state, const Eigen::VectorXd& u) const;
+  // p(s | s_prev, u) ∝ prior_s exp(StateEvidence).
+  std::array<double, kNumStates> StatePosterior(int angle, int prev_state,
+                                                const Eigen::VectorXd& u) const;
 
   // JSON model files (docs/model.md). Save is atomic. Load rejects unknown format versions,
   // missing fields, non-finite numbers and non-positive-definite covariances.
@@ -247,6 +288,8 @@ class TemplateModel {
   const TrainingOptions& options() const { return options_; }
   const AngleModel& angle(int a) const { return angles_[a]; }
   const InputModelSelection& input_selection(int state) const { return input_selection_[state]; }
+  const TransitionSelection& transition_selection() const { return transition_selection_; }
+  double transition_weight() const { return transition_selection_.weight; }
   const Provenance& provenance() const { return provenance_; }
   void set_provenance(Provenance p) { provenance_ = std::move(p); }
   double min_amplitude_rad() const { return options_.segmentation.min_excursion_rad; }
@@ -261,6 +304,7 @@ class TemplateModel {
   Provenance provenance_;
   std::array<int64_t, kNumStates> training_state_counts_{};
   std::array<InputModelSelection, kNumStates> input_selection_;
+  TransitionSelection transition_selection_;
 
   // Derived at load/train time (not saved).
   struct Conditioners {

@@ -133,12 +133,24 @@ Result<LogFrequencyMixture> FitLogFrequencyMixture(const std::vector<double>& fr
   sd = std::sqrt(sd / n);
   const double floor_sd = options.min_sd_log_hz;
   // EM finds a local optimum; with unequal clusters (Fig. 2: ~9 slow for every fast one) a
-  // single quantile start often splits the big cluster. So: every triple of start quantiles
+  // single quantile start often splits the big cluster. kGrid: every triple of start quantiles
   // from a fixed grid, a short run each, then the best one to convergence. Deterministic.
   static constexpr std::array<double, 7> kGrid = {0.1, 0.3, 0.5, 0.7, 0.85, 0.93, 0.98};
   LogFrequencyMixture best;
   bool have_best = false;
-  for (size_t a = 0; a < kGrid.size(); ++a) {
+  if (options.start == MixtureStart::kQuantiles) {
+    // One start from fixed quantiles: its optimum follows the data continuously, where the
+    // best of many starts can jump between two optima of nearly the same likelihood.
+    const std::array<double, 3> q = {1.0 / 6.0, 0.5, 5.0 / 6.0};
+    for (int k = 0; k < 3; ++k) {
+      best.weight[k] = 1.0 / 3.0;
+      best.mean_log_hz[k] = Quantile(sorted, q[k]);
+      best.sd_log_hz[k] = std::max(sd / 4.0, floor_sd);
+    }
+    have_best = true;
+  }
+  const bool grid = options.start == MixtureStart::kGrid;
+  for (size_t a = 0; grid && a < kGrid.size(); ++a) {
     for (size_t b = a + 1; b < kGrid.size(); ++b) {
       for (size_t c = b + 1; c < kGrid.size(); ++c) {
         LogFrequencyMixture mix;

@@ -2,10 +2,14 @@
 // Fig. 2): a partition of the template-frequency axis by two thresholds.
 //
 // Two ways to get the thresholds:
-//   - FitStateThresholds: a 3-component Gaussian mixture on log(frequency) fitted by EM
-//     (deterministic: initialised at the 1/6, 1/2, 5/6 quantiles); each threshold is the
-//     frequency between two adjacent components' means where their weighted densities are
-//     equal (the Bayes decision boundary);
+//   - FitStateThresholds: a 3-component Gaussian mixture on log(frequency) fitted by EM, each
+//     threshold the frequency between two adjacent components' means where their weighted
+//     densities are equal (the Bayes decision boundary). Two deterministic starts
+//     (MixtureOptions::start): kGrid, short runs from every triple of a fixed grid of start
+//     quantiles and the most likely one to convergence (the best optimum found, which can
+//     jump between two nearly equally likely optima when the data change a little); or
+//     kQuantiles, one run from the 1/6, 1/2, 5/6 quantiles (a local optimum that moves
+//     continuously with the data: the stable choice for leave-one-out comparisons);
 //   - HadarThresholds: Hadar et al. 1983 bands, slow 0.2-1.8 Hz, ordinary 1.9-3.6 Hz, rapid
 //     3.7-7.0 Hz (REFERENCE.md §1), split at the midpoints of the gaps: 1.85 and 3.65 Hz.
 // The frequency is TemplateFrequencyHz of the shape in use (1/(4d) for Eq. 18, 1/(2d) for the
@@ -40,7 +44,13 @@ struct LogFrequencyMixture {
   int iterations = 0;
 };
 
+enum class MixtureStart {
+  kGrid,       // best of short runs from a grid of start quantiles (highest likelihood found)
+  kQuantiles,  // a single run from the 1/6, 1/2, 5/6 quantiles (stable under small changes)
+};
+
 struct MixtureOptions {
+  MixtureStart start = MixtureStart::kGrid;
   int max_iterations = 500;
   double tolerance = 1e-9;      // stop when the mean log-likelihood per point changes less
   double min_sd_log_hz = 0.02;  // variance floor, so a component cannot collapse on one value

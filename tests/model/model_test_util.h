@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <optional>
 #include <vector>
 
 #include "synth/features/feature_track.h"
@@ -21,6 +22,9 @@ struct KnownProcess {
   std::array<double, 3> max_duration_s = {2.00, 0.26, 0.13};
   std::array<double, 3> median_amplitude_deg = {3.0, 1.5, 0.9};
   double log_sd = 0.25;
+  // When set, states follow this Markov chain ([previous][next]) instead of being drawn
+  // independently with state_prob.
+  std::optional<std::array<std::array<double, 3>, 3>> transition;
 };
 
 // Generated templates and their states, per angle.
@@ -50,7 +54,11 @@ inline GeneratedMotion GenerateKnownMotion(const KnownProcess& p, double duratio
     g.templates[a].push_back(t);
     g.states[a].push_back(0);
     while (g.templates[a].back().start_s + g.templates[a].back().duration_s < duration_s) {
-      const int s = rng.Categorical(w);
+      const int prev = g.states[a].back();
+      Eigen::VectorXd row = w;
+      if (p.transition)
+        row << (*p.transition)[prev][0], (*p.transition)[prev][1], (*p.transition)[prev][2];
+      const int s = rng.Categorical(row);
       double d = p.median_duration_s[s] * std::exp(p.log_sd * rng.Normal());
       d = std::clamp(d, p.min_duration_s[s], p.max_duration_s[s]);
       d = std::round(d * rate) / rate;  // extrema on frames
@@ -129,6 +137,7 @@ inline TrainingOptions TestOptions() {
   o.thresholds = "hadar";
   o.input_model = "angle";
   o.input_components = 1;
+  o.transition = "markov";  // "select" refits per held-out clip; it has its own test
   return o;
 }
 

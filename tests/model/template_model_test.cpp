@@ -336,7 +336,8 @@ TEST(TemplateModelTest, LoadRejectsBadFiles) {
     std::string expect;
   };
   const std::vector<Case> cases = {
-      {Replace(good, "\"version\": 2", "\"version\": 3"), "version 3"},
+      {Replace(good, "\"version\": 3", "\"version\": 4"), "version 4"},
+      {Replace(good, "\"transition\": [", "\"transitions\": ["), "transition is missing"},
       {Replace(good, "\"template_shape\"", "\"template_shapes\""), "template_shape is missing"},
       {Replace(good, "\"min_position_rad\": ", "\"min_position_rad\": null, \"x\": "),
        "not a number"},
@@ -369,12 +370,136 @@ TEST(TemplateModelTest, RejectsBadOptionsAndInputs) {
   o = TestOptions();
   o.thresholds = "median";
   EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+  o = TestOptions();
+  o.transition = "hmm";
+  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
   EXPECT_FALSE(TemplateModel::Train({}, TestOptions()).ok());
   features::FeatureTrack empty;
   EXPECT_FALSE(SharedModel().Synthesize(empty, SynthesisOptions()).ok());
   SynthesisOptions so;
   so.amplitude_scale = -1;
   EXPECT_FALSE(SharedModel().Synthesize(SyntheticFeatures(100, 1), so).ok());
+}
+
+// A sticky state process: P(s_new | s_prev) far from the state proportions.
+KnownProcess StickyProcess() {
+  KnownProcess p;
+  p.transition =
+      std::array<std::array<double, 3>, 3>{{{0.8, 0.15, 0.05}, {0.3, 0.6, 0.1}, {0.2, 0.2, 0.6}}};
+  return p;
+}
+
+const std::vector<TrainingClip>& StickyClips() {
+  static const auto* clips =
+      new std::vector<TrainingClip>(KnownClips(StickyProcess(), 2, 120.0, 31));
+  return *clips;
+}
+
+// The model of the sticky process with the tests' options (transition "markov").
+const TemplateModel& StickyModel() {
+  static const TemplateModel* m = [] {
+    auto r = TemplateModel::Train(StickyClips(), TestOptions());
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    return new TemplateModel(std::move(r).value());
+  }();
+  return *m;
+}
+
+TEST(TemplateModelTest, TransitionMatrixIsRecovered) {
+  const KnownProcess p = StickyProcess();
+  const TemplateModel* m = &StickyModel();
+  EXPECT_EQ(m->transition_weight(), 1.0);
+  // The three angles are independent chains: their mean estimate, against the truth. Rows of
+  // the rarer states have fewer samples (fast: ~200 over the angles).
+  for (int i = 0; i < kNumStates; ++i) {
+    for (int j = 0; j < kNumStates; ++j) {
+      double mean = 0;
+      for (int a = 0; a < kNumAngles; ++a) mean += m->angle(a).transition[i][j] / kNumAngles;
+      EXPECT_NEAR(mean, (*p.transition)[i][j], i == 0 ? 0.04 : 0.1) << i << "->" << j;
+    }
+    for (int a = 0; a < kNumAngles; ++a) {
+      const TransitionMatrix& t = m->angle(a).transition;
+      EXPECT_NEAR(t[i][0] + t[i][1] + t[i][2], 1.0, 1e-12);
+    }
+  }
+}
+
+TEST(TemplateModelTest, TransitionTermEntersTheStateChoice) {
+  const TemplateModel* markov = &StickyModel();
+  TrainingOptions o = TestOptions();
+  o.transition = "none";
+  auto none = TemplateModel::Train(StickyClips(), o);
+  ASSERT_TRUE(none.ok()) << none.status().ToString();
+  EXPECT_EQ(none->transition_weight(), 0.0);
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(markov->angle(0).states[0].input_model.dims());
+  // Without a known previous state, or with weight 0, the previous state does not matter.
+  for (int prev = -1; prev < kNumStates; ++prev) {
+    EXPECT_EQ(none->StatePosterior(0, prev, u), none->StatePosterior(0, -1, u));
+  }
+  // Evidence = log p(u | s) + log(P(s | s_prev) / prior_s) for weight 1.
+  const auto ll = markov->StateLogLikelihoods(0, u);
+  const auto ev = markov->StateEvidence(0, 2, u);
+  const AngleModel& am = markov->angle(0);
+  for (int s = 0; s < kNumStates; ++s) {
+    EXPECT_NEAR(ev[s], ll[s] + std::log(am.transition[2][s] / am.state_prior[s]), 1e-12);
+  }
+  // Synthesis follows the chain: with the term, consecutive templates of an angle share
+  // their state more often than without it.
+  auto self_transitions = [](const TemplateModel& model) {
+    SynthesisTrace trace;
+    SynthesisOptions so;
+    so.seed = 4;
+    EXPECT_TRUE(model.Synthesize(SyntheticFeatures(20000, 2), so, &trace).ok());
+    double same = 0, total = 0;
+    for (int a = 0; a < kNumAngles; ++a) {
+      for (size_t i = 2; i < trace.states[a].size(); ++i) {
+        same += trace.states[a][i] == trace.states[a][i - 1] ? 1 : 0;
+        total += 1;
+      }
+    }
+    return same / total;
+  };
+  // The stationary chain keeps its state ~70 % of the time, independent draws ~46 %.
+  EXPECT_GT(self_transitions(*markov), self_transitions(*none) + 0.1);
+}
+
+TEST(TemplateModelTest, TransitionWeightSelectionIsHeldOutAndRecorded) {
+  TrainingOptions o = TestOptions();
+  o.transition = "select";
+  auto m = TemplateModel::Train(KnownClips(StickyProcess(), 3, 60.0, 41), o);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  const TransitionSelection& sel = m->transition_selection();
+  ASSERT_EQ(sel.heldout_balanced_accuracy.size(), kTransitionWeights.size());
+  double best = -1, best_w = -1;
+  for (const auto& [w, score] : sel.heldout_balanced_accuracy) {
+    EXPECT_GE(score, 0.0);
+    EXPECT_LE(score, 1.0);
+    if (score > best) {
+      best = score;
+      best_w = w;
+    }
+  }
+  EXPECT_EQ(sel.weight, best_w);
+  // On a sticky chain the previous state is evidence: some weight > 0 beats none.
+  EXPECT_GT(sel.weight, 0.0);
+  EXPECT_GT(best, sel.heldout_balanced_accuracy[0].second);
+  auto loaded = TemplateModel::FromJson(m->ToJson(), "t.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_EQ(loaded->transition_weight(), sel.weight);
+  EXPECT_EQ(loaded->transition_selection().heldout_balanced_accuracy,
+            sel.heldout_balanced_accuracy);
+  EXPECT_EQ(loaded->ToJson(), m->ToJson());
+}
+
+TEST(TemplateModelTest, VersionTwoFilesLoadWithoutTransitions) {
+  // A version-2 file has no transition fields; the extra ones of version 3 are not read.
+  std::string v2 = Replace(SharedModel().ToJson(), "\"version\": 3", "\"version\": 2");
+  auto m = TemplateModel::FromJson(v2, "old.json");
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  EXPECT_EQ(m->options().transition, "none");
+  EXPECT_EQ(m->transition_weight(), 0.0);
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m->angle(1).states[0].input_model.dims());
+  EXPECT_EQ(m->StatePosterior(1, 0, u), m->StatePosterior(1, -1, u));
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -73,6 +74,43 @@ TEST(States, ScalingFrequenciesScalesThresholds) {
   ASSERT_TRUE(t1.ok() && t2.ok());
   EXPECT_NEAR(t2->slow_medium_hz, t1->slow_medium_hz / 2, 1e-3);
   EXPECT_NEAR(t2->medium_fast_hz, t1->medium_fast_hz / 2, 1e-3);
+}
+
+TEST(States, QuantileStartIsStableUnderLeaveOneOut) {
+  // Two overlapping log-normal groups: no clean three-cluster structure. Leaving out a tenth
+  // of the data, the best of many starts (kGrid) jumps between optima (slow/medium threshold
+  // 0.6 or 1.7-1.9 Hz on this sample); one run from fixed quantiles moves little.
+  std::mt19937 rng(11);
+  std::lognormal_distribution<double> a(std::log(0.9), 0.45), b(std::log(3.0), 0.35);
+  std::vector<double> f;
+  for (int i = 0; i < 1200; ++i) f.push_back(i % 3 == 0 ? b(rng) : a(rng));
+  MixtureOptions quantiles;
+  quantiles.start = MixtureStart::kQuantiles;
+  auto all = FitStateThresholds(f, quantiles);
+  ASSERT_TRUE(all.ok());
+  EXPECT_LT(all->slow_medium_hz, all->medium_fast_hz);
+  auto spread = [](const std::vector<double>& v) {
+    return std::log(*std::max_element(v.begin(), v.end()) / *std::min_element(v.begin(), v.end()));
+  };
+  std::vector<double> q_low, g_low;
+  for (int fold = 0; fold < 10; ++fold) {
+    std::vector<double> part;
+    for (size_t i = 0; i < f.size(); ++i) {
+      if (static_cast<int>(i % 10) != fold) part.push_back(f[i]);
+    }
+    auto t = FitStateThresholds(part, quantiles);
+    auto tg = FitStateThresholds(part, MixtureOptions());
+    ASSERT_TRUE(t.ok() && tg.ok());
+    EXPECT_NEAR(std::log(t->slow_medium_hz / all->slow_medium_hz), 0.0, 0.25) << fold;
+    EXPECT_NEAR(std::log(t->medium_fast_hz / all->medium_fast_hz), 0.0, 0.25) << fold;
+    q_low.push_back(t->slow_medium_hz);
+    g_low.push_back(tg->slow_medium_hz);
+    // Deterministic.
+    auto again = FitStateThresholds(part, quantiles);
+    EXPECT_EQ(again->slow_medium_hz, t->slow_medium_hz);
+  }
+  EXPECT_LT(spread(q_low), 0.35);
+  EXPECT_GT(spread(g_low), 2 * spread(q_low));
 }
 
 TEST(States, TooFewFrequenciesIsAnError) {
