@@ -59,8 +59,20 @@ Status RunTrain(TrainArgs args) {
                std::string(motion::TemplateShapeName(m.shape())).c_str(), m.transition_weight(),
                m.options().transition.c_str(), std::chrono::duration<double>(t1 - t0).count(),
                std::chrono::duration<double>(t2 - t1).count(), args.output.c_str());
+  std::string scope_scores;
+  for (const auto& [scope, ba] : m.threshold_scope_scores()) {
+    scope_scores += " " + scope + " " + std::to_string(100.0 * ba).substr(0, 4) + " %";
+  }
+  std::fprintf(
+      stderr, "  threshold scope %s (%s)%s\n", m.selected_threshold_scope().c_str(),
+      m.options().threshold_scope.c_str(),
+      scope_scores.empty() ? "" : (", held-out balanced accuracy:" + scope_scores).c_str());
   for (int a = 0; a < model::kNumAngles; ++a) {
     const char* names[] = {"pitch", "yaw", "roll"};
+    if (m.selected_threshold_scope() == "angle") {
+      std::fprintf(stderr, "  %-5s thresholds %.3f / %.3f Hz\n", names[a],
+                   m.angle_thresholds()[a].slow_medium_hz, m.angle_thresholds()[a].medium_fast_hz);
+    }
     std::fprintf(stderr, "  %-5s samples slow %lld, medium %lld, fast %lld\n", names[a],
                  static_cast<long long>(m.angle(a).states[0].samples),
                  static_cast<long long>(m.angle(a).states[1].samples),
@@ -101,6 +113,9 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::stri
   cmd.add_option("--input-components", o.input_components,
                  "Mixture components of the state-selection model p(inputs | state) (with "
                  "--input-model select: the most tried)")
+      ->capture_default_str();
+  cmd.add_option("--threshold-scope", o.threshold_scope,
+                 "State thresholds from all angles' templates ('pooled') or per angle ('angle')")
       ->capture_default_str();
   cmd.add_option("--transition", o.transition,
                  "Transition term P(state | previous state) of the state choice: 'none', "

@@ -67,6 +67,15 @@ std::vector<TemplateSample> CurveTemplates(const RotationCurve& curve, const std
                                            const std::string& clip, motion::TemplateShape shape,
                                            const motion::SegmentationOptions& seg,
                                            const motion::StateThresholds& thresholds) {
+  AngleThresholds per_angle;
+  per_angle.fill(thresholds);
+  return CurveTemplates(curve, system, clip, shape, seg, per_angle);
+}
+
+std::vector<TemplateSample> CurveTemplates(const RotationCurve& curve, const std::string& system,
+                                           const std::string& clip, motion::TemplateShape shape,
+                                           const motion::SegmentationOptions& seg,
+                                           const AngleThresholds& thresholds) {
   std::vector<TemplateSample> out;
   const auto tl = motion::SegmentCurve(CentreMotion(curve), seg);
   for (int a = 0; a < kNumAngles; ++a) {
@@ -77,7 +86,7 @@ std::vector<TemplateSample> CurveTemplates(const RotationCurve& curve, const std
       s.clip = clip;
       s.angle = a;
       s.frequency_hz = motion::TemplateFrequencyHz(t, shape);
-      s.state = motion::StateOf(s.frequency_hz, thresholds);
+      s.state = motion::StateOf(s.frequency_hz, thresholds[a]);
       s.amplitude_deg = t.amplitude * kRadToDeg;
       s.duration_s = t.duration_s;
       out.push_back(s);
@@ -134,6 +143,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     ConfusionMatrix ml, sampled;
     std::vector<TemplateSample> templates;
     motion::StateThresholds thresholds;
+    AngleThresholds angle_thresholds;
     double transition_weight = 0;
     motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
     RotationCurve curve;
@@ -154,10 +164,11 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
       return;
     }
     fold.thresholds = model->thresholds();
+    fold.angle_thresholds = model->angle_thresholds();
     fold.transition_weight = model->transition_weight();
     fold.shape = model->shape();
     const ClipEvents ce = ExtractEvents(clips[f], model->inputs(), model->shape(),
-                                        model->options().segmentation, model->thresholds());
+                                        model->options().segmentation, model->angle_thresholds());
     gmm::Rng rng(gmm::Rng::DeriveSeed(options.synthesis_seed, static_cast<uint64_t>(f)));
     for (const ChangeEvent& e : ce.events) {
       const int truth = static_cast<int>(e.state);
@@ -173,9 +184,9 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
       return;
     }
     fold.templates = CurveTemplates(clips[f].motion, "natural", clips[f].id, model->shape(),
-                                    model->options().segmentation, model->thresholds());
+                                    model->options().segmentation, model->angle_thresholds());
     auto synth = CurveTemplates(*curve, "template", clips[f].id, model->shape(),
-                                model->options().segmentation, model->thresholds());
+                                model->options().segmentation, model->angle_thresholds());
     fold.templates.insert(fold.templates.end(), synth.begin(), synth.end());
     fold.curve = std::move(*curve);
   });
@@ -189,6 +200,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     r.sampled.Add(folds[f].sampled);
     r.templates.insert(r.templates.end(), folds[f].templates.begin(), folds[f].templates.end());
     r.fold_thresholds.push_back(folds[f].thresholds);
+    r.fold_angle_thresholds.push_back(folds[f].angle_thresholds);
     r.fold_transition_weights.push_back(folds[f].transition_weight);
     r.shape = folds[f].shape;
     r.fold_curves.push_back(std::move(folds[f].curve));
@@ -271,6 +283,14 @@ Status WriteEvaluation(const EvaluationResult& r, const std::filesystem::path& d
                                                : nlohmann::json(nullptr)},
                      {"most_likely", ConfusionJson(r.fold_most_likely[f])},
                      {"sampled", ConfusionJson(r.fold_sampled[f])}});
+    if (f < r.fold_angle_thresholds.size()) {
+      nlohmann::json per_angle = nlohmann::json::object();
+      for (int a = 0; a < kNumAngles; ++a) {
+        per_angle[kAngleNames[a]] = {r.fold_angle_thresholds[f][a].slow_medium_hz,
+                                     r.fold_angle_thresholds[f][a].medium_fast_hz};
+      }
+      folds.back()["angle_thresholds_hz"] = per_angle;
+    }
   }
   j["folds"] = folds;
   nlohmann::json dist = nlohmann::json::array();

@@ -72,6 +72,7 @@ struct EvaluationResult {
   std::vector<DistributionDistance> distances;
   motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
   std::vector<motion::StateThresholds> fold_thresholds;
+  std::vector<AngleThresholds> fold_angle_thresholds;
   std::vector<double> fold_transition_weights;  // TemplateModel::transition_weight per fold
   std::vector<RotationCurve> fold_curves;       // per fold, the synthesised held-out clip
 };
@@ -84,6 +85,11 @@ std::vector<TemplateSample> CurveTemplates(const RotationCurve& curve, const std
                                            const std::string& clip, motion::TemplateShape shape,
                                            const motion::SegmentationOptions& seg,
                                            const motion::StateThresholds& thresholds);
+// The same with each angle's own thresholds (TemplateModel::angle_thresholds).
+std::vector<TemplateSample> CurveTemplates(const RotationCurve& curve, const std::string& system,
+                                           const std::string& clip, motion::TemplateShape shape,
+                                           const motion::SegmentationOptions& seg,
+                                           const AngleThresholds& thresholds);
 
 // Distances of every non-natural system in `samples` against "natural", per angle and pooled.
 std::vector<DistributionDistance> CompareDistributions(const std::vector<TemplateSample>& samples,

@@ -148,6 +148,14 @@ std::string TemplateModel::ToJson() const {
   j["template_shape"] = std::string(motion::TemplateShapeName(shape_));
   j["template_frequency"] = shape_ == motion::TemplateShape::kQuarterCosine ? "1/(4d)" : "1/(2d)";
   j["thresholds"] = {{"method", options_.thresholds},
+                     {"scope", options_.threshold_scope},
+                     {"selected_scope", selected_threshold_scope_},
+                     {"scope_heldout_balanced_accuracy",
+                      [&] {
+                        json o = json::object();
+                        for (const auto& [scope, ba] : threshold_scope_scores_) o[scope] = ba;
+                        return o;
+                      }()},
                      {"slow_medium_hz", thresholds_.slow_medium_hz},
                      {"medium_fast_hz", thresholds_.medium_fast_hz}};
   j["inputs"] = options_.inputs;
@@ -215,6 +223,8 @@ std::string TemplateModel::ToJson() const {
     aj["name"] = kAngleNames[a];
     aj["state_prior"] = am.state_prior;
     aj["transition"] = am.transition;  // [s_prev][s_new]
+    aj["thresholds"] = {{"slow_medium_hz", angle_thresholds_[a].slow_medium_hz},
+                        {"medium_fast_hz", angle_thresholds_[a].medium_fast_hz}};
     aj["min_position_rad"] = am.min_position_rad;
     aj["max_position_rad"] = am.max_position_rad;
     aj["typical_log_duration"] = am.typical_log_duration;
@@ -288,6 +298,24 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
         m.thresholds_.medium_fast_hz > m.thresholds_.slow_medium_hz)) {
     return r.Bad("model.thresholds", "are not 0 < slow_medium_hz < medium_fast_hz");
   }
+  m.options_.threshold_scope = "pooled";
+  if (has_transitions) {
+    HW_ASSIGN_OR_RETURN(m.options_.threshold_scope, r.String(*th, "scope", "model.thresholds"));
+    HW_ASSIGN_OR_RETURN(m.selected_threshold_scope_,
+                        r.String(*th, "selected_scope", "model.thresholds"));
+    if (m.selected_threshold_scope_ != "pooled" && m.selected_threshold_scope_ != "angle") {
+      return r.Bad("model.thresholds.selected_scope", "is neither 'pooled' nor 'angle'");
+    }
+    HW_ASSIGN_OR_RETURN(const json* ss,
+                        r.Field(*th, "scope_heldout_balanced_accuracy", "model.thresholds"));
+    if (!ss->is_object())
+      return r.Bad("model.thresholds.scope_heldout_balanced_accuracy", "is not an object");
+    for (const auto& [scope, ba] : ss->items()) {
+      if (!ba.is_number()) return r.Bad("model.thresholds." + scope, "is not a number");
+      m.threshold_scope_scores_.emplace_back(scope, ba.get<double>());
+    }
+  }
+  m.angle_thresholds_.fill(m.thresholds_);
   HW_ASSIGN_OR_RETURN(const json* inputs, r.Field(j, "inputs", "model"));
   if (!inputs->is_array()) return r.Bad("model.inputs", "is not an array");
   m.options_.inputs.clear();
@@ -416,6 +444,13 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
       am.state_prior[s] = pv[s];
     }
     if (has_transitions) {
+      HW_ASSIGN_OR_RETURN(const json* atj, r.Field(aj, "thresholds", ap));
+      motion::StateThresholds& at = m.angle_thresholds_[a];
+      HW_ASSIGN_OR_RETURN(at.slow_medium_hz, r.Number(*atj, "slow_medium_hz", ap + ".thresholds"));
+      HW_ASSIGN_OR_RETURN(at.medium_fast_hz, r.Number(*atj, "medium_fast_hz", ap + ".thresholds"));
+      if (!(at.slow_medium_hz > 0 && at.medium_fast_hz > at.slow_medium_hz)) {
+        return r.Bad(ap + ".thresholds", "are not 0 < slow_medium_hz < medium_fast_hz");
+      }
       HW_ASSIGN_OR_RETURN(const json* tj, r.Field(aj, "transition", ap));
       if (!tj->is_array() || tj->size() != kNumStates) {
         return r.Bad(ap + ".transition", "is not a 3x3 matrix");

@@ -254,6 +254,16 @@ void StatePriorsAndTransitions(const std::vector<ChangeEvent>& events, const std
   }
 }
 
+// State proportions over all angles' events `idx` (+1 smoothing).
+std::array<double, kNumStates> PooledPrior(const std::vector<ChangeEvent>& events,
+                                           const std::vector<int>& idx) {
+  std::array<double, kNumStates> p{};
+  for (int i : idx) p[static_cast<int>(events[i].state)] += 1;
+  const double n = static_cast<double>(idx.size());
+  for (double& x : p) x = (x + 1.0) / (n + kNumStates);
+  return p;
+}
+
 // The transition term of StateEvidence: w (log P(s | s_prev) - log prior_s), 0 when s_prev is
 // unknown.
 double TransitionTerm(const TransitionMatrix& t, const std::array<double, kNumStates>& prior,
@@ -272,6 +282,8 @@ Result<TransitionSelection> SelectTransitionWeight(
     const std::array<InputModelSelection, kNumStates>& choices, int u_dims,
     const TrainingOptions& options, uint64_t seed) {
   const int n = static_cast<int>(events.size());
+  // log_lik: log p(u | s) + log prior_angle(s) - log prior_pooled(s), the decision score
+  // without the transition term (see TemplateModel::DecisionScores).
   std::vector<std::array<double, kNumStates>> log_lik(n), log_ratio(n);
   std::vector<Status> errors(num_clips);
   ParallelFor(num_clips, options.threads, [&](int64_t held) {
@@ -302,9 +314,11 @@ Result<TransitionSelection> SelectTransitionWeight(
     std::array<std::array<double, kNumStates>, kNumAngles> prior;
     std::array<TransitionMatrix, kNumAngles> transition;
     StatePriorsAndTransitions(events, train_all, &prior, &transition);
+    const std::array<double, kNumStates> pooled = PooledPrior(events, train_all);
     for (int i : test) {
       const ChangeEvent& e = events[i];
       for (int s = 0; s < kNumStates; ++s) {
+        log_lik[i][s] += std::log(prior[e.angle][s]) - std::log(pooled[s]);
         log_ratio[i][s] = TransitionTerm(transition[e.angle], prior[e.angle], e.prev_state, s, 1.0);
       }
     }
@@ -383,6 +397,11 @@ Status ValidateTrainingOptions(const TrainingOptions& o) {
   if (o.thresholds != "stable_fit" && o.thresholds != "fit" && o.thresholds != "hadar") {
     return InvalidInput("", "unknown threshold method '" + o.thresholds + "'",
                         "use 'stable_fit', 'fit' or 'hadar'");
+  }
+  if (o.threshold_scope != "pooled" && o.threshold_scope != "angle" &&
+      o.threshold_scope != "select") {
+    return InvalidInput("", "unknown threshold scope '" + o.threshold_scope + "'",
+                        "use 'pooled', 'angle' or 'select'");
   }
   if (o.transition != "none" && o.transition != "markov" && o.transition != "select") {
     return InvalidInput("", "unknown transition term '" + o.transition + "'",
@@ -499,7 +518,7 @@ RotationCurve CentreMotion(const RotationCurve& motion) {
 
 ClipEvents ExtractEvents(const TrainingClip& clip, const std::vector<std::string>& inputs,
                          motion::TemplateShape shape, const motion::SegmentationOptions& seg,
-                         const motion::StateThresholds& thresholds) {
+                         const AngleThresholds& thresholds) {
   ClipEvents out;
   const RotationCurve centred = CentreMotion(clip.motion);
   out.templates = motion::SegmentCurve(centred, seg);
@@ -527,11 +546,11 @@ ClipEvents ExtractEvents(const TrainingClip& clip, const std::vector<std::string
       ChangeEvent e;
       e.angle = a;
       e.time_s = tau;
-      e.state = motion::StateOf(motion::TemplateFrequencyHz(t, shape), thresholds);
+      e.state = motion::StateOf(motion::TemplateFrequencyHz(t, shape), thresholds[a]);
       const Template& ended = tl[i - 1];
       if (!ended.boundary && ended.duration_s > 0) {
         e.prev_state = static_cast<int>(
-            motion::StateOf(motion::TemplateFrequencyHz(ended, shape), thresholds));
+            motion::StateOf(motion::TemplateFrequencyHz(ended, shape), thresholds[a]));
       }
       e.log_duration = std::log(t.duration_s);
       e.log_amplitude = SafeLog(t.amplitude, seg.min_excursion_rad);
@@ -552,13 +571,55 @@ Result<TemplateModel> TemplateModel::Train(const std::vector<TrainingClip>& clip
                                            const TrainingOptions& options) {
   HW_RETURN_IF_ERROR(ValidateTrainingOptions(options));
   if (clips.empty()) return InvalidInput("", "no training clips", "add items to the corpus");
+  if (options.threshold_scope != "select") return TrainWithScope(clips, options);
+  // "select": a model per scope; the one whose best held-out balanced accuracy over the
+  // training clips (the transition-weight selection's scores) is higher wins, ties to pooled.
+  std::vector<std::pair<std::string, double>> scores;
+  std::optional<TemplateModel> best;
+  double best_score = -1;
+  for (const char* scope : {"pooled", "angle"}) {
+    TrainingOptions o = options;
+    o.threshold_scope = scope;
+    if (o.transition != "select") o.transition = "select";  // the scores come from there
+    HW_ASSIGN_OR_RETURN(TemplateModel m, TrainWithScope(clips, o));
+    double score = -1;
+    for (const auto& [w, ba] : m.transition_selection_.heldout_balanced_accuracy) {
+      const bool allowed =
+          options.transition == "select" || w == (options.transition == "none" ? 0.0 : 1.0);
+      if (allowed) score = std::max(score, ba);
+    }
+    scores.emplace_back(scope, score);
+    if (score > best_score) {
+      best_score = score;
+      best = std::move(m);
+    }
+  }
+  HW_CHECK(best.has_value());
+  // The winner trained with transition "select"; with a fixed transition option, retrain
+  // the winning scope exactly as asked.
+  if (options.transition != "select") {
+    TrainingOptions o = options;
+    o.threshold_scope = best->options_.threshold_scope;
+    HW_ASSIGN_OR_RETURN(best, TrainWithScope(clips, o));
+  }
+  best->selected_threshold_scope_ = best->options_.threshold_scope;
+  best->options_.threshold_scope = "select";
+  best->options_.transition = options.transition;
+  best->threshold_scope_scores_ = std::move(scores);
+  return std::move(*best);
+}
+
+Result<TemplateModel> TemplateModel::TrainWithScope(const std::vector<TrainingClip>& clips,
+                                                    const TrainingOptions& options) {
   TemplateModel m;
   m.options_ = options;
+  m.selected_threshold_scope_ = options.threshold_scope;
   m.shape_ = options.shape.value_or(motion::DefaultTemplateShape());
   m.options_.shape = m.shape_;
 
   // Stage 1-2: templates, frequencies, thresholds, position ranges.
   std::vector<double> freqs;
+  std::array<std::vector<double>, kNumAngles> angle_freqs;
   std::array<double, kNumAngles> pos_lo, pos_hi;
   pos_lo.fill(std::numeric_limits<double>::infinity());
   pos_hi.fill(-std::numeric_limits<double>::infinity());
@@ -574,34 +635,41 @@ Result<TemplateModel> TemplateModel::Train(const std::vector<TrainingClip>& clip
       }
     }
     const auto tl = motion::SegmentCurve(centred, options.segmentation);
-    for (const auto& angle_templates : tl) {
-      for (const Template& t : angle_templates) {
+    for (int a = 0; a < kNumAngles; ++a) {
+      for (const Template& t : tl[a]) {
         if (!t.boundary && t.duration_s > 0) {
           freqs.push_back(motion::TemplateFrequencyHz(t, m.shape_));
+          angle_freqs[a].push_back(freqs.back());
         }
       }
     }
   }
-  if (options.thresholds == "hadar") {
-    m.thresholds_ = motion::HadarThresholds();
-  } else {
+  auto fit_thresholds = [&](const std::vector<double>& f) -> Result<motion::StateThresholds> {
+    if (options.thresholds == "hadar") return motion::HadarThresholds();
     motion::MixtureOptions mo;
     mo.start = options.thresholds == "stable_fit" ? motion::MixtureStart::kQuantiles
                                                   : motion::MixtureStart::kGrid;
-    auto th = motion::FitStateThresholds(freqs, mo);
+    auto th = motion::FitStateThresholds(f, mo);
     if (!th.ok()) {
       return InvalidInput("", "cannot fit state thresholds: " + th.status().message(),
                           "use more training motion or --thresholds hadar");
     }
-    m.thresholds_ = *th;
+    return *th;
+  };
+  HW_ASSIGN_OR_RETURN(m.thresholds_, fit_thresholds(freqs));
+  m.angle_thresholds_.fill(m.thresholds_);
+  if (options.threshold_scope == "angle") {
+    for (int a = 0; a < kNumAngles; ++a) {
+      HW_ASSIGN_OR_RETURN(m.angle_thresholds_[a], fit_thresholds(angle_freqs[a]));
+    }
   }
 
   // Stage 3: tuples.
   std::vector<ChangeEvent> events;
   std::vector<int> clip_of;
   for (int c = 0; c < static_cast<int>(clips.size()); ++c) {
-    ClipEvents ce =
-        ExtractEvents(clips[c], options.inputs, m.shape_, options.segmentation, m.thresholds_);
+    ClipEvents ce = ExtractEvents(clips[c], options.inputs, m.shape_, options.segmentation,
+                                  m.angle_thresholds_);
     for (auto& e : ce.events) {
       events.push_back(std::move(e));
       clip_of.push_back(c);
@@ -805,10 +873,30 @@ std::array<double, kNumStates> TemplateModel::StateEvidence(int angle, int prev_
   return ll;
 }
 
+std::array<double, kNumStates> TemplateModel::PooledStatePrior() const {
+  std::array<double, kNumStates> p{};
+  double n = 0;
+  for (int s = 0; s < kNumStates; ++s) n += static_cast<double>(training_state_counts_[s]);
+  for (int s = 0; s < kNumStates; ++s) {
+    p[s] = (static_cast<double>(training_state_counts_[s]) + 1.0) / (n + kNumStates);
+  }
+  return p;
+}
+
+std::array<double, kNumStates> TemplateModel::DecisionScores(int angle, int prev_state,
+                                                             const Eigen::VectorXd& u) const {
+  auto d = StateEvidence(angle, prev_state, u);
+  const auto pooled = PooledStatePrior();
+  for (int s = 0; s < kNumStates; ++s) {
+    d[s] += std::log(angles_[angle].state_prior[s]) - std::log(pooled[s]);
+  }
+  return d;
+}
+
 MotionState TemplateModel::MostLikelyState(int angle, int prev_state,
                                            const Eigen::VectorXd& u) const {
-  const auto ll = StateEvidence(angle, prev_state, u);
-  return static_cast<MotionState>(std::max_element(ll.begin(), ll.end()) - ll.begin());
+  const auto d = DecisionScores(angle, prev_state, u);
+  return static_cast<MotionState>(std::max_element(d.begin(), d.end()) - d.begin());
 }
 
 std::array<double, kNumStates> TemplateModel::StatePosterior(int angle, int prev_state,

@@ -33,7 +33,8 @@
 //   p(s | s_prev, u) ∝ prior_s (P(s | s_prev) / prior_s)^w p(u | s)
 // (w = 1: the input-output Markov model P(s | s_prev) p(u | s); w = 0: no transition term; an
 // unknown s_prev, at the start, has no transition term) or, for analysis, the most likely
-// state (argmax of the same expression divided by prior_s), then log d from the duration
+// state (argmax of the same expression divided by the state proportion over all angles:
+// the balanced-accuracy decision), then log d from the duration
 // model conditioned on u (redrawn until it falls in the state's frequency band, else
 // clamped), then log a from the amplitude model conditioned on (log d, u), clamped to the
 // natural amplitude range and so that the end value stays in the natural position range. The
@@ -91,6 +92,12 @@ struct TrainingOptions {
   // jumps between two optima of nearly equal likelihood from fold to fold);
   // "hadar": Hadar et al.'s bands (1.85 / 3.65 Hz).
   std::string thresholds = "stable_fit";
+  // "pooled": one pair of thresholds from the templates of all three angles (the paper's
+  // Fig. 2); "angle": each angle's own pair from its own templates (same method), since
+  // pitch, yaw and roll have different frequency distributions; "select": a model is trained
+  // with each, and the one with the higher held-out balanced accuracy in the leave-one-clip-
+  // out over the TRAINING clips (the transition selection's scores) is kept (ties: pooled).
+  std::string threshold_scope = "select";
   std::vector<std::string> inputs = DefaultInputs();
   int duration_components = 1;   // the paper's duration model
   int amplitude_components = 3;  // the paper's amplitude model
@@ -153,6 +160,9 @@ struct ChangeEvent {
   Eigen::VectorXd inputs;
 };
 
+// State thresholds per angle (all equal for TrainingOptions::threshold_scope "pooled").
+using AngleThresholds = std::array<motion::StateThresholds, kNumAngles>;
+
 // The template context of all angles at a change: what the inputs are computed from.
 struct AngleContext {
   motion::Template current;  // for the changing angle: the template that just ended
@@ -172,7 +182,7 @@ struct ClipEvents {
 };
 ClipEvents ExtractEvents(const TrainingClip& clip, const std::vector<std::string>& inputs,
                          motion::TemplateShape shape, const motion::SegmentationOptions& seg,
-                         const motion::StateThresholds& thresholds);
+                         const AngleThresholds& thresholds);
 
 // The clip's motion with each component's mean removed (the model works around 0).
 RotationCurve CentreMotion(const RotationCurve& motion);
@@ -268,9 +278,16 @@ class TemplateModel {
   // beyond its prior. prev_state -1 (unknown): log p(u | s).
   std::array<double, kNumStates> StateEvidence(int angle, int prev_state,
                                                const Eigen::VectorXd& u) const;
-  // The most likely state: argmax of StateEvidence (the Bayes decision with equal state
-  // costs per true state, i.e. the one that maximises balanced accuracy).
+  // The decision that maximises balanced accuracy over the events of all angles together:
+  // log p(s | s_prev, u, angle) - log prior_pooled(s) + const, i.e. StateEvidence +
+  // log prior_angle(s) - log prior_pooled(s). (Dividing by the angle's own prior instead
+  // would throw away what the angle says about the state when the angles' state
+  // proportions differ.)
+  std::array<double, kNumStates> DecisionScores(int angle, int prev_state,
+                                                const Eigen::VectorXd& u) const;
   motion::MotionState MostLikelyState(int angle, int prev_state, const Eigen::VectorXd& u) const;
+  // State proportions of the training events over all angles (+1 smoothing).
+  std::array<double, kNumStates> PooledStatePrior() const;
   // p(s | s_prev, u) ∝ prior_s exp(StateEvidence).
   std::array<double, kNumStates> StatePosterior(int angle, int prev_state,
                                                 const Eigen::VectorXd& u) const;
@@ -283,7 +300,16 @@ class TemplateModel {
   static Result<TemplateModel> FromJson(std::string_view text, const std::string& what);
 
   motion::TemplateShape shape() const { return shape_; }
+  // The pooled thresholds (with threshold_scope "angle": the fit over all angles, kept for
+  // reference); the states of angle a are defined by angle_thresholds()[a].
   const motion::StateThresholds& thresholds() const { return thresholds_; }
+  const AngleThresholds& angle_thresholds() const { return angle_thresholds_; }
+  // "pooled" or "angle": the scope in use (with threshold_scope "select", the one chosen).
+  const std::string& selected_threshold_scope() const { return selected_threshold_scope_; }
+  // Held-out balanced accuracy per scope (threshold_scope "select"), else empty.
+  const std::vector<std::pair<std::string, double>>& threshold_scope_scores() const {
+    return threshold_scope_scores_;
+  }
   const std::vector<std::string>& inputs() const { return options_.inputs; }
   const TrainingOptions& options() const { return options_; }
   const AngleModel& angle(int a) const { return angles_[a]; }
@@ -296,10 +322,15 @@ class TemplateModel {
 
  private:
   void BuildConditioners();
+  static Result<TemplateModel> TrainWithScope(const std::vector<TrainingClip>& clips,
+                                              const TrainingOptions& options);
 
   TrainingOptions options_;
   motion::TemplateShape shape_ = motion::TemplateShape::kHalfCosine;
   motion::StateThresholds thresholds_;
+  AngleThresholds angle_thresholds_;
+  std::string selected_threshold_scope_ = "pooled";
+  std::vector<std::pair<std::string, double>> threshold_scope_scores_;
   std::array<AngleModel, kNumAngles> angles_;
   Provenance provenance_;
   std::array<int64_t, kNumStates> training_state_counts_{};

@@ -137,7 +137,8 @@ inline TrainingOptions TestOptions() {
   o.thresholds = "hadar";
   o.input_model = "angle";
   o.input_components = 1;
-  o.transition = "markov";  // "select" refits per held-out clip; it has its own test
+  o.transition = "markov";       // "select" refits per held-out clip; it has its own test
+  o.threshold_scope = "pooled";  // "select" trains twice; it has its own test
   return o;
 }
 

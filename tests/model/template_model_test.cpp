@@ -491,6 +491,88 @@ TEST(TemplateModelTest, TransitionWeightSelectionIsHeldOutAndRecorded) {
   EXPECT_EQ(loaded->ToJson(), m->ToJson());
 }
 
+TEST(TemplateModelTest, ThresholdScopeSelectionIsHeldOutAndRecorded) {
+  const auto clips = KnownClips(StickyProcess(), 3, 60.0, 43);
+  TrainingOptions o = TestOptions();
+  o.threshold_scope = "angle";
+  o.thresholds = "stable_fit";
+  auto per_angle = TemplateModel::Train(clips, o);
+  ASSERT_TRUE(per_angle.ok()) << per_angle.status().ToString();
+  EXPECT_EQ(per_angle->selected_threshold_scope(), "angle");
+  EXPECT_TRUE(per_angle->threshold_scope_scores().empty());
+  o.threshold_scope = "select";
+  o.transition = "select";
+  auto m = TemplateModel::Train(clips, o);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  ASSERT_EQ(m->threshold_scope_scores().size(), 2u);
+  const auto& sc = m->threshold_scope_scores();
+  EXPECT_EQ(m->selected_threshold_scope(), sc[1].second > sc[0].second ? "angle" : "pooled");
+  EXPECT_EQ(m->options().threshold_scope, "select");
+  // Each scope's score is its best transition weight's held-out balanced accuracy.
+  double best = -1;
+  for (const auto& [w, ba] : m->transition_selection().heldout_balanced_accuracy) {
+    best = std::max(best, ba);
+  }
+  EXPECT_EQ(best, std::max(sc[0].second, sc[1].second));
+  if (m->selected_threshold_scope() == "pooled") {
+    for (int a = 1; a < kNumAngles; ++a) {
+      EXPECT_EQ(m->angle_thresholds()[a].slow_medium_hz, m->thresholds().slow_medium_hz);
+    }
+  }
+  auto loaded = TemplateModel::FromJson(m->ToJson(), "t.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_EQ(loaded->selected_threshold_scope(), m->selected_threshold_scope());
+  EXPECT_EQ(loaded->ToJson(), m->ToJson());
+  for (int a = 0; a < kNumAngles; ++a) {
+    EXPECT_EQ(loaded->angle_thresholds()[a].medium_fast_hz,
+              m->angle_thresholds()[a].medium_fast_hz);
+  }
+  o.threshold_scope = "both";
+  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+}
+
+TEST(TemplateModelTest, PerAngleThresholdsDefineEachAngleStates) {
+  TrainingOptions o = TestOptions();
+  o.thresholds = "stable_fit";
+  o.threshold_scope = "angle";
+  auto m = TemplateModel::Train(StickyClips(), o);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  // Every training event's state is its frequency under its own angle's thresholds.
+  const ClipEvents ce = ExtractEvents(StickyClips()[0], m->inputs(), m->shape(),
+                                      m->options().segmentation, m->angle_thresholds());
+  const auto& tl = ce.templates;
+  int checked = 0;
+  for (int a = 0; a < kNumAngles; ++a) {
+    for (size_t i = 1; i < tl[a].size(); ++i) {
+      if (tl[a][i].boundary) continue;
+      const double f = motion::TemplateFrequencyHz(tl[a][i], m->shape());
+      for (const ChangeEvent& e : ce.events) {
+        if (e.angle == a && e.time_s == tl[a][i].start_s) {
+          EXPECT_EQ(e.state, motion::StateOf(f, m->angle_thresholds()[a]));
+          ++checked;
+        }
+      }
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST(TemplateModelTest, MostLikelyStateIsTheBalancedAccuracyDecision) {
+  const TemplateModel& m = StickyModel();
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.angle(1).states[0].input_model.dims());
+  const auto post = m.StatePosterior(1, 0, u);
+  const auto pooled = m.PooledStatePrior();
+  int best = 0;
+  for (int s = 1; s < kNumStates; ++s) {
+    if (post[s] / pooled[s] > post[best] / pooled[best]) best = s;
+  }
+  EXPECT_EQ(static_cast<int>(m.MostLikelyState(1, 0, u)), best);
+  const auto d = m.DecisionScores(1, 0, u);
+  for (int s = 0; s < kNumStates; ++s) {
+    EXPECT_NEAR(d[s] - d[0], std::log(post[s] / pooled[s]) - std::log(post[0] / pooled[0]), 1e-9);
+  }
+}
+
 TEST(TemplateModelTest, VersionTwoFilesLoadWithoutTransitions) {
   // A version-2 file has no transition fields; the extra ones of version 3 are not read.
   std::string v2 = Replace(SharedModel().ToJson(), "\"version\": 3", "\"version\": 2");
