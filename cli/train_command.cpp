@@ -115,7 +115,9 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::stri
                  "--input-model select: the most tried)")
       ->capture_default_str();
   cmd.add_option("--threshold-scope", o.threshold_scope,
-                 "State thresholds from all angles' templates ('pooled') or per angle ('angle')")
+                 "State thresholds from all angles' templates ('pooled'), per angle ('angle') or "
+                 "'select' (the one with the higher held-out balanced accuracy over the "
+                 "training clips)")
       ->capture_default_str();
   cmd.add_option("--transition", o.transition,
                  "Transition term P(state | previous state) of the state choice: 'none', "
