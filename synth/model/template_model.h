@@ -21,16 +21,25 @@
 //      model (never dropped). Sample counts are kept. The input model's pooling (per angle or
 //      over all angles) and component count are chosen per state by held-out likelihood in a
 //      leave-one-clip-out over the training clips (TrainingOptions::input_model);
-//   5. per angle: the state prior and the range of natural positions and amplitudes.
+//   5. per angle: the state prior, the state transition matrix P(s_new | s_prev) (the
+//      Markov part of the IOMM: s_prev is the state of the template that just ended; +1
+//      smoothing per cell) and the range of natural positions and amplitudes; the weight w of
+//      the transition term is fixed by the options or chosen by held-out balanced accuracy in
+//      a leave-one-clip-out over the training clips (TrainingOptions::transition).
 //
 // Synthesis (TemplateModel::Synthesize): event-driven, each angle on its own template clock.
 // At the earliest pending change time tau (ties: lower angle first) that angle only gets a
-// new template: the state is SAMPLED from p(s | u) ∝ prior_s p(u | s) (or, for analysis, the
-// most likely), then log d from the duration model conditioned on u (redrawn until it falls
-// in the state's frequency band, else clamped), then log a from the amplitude model
-// conditioned on (log d, u), clamped to the natural amplitude range and so that the end value
-// stays in the natural position range. The offset follows from continuity (Eq. 4,
-// motion::NextTemplate). Rendering evaluates the chosen template shape at every 100 Hz frame.
+// new template: the state is SAMPLED from
+//   p(s | s_prev, u) ∝ prior_s (P(s | s_prev) / prior_s)^w p(u | s)
+// (w = 1: the input-output Markov model P(s | s_prev) p(u | s); w = 0: no transition term; an
+// unknown s_prev, at the start, has no transition term) or, for analysis, the most likely
+// state (argmax of the same expression divided by the state proportion over all angles:
+// the balanced-accuracy decision), then log d from the duration
+// model conditioned on u (redrawn until it falls in the state's frequency band, else
+// clamped), then log a from the amplitude model conditioned on (log d, u), clamped to the
+// natural amplitude range and so that the end value stays in the natural position range. The
+// offset follows from continuity (Eq. 4, motion::NextTemplate). Rendering evaluates the
+// chosen template shape at every 100 Hz frame.
 // Results depend only on the inputs and the seed.
 #pragma once
 
@@ -54,7 +63,8 @@ namespace headwarp::model {
 
 inline constexpr int kNumAngles = 3;           // rotation-vector components: 0 pitch, 1 yaw, 2 roll
 inline constexpr int kNumStates = 3;           // motion::MotionState slow, medium, fast
-inline constexpr int kModelFormatVersion = 2;  // 2: input_model / input_selection
+inline constexpr int kModelFormatVersion = 3;  // 2: input_model / input_selection
+                                               // 3: transitions (v2 loads without)
 
 // The names of the inputs a model can condition on (TrainingOptions::inputs):
 //   "prev_log_duration", "prev_log_amplitude"  the template of the same angle that just ended
@@ -75,9 +85,19 @@ std::vector<std::string> DefaultInputs();
 struct TrainingOptions {
   std::optional<motion::TemplateShape> shape;  // empty: motion::DefaultTemplateShape()
   motion::SegmentationOptions segmentation;
-  // "fit": 3-component mixture on log frequency (motion::FitStateThresholds) of the training
-  // templates; "hadar": Hadar et al.'s bands (1.85 / 3.65 Hz).
-  std::string thresholds = "fit";
+  // "stable_fit": 3-component mixture on log frequency (motion::FitStateThresholds) of the
+  // training templates, one EM run from the 1/6, 1/2, 5/6 quantiles (MixtureStart::kQuantiles:
+  // moves continuously with the data, so leave-one-clip-out folds share one definition);
+  // "fit": the same mixture, best of many starts (MixtureStart::kGrid; on the real data it
+  // jumps between two optima of nearly equal likelihood from fold to fold);
+  // "hadar": Hadar et al.'s bands (1.85 / 3.65 Hz).
+  std::string thresholds = "stable_fit";
+  // "pooled": one pair of thresholds from the templates of all three angles (the paper's
+  // Fig. 2); "angle": each angle's own pair from its own templates (same method), since
+  // pitch, yaw and roll have different frequency distributions; "select": a model is trained
+  // with each, and the one with the higher held-out balanced accuracy in the leave-one-clip-
+  // out over the TRAINING clips (the transition selection's scores) is kept (ties: pooled).
+  std::string threshold_scope = "select";
   std::vector<std::string> inputs = DefaultInputs();
   int duration_components = 1;   // the paper's duration model
   int amplitude_components = 3;  // the paper's amplitude model
@@ -91,6 +111,14 @@ struct TrainingOptions {
   //             than 2 training clips: "angle" with `input_components`.
   std::string input_model = "select";
   int input_components = 3;
+  // The transition term of the state choice (see the header comment), weight w:
+  //   "none": w = 0 (p(s | u) ∝ prior_s p(u | s) only);
+  //   "markov": w = 1 (the input-output Markov model);
+  //   "select": w from kTransitionWeights with the highest balanced accuracy of the most
+  //             likely state in a leave-one-clip-out over the TRAINING clips only (input
+  //             models refitted per held-out clip with the chosen pooling and components;
+  //             TransitionSelection records the scores). With fewer than 2 clips: "markov".
+  std::string transition = "select";
   // Pseudo-count of the pooled model in the shrinkage (see the header comment).
   double shrinkage_samples = 20.0;
   // A mixture component needs about this many samples; fewer samples use fewer components.
@@ -126,10 +154,14 @@ struct ChangeEvent {
   int angle = 0;
   double time_s = 0;
   motion::MotionState state = motion::MotionState::kSlow;
+  int prev_state = -1;  // state of the ended template; -1 when it is a clip-boundary part
   double log_duration = 0;
   double log_amplitude = 0;
   Eigen::VectorXd inputs;
 };
+
+// State thresholds per angle (all equal for TrainingOptions::threshold_scope "pooled").
+using AngleThresholds = std::array<motion::StateThresholds, kNumAngles>;
 
 // The template context of all angles at a change: what the inputs are computed from.
 struct AngleContext {
@@ -150,7 +182,7 @@ struct ClipEvents {
 };
 ClipEvents ExtractEvents(const TrainingClip& clip, const std::vector<std::string>& inputs,
                          motion::TemplateShape shape, const motion::SegmentationOptions& seg,
-                         const motion::StateThresholds& thresholds);
+                         const AngleThresholds& thresholds);
 
 // The clip's motion with each component's mean removed (the model works around 0).
 RotationCurve CentreMotion(const RotationCurve& motion);
@@ -174,8 +206,21 @@ struct InputModelSelection {
   std::vector<std::pair<std::string, double>> heldout_log_likelihood;
 };
 
+// Candidate weights of the transition term for TrainingOptions::transition "select".
+inline constexpr std::array<double, 4> kTransitionWeights = {0.0, 0.5, 1.0, 2.0};
+
+// How the transition weight was chosen (TrainingOptions::transition).
+struct TransitionSelection {
+  double weight = 1.0;
+  // Held-out balanced accuracy per candidate weight; empty when fixed by the options.
+  std::vector<std::pair<double, double>> heldout_balanced_accuracy;
+};
+
+using TransitionMatrix = std::array<std::array<double, kNumStates>, kNumStates>;
+
 struct AngleModel {
   std::array<double, kNumStates> state_prior{};  // training proportions (with +1 smoothing)
+  TransitionMatrix transition{};  // [s_prev][s_new] = P(s_new | s_prev), rows sum to 1
   std::array<StateModel, kNumStates> states;
   double min_position_rad = 0, max_position_rad = 0;           // natural range of the centred angle
   double typical_log_duration = 0, typical_log_amplitude = 0;  // medians, for the start
@@ -229,10 +274,23 @@ class TemplateModel {
 
   // log p(u | s) for each state of `angle` (the state-selection likelihoods).
   std::array<double, kNumStates> StateLogLikelihoods(int angle, const Eigen::VectorXd& u) const;
-  // The most likely state given u (argmax of StateLogLikelihoods).
-  motion::MotionState MostLikelyState(int angle, const Eigen::VectorXd& u) const;
-  // p(s | u) ∝ prior_s p(u | s).
-  std::array<double, kNumStates> StatePosterior(int angle, const Eigen::VectorXd& u) const;
+  // log of (P(s | s_prev) / prior_s)^w p(u | s) per state: the evidence for each state
+  // beyond its prior. prev_state -1 (unknown): log p(u | s).
+  std::array<double, kNumStates> StateEvidence(int angle, int prev_state,
+                                               const Eigen::VectorXd& u) const;
+  // The decision that maximises balanced accuracy over the events of all angles together:
+  // log p(s | s_prev, u, angle) - log prior_pooled(s) + const, i.e. StateEvidence +
+  // log prior_angle(s) - log prior_pooled(s). (Dividing by the angle's own prior instead
+  // would throw away what the angle says about the state when the angles' state
+  // proportions differ.)
+  std::array<double, kNumStates> DecisionScores(int angle, int prev_state,
+                                                const Eigen::VectorXd& u) const;
+  motion::MotionState MostLikelyState(int angle, int prev_state, const Eigen::VectorXd& u) const;
+  // State proportions of the training events over all angles (+1 smoothing).
+  std::array<double, kNumStates> PooledStatePrior() const;
+  // p(s | s_prev, u) ∝ prior_s exp(StateEvidence).
+  std::array<double, kNumStates> StatePosterior(int angle, int prev_state,
+                                                const Eigen::VectorXd& u) const;
 
   // JSON model files (docs/model.md). Save is atomic. Load rejects unknown format versions,
   // missing fields, non-finite numbers and non-positive-definite covariances.
@@ -242,25 +300,42 @@ class TemplateModel {
   static Result<TemplateModel> FromJson(std::string_view text, const std::string& what);
 
   motion::TemplateShape shape() const { return shape_; }
+  // The pooled thresholds (with threshold_scope "angle": the fit over all angles, kept for
+  // reference); the states of angle a are defined by angle_thresholds()[a].
   const motion::StateThresholds& thresholds() const { return thresholds_; }
+  const AngleThresholds& angle_thresholds() const { return angle_thresholds_; }
+  // "pooled" or "angle": the scope in use (with threshold_scope "select", the one chosen).
+  const std::string& selected_threshold_scope() const { return selected_threshold_scope_; }
+  // Held-out balanced accuracy per scope (threshold_scope "select"), else empty.
+  const std::vector<std::pair<std::string, double>>& threshold_scope_scores() const {
+    return threshold_scope_scores_;
+  }
   const std::vector<std::string>& inputs() const { return options_.inputs; }
   const TrainingOptions& options() const { return options_; }
   const AngleModel& angle(int a) const { return angles_[a]; }
   const InputModelSelection& input_selection(int state) const { return input_selection_[state]; }
+  const TransitionSelection& transition_selection() const { return transition_selection_; }
+  double transition_weight() const { return transition_selection_.weight; }
   const Provenance& provenance() const { return provenance_; }
   void set_provenance(Provenance p) { provenance_ = std::move(p); }
   double min_amplitude_rad() const { return options_.segmentation.min_excursion_rad; }
 
  private:
   void BuildConditioners();
+  static Result<TemplateModel> TrainWithScope(const std::vector<TrainingClip>& clips,
+                                              const TrainingOptions& options);
 
   TrainingOptions options_;
   motion::TemplateShape shape_ = motion::TemplateShape::kHalfCosine;
   motion::StateThresholds thresholds_;
+  AngleThresholds angle_thresholds_;
+  std::string selected_threshold_scope_ = "pooled";
+  std::vector<std::pair<std::string, double>> threshold_scope_scores_;
   std::array<AngleModel, kNumAngles> angles_;
   Provenance provenance_;
   std::array<int64_t, kNumStates> training_state_counts_{};
   std::array<InputModelSelection, kNumStates> input_selection_;
+  TransitionSelection transition_selection_;
 
   // Derived at load/train time (not saved).
   struct Conditioners {

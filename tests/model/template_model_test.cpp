@@ -336,7 +336,8 @@ TEST(TemplateModelTest, LoadRejectsBadFiles) {
     std::string expect;
   };
   const std::vector<Case> cases = {
-      {Replace(good, "\"version\": 2", "\"version\": 3"), "version 3"},
+      {Replace(good, "\"version\": 3", "\"version\": 4"), "version 4"},
+      {Replace(good, "\"transition\": [", "\"transitions\": ["), "transition is missing"},
       {Replace(good, "\"template_shape\"", "\"template_shapes\""), "template_shape is missing"},
       {Replace(good, "\"min_position_rad\": ", "\"min_position_rad\": null, \"x\": "),
        "not a number"},
@@ -369,12 +370,218 @@ TEST(TemplateModelTest, RejectsBadOptionsAndInputs) {
   o = TestOptions();
   o.thresholds = "median";
   EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+  o = TestOptions();
+  o.transition = "hmm";
+  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
   EXPECT_FALSE(TemplateModel::Train({}, TestOptions()).ok());
   features::FeatureTrack empty;
   EXPECT_FALSE(SharedModel().Synthesize(empty, SynthesisOptions()).ok());
   SynthesisOptions so;
   so.amplitude_scale = -1;
   EXPECT_FALSE(SharedModel().Synthesize(SyntheticFeatures(100, 1), so).ok());
+}
+
+// A sticky state process: P(s_new | s_prev) far from the state proportions.
+KnownProcess StickyProcess() {
+  KnownProcess p;
+  p.transition =
+      std::array<std::array<double, 3>, 3>{{{0.8, 0.15, 0.05}, {0.3, 0.6, 0.1}, {0.2, 0.2, 0.6}}};
+  return p;
+}
+
+const std::vector<TrainingClip>& StickyClips() {
+  static const auto* clips =
+      new std::vector<TrainingClip>(KnownClips(StickyProcess(), 2, 120.0, 31));
+  return *clips;
+}
+
+// The model of the sticky process with the tests' options (transition "markov").
+const TemplateModel& StickyModel() {
+  static const TemplateModel* m = [] {
+    auto r = TemplateModel::Train(StickyClips(), TestOptions());
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    return new TemplateModel(std::move(r).value());
+  }();
+  return *m;
+}
+
+TEST(TemplateModelTest, TransitionMatrixIsRecovered) {
+  const KnownProcess p = StickyProcess();
+  const TemplateModel* m = &StickyModel();
+  EXPECT_EQ(m->transition_weight(), 1.0);
+  // The three angles are independent chains: their mean estimate, against the truth. Rows of
+  // the rarer states have fewer samples (fast: ~200 over the angles).
+  for (int i = 0; i < kNumStates; ++i) {
+    for (int j = 0; j < kNumStates; ++j) {
+      double mean = 0;
+      for (int a = 0; a < kNumAngles; ++a) mean += m->angle(a).transition[i][j] / kNumAngles;
+      EXPECT_NEAR(mean, (*p.transition)[i][j], i == 0 ? 0.04 : 0.1) << i << "->" << j;
+    }
+    for (int a = 0; a < kNumAngles; ++a) {
+      const TransitionMatrix& t = m->angle(a).transition;
+      EXPECT_NEAR(t[i][0] + t[i][1] + t[i][2], 1.0, 1e-12);
+    }
+  }
+}
+
+TEST(TemplateModelTest, TransitionTermEntersTheStateChoice) {
+  const TemplateModel* markov = &StickyModel();
+  TrainingOptions o = TestOptions();
+  o.transition = "none";
+  auto none = TemplateModel::Train(StickyClips(), o);
+  ASSERT_TRUE(none.ok()) << none.status().ToString();
+  EXPECT_EQ(none->transition_weight(), 0.0);
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(markov->angle(0).states[0].input_model.dims());
+  // Without a known previous state, or with weight 0, the previous state does not matter.
+  for (int prev = -1; prev < kNumStates; ++prev) {
+    EXPECT_EQ(none->StatePosterior(0, prev, u), none->StatePosterior(0, -1, u));
+  }
+  // Evidence = log p(u | s) + log(P(s | s_prev) / prior_s) for weight 1.
+  const auto ll = markov->StateLogLikelihoods(0, u);
+  const auto ev = markov->StateEvidence(0, 2, u);
+  const AngleModel& am = markov->angle(0);
+  for (int s = 0; s < kNumStates; ++s) {
+    EXPECT_NEAR(ev[s], ll[s] + std::log(am.transition[2][s] / am.state_prior[s]), 1e-12);
+  }
+  // Synthesis follows the chain: with the term, consecutive templates of an angle share
+  // their state more often than without it.
+  auto self_transitions = [](const TemplateModel& model) {
+    SynthesisTrace trace;
+    SynthesisOptions so;
+    so.seed = 4;
+    EXPECT_TRUE(model.Synthesize(SyntheticFeatures(20000, 2), so, &trace).ok());
+    double same = 0, total = 0;
+    for (int a = 0; a < kNumAngles; ++a) {
+      for (size_t i = 2; i < trace.states[a].size(); ++i) {
+        same += trace.states[a][i] == trace.states[a][i - 1] ? 1 : 0;
+        total += 1;
+      }
+    }
+    return same / total;
+  };
+  // The stationary chain keeps its state ~70 % of the time, independent draws ~46 %.
+  EXPECT_GT(self_transitions(*markov), self_transitions(*none) + 0.1);
+}
+
+TEST(TemplateModelTest, TransitionWeightSelectionIsHeldOutAndRecorded) {
+  TrainingOptions o = TestOptions();
+  o.transition = "select";
+  auto m = TemplateModel::Train(KnownClips(StickyProcess(), 3, 60.0, 41), o);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  const TransitionSelection& sel = m->transition_selection();
+  ASSERT_EQ(sel.heldout_balanced_accuracy.size(), kTransitionWeights.size());
+  double best = -1, best_w = -1;
+  for (const auto& [w, score] : sel.heldout_balanced_accuracy) {
+    EXPECT_GE(score, 0.0);
+    EXPECT_LE(score, 1.0);
+    if (score > best) {
+      best = score;
+      best_w = w;
+    }
+  }
+  EXPECT_EQ(sel.weight, best_w);
+  // On a sticky chain the previous state is evidence: some weight > 0 beats none.
+  EXPECT_GT(sel.weight, 0.0);
+  EXPECT_GT(best, sel.heldout_balanced_accuracy[0].second);
+  auto loaded = TemplateModel::FromJson(m->ToJson(), "t.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_EQ(loaded->transition_weight(), sel.weight);
+  EXPECT_EQ(loaded->transition_selection().heldout_balanced_accuracy,
+            sel.heldout_balanced_accuracy);
+  EXPECT_EQ(loaded->ToJson(), m->ToJson());
+}
+
+TEST(TemplateModelTest, ThresholdScopeSelectionIsHeldOutAndRecorded) {
+  const auto clips = KnownClips(StickyProcess(), 3, 60.0, 43);
+  TrainingOptions o = TestOptions();
+  o.threshold_scope = "angle";
+  o.thresholds = "stable_fit";
+  auto per_angle = TemplateModel::Train(clips, o);
+  ASSERT_TRUE(per_angle.ok()) << per_angle.status().ToString();
+  EXPECT_EQ(per_angle->selected_threshold_scope(), "angle");
+  EXPECT_TRUE(per_angle->threshold_scope_scores().empty());
+  o.threshold_scope = "select";
+  o.transition = "select";
+  auto m = TemplateModel::Train(clips, o);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  ASSERT_EQ(m->threshold_scope_scores().size(), 2u);
+  const auto& sc = m->threshold_scope_scores();
+  EXPECT_EQ(m->selected_threshold_scope(), sc[1].second > sc[0].second ? "angle" : "pooled");
+  EXPECT_EQ(m->options().threshold_scope, "select");
+  // Each scope's score is its best transition weight's held-out balanced accuracy.
+  double best = -1;
+  for (const auto& [w, ba] : m->transition_selection().heldout_balanced_accuracy) {
+    best = std::max(best, ba);
+  }
+  EXPECT_EQ(best, std::max(sc[0].second, sc[1].second));
+  if (m->selected_threshold_scope() == "pooled") {
+    for (int a = 1; a < kNumAngles; ++a) {
+      EXPECT_EQ(m->angle_thresholds()[a].slow_medium_hz, m->thresholds().slow_medium_hz);
+    }
+  }
+  auto loaded = TemplateModel::FromJson(m->ToJson(), "t.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_EQ(loaded->selected_threshold_scope(), m->selected_threshold_scope());
+  EXPECT_EQ(loaded->ToJson(), m->ToJson());
+  for (int a = 0; a < kNumAngles; ++a) {
+    EXPECT_EQ(loaded->angle_thresholds()[a].medium_fast_hz,
+              m->angle_thresholds()[a].medium_fast_hz);
+  }
+  o.threshold_scope = "both";
+  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+}
+
+TEST(TemplateModelTest, PerAngleThresholdsDefineEachAngleStates) {
+  TrainingOptions o = TestOptions();
+  o.thresholds = "stable_fit";
+  o.threshold_scope = "angle";
+  auto m = TemplateModel::Train(StickyClips(), o);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  // Every training event's state is its frequency under its own angle's thresholds.
+  const ClipEvents ce = ExtractEvents(StickyClips()[0], m->inputs(), m->shape(),
+                                      m->options().segmentation, m->angle_thresholds());
+  const auto& tl = ce.templates;
+  int checked = 0;
+  for (int a = 0; a < kNumAngles; ++a) {
+    for (size_t i = 1; i < tl[a].size(); ++i) {
+      if (tl[a][i].boundary) continue;
+      const double f = motion::TemplateFrequencyHz(tl[a][i], m->shape());
+      for (const ChangeEvent& e : ce.events) {
+        if (e.angle == a && e.time_s == tl[a][i].start_s) {
+          EXPECT_EQ(e.state, motion::StateOf(f, m->angle_thresholds()[a]));
+          ++checked;
+        }
+      }
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST(TemplateModelTest, MostLikelyStateIsTheBalancedAccuracyDecision) {
+  const TemplateModel& m = StickyModel();
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m.angle(1).states[0].input_model.dims());
+  const auto post = m.StatePosterior(1, 0, u);
+  const auto pooled = m.PooledStatePrior();
+  int best = 0;
+  for (int s = 1; s < kNumStates; ++s) {
+    if (post[s] / pooled[s] > post[best] / pooled[best]) best = s;
+  }
+  EXPECT_EQ(static_cast<int>(m.MostLikelyState(1, 0, u)), best);
+  const auto d = m.DecisionScores(1, 0, u);
+  for (int s = 0; s < kNumStates; ++s) {
+    EXPECT_NEAR(d[s] - d[0], std::log(post[s] / pooled[s]) - std::log(post[0] / pooled[0]), 1e-9);
+  }
+}
+
+TEST(TemplateModelTest, VersionTwoFilesLoadWithoutTransitions) {
+  // A version-2 file has no transition fields; the extra ones of version 3 are not read.
+  std::string v2 = Replace(SharedModel().ToJson(), "\"version\": 3", "\"version\": 2");
+  auto m = TemplateModel::FromJson(v2, "old.json");
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  EXPECT_EQ(m->options().transition, "none");
+  EXPECT_EQ(m->transition_weight(), 0.0);
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m->angle(1).states[0].input_model.dims());
+  EXPECT_EQ(m->StatePosterior(1, 0, u), m->StatePosterior(1, -1, u));
 }
 
 }  // namespace
