@@ -1229,6 +1229,7 @@ void Renderer::Impl::SetShadowVis(int p, float v, const float* base) {
 }
 
 void Renderer::Impl::TraceShadowBatch(const std::vector<int>& list, bool head_only) {
+  if (list.empty()) return;  // also every scene without a shadowed light (soft_light < 0)
   const V3& d = lights[soft_light].dir;
   const std::vector<float>& org = head_only ? cache_shadow_org : cur.shadow_org;
   const std::vector<float>& base = head_only ? cache_shadowed : cur.color1;
