@@ -60,11 +60,17 @@ void MarkTriangleBoxes(const std::vector<Eigen::Vector2f>& pixels,
   }
 }
 
-int CoverageGrid::Cell(float v, float origin, int n) const {
-  const float c = (v - origin) * inv_cell_;
+namespace {
+
+// The cell of coordinate v on an axis from `origin` with `n` cells of size 1 / inv_cell,
+// clamped to the grid. A free function of plain values: Build calls it between byte stores.
+int GridCell(float v, float origin, float inv_cell, int n) {
+  const float c = (v - origin) * inv_cell;
   if (!(c > 0)) return 0;
   return c >= float(n - 1) ? n - 1 : static_cast<int>(c);
 }
+
+}  // namespace
 
 void CoverageGrid::Build(const std::vector<Eigen::Vector2f>& points,
                          const std::vector<uint32_t>& indices, int cells, float margin) {
@@ -87,19 +93,14 @@ void CoverageGrid::Build(const std::vector<Eigen::Vector2f>& points,
   uint8_t* const covered = covered_.data();  // a local: see MarkTriangleBoxes
   const int nx = nx_, ny = ny_;
   const float ox = origin_.x(), oy = origin_.y(), inv = inv_cell_;
-  auto cell = [inv](float v, float origin, int n) {  // Cell() on the locals
-    const float c = (v - origin) * inv;
-    if (!(c > 0)) return 0;
-    return c >= float(n - 1) ? n - 1 : static_cast<int>(c);
-  };
   for (size_t t = 0; t + 2 < indices.size(); t += 3) {
     const Eigen::Vector2f& a = points[indices[t]];
     const Eigen::Vector2f& b = points[indices[t + 1]];
     const Eigen::Vector2f& c = points[indices[t + 2]];
-    const int x0 = cell(std::min({a.x(), b.x(), c.x()}) - margin, ox, nx);
-    const int x1 = cell(std::max({a.x(), b.x(), c.x()}) + margin, ox, nx);
-    const int y0 = cell(std::min({a.y(), b.y(), c.y()}) - margin, oy, ny);
-    const int y1 = cell(std::max({a.y(), b.y(), c.y()}) + margin, oy, ny);
+    const int x0 = GridCell(std::min({a.x(), b.x(), c.x()}) - margin, ox, inv, nx);
+    const int x1 = GridCell(std::max({a.x(), b.x(), c.x()}) + margin, ox, inv, nx);
+    const int y0 = GridCell(std::min({a.y(), b.y(), c.y()}) - margin, oy, inv, ny);
+    const int y1 = GridCell(std::max({a.y(), b.y(), c.y()}) + margin, oy, inv, ny);
     for (int y = y0; y <= y1; ++y)
       for (int x = x0; x <= x1; ++x) covered[size_t(y) * nx + x] = 1;
   }
@@ -118,8 +119,10 @@ bool CoverageGrid::AnyInBox(const Eigen::Vector2f& lo, const Eigen::Vector2f& hi
   const Eigen::Vector2f top = origin_ + cell_ * Eigen::Vector2f(float(nx_), float(ny_));
   if (!(hi.x() >= origin_.x() && hi.y() >= origin_.y() && lo.x() <= top.x() && lo.y() <= top.y()))
     return false;
-  const int x0 = Cell(lo.x(), origin_.x(), nx_), x1 = Cell(hi.x(), origin_.x(), nx_);
-  const int y0 = Cell(lo.y(), origin_.y(), ny_), y1 = Cell(hi.y(), origin_.y(), ny_);
+  const int x0 = GridCell(lo.x(), origin_.x(), inv_cell_, nx_);
+  const int x1 = GridCell(hi.x(), origin_.x(), inv_cell_, nx_);
+  const int y0 = GridCell(lo.y(), origin_.y(), inv_cell_, ny_);
+  const int y1 = GridCell(hi.y(), origin_.y(), inv_cell_, ny_);
   const size_t W = nx_ + 1;
   const int32_t n = sat_[(y1 + 1) * W + x1 + 1] - sat_[y0 * W + x1 + 1] - sat_[(y1 + 1) * W + x0] +
                     sat_[y0 * W + x0];

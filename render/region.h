@@ -63,7 +63,6 @@ class CoverageGrid {
   bool empty() const { return nx_ == 0; }
 
  private:
-  int Cell(float v, float origin, int n) const;
   Eigen::Vector2f origin_ = Eigen::Vector2f::Zero();
   float cell_ = 1, inv_cell_ = 1;
   int nx_ = 0, ny_ = 0;

@@ -355,11 +355,12 @@ struct Renderer::Impl {
     float ray_vis;  // that ray's result when it was traced, else -1
   };
   // `vis_in[i]` >= 0 gives the soft-shadowed light's visibility for lane i (no shadow ray)
-  // when the lane hits object `key_in[i]`. `defer[i]` != 0 leaves that light's visibility of
-  // lane i to ResolveShadows (vis 0 and `color` without the term for now); while building the
-  // cache the ray is traced anyway and reported in `ray_vis`.
+  // when the lane hits object `key_in[i]`. `defer` leaves that light's visibility to the
+  // checkerboard (vis 0 and `color` without the term for now; TraceShadowBatch and
+  // ResolveShadows set it); while building the cache the ray is traced anyway and reported in
+  // `ray_vis`.
   void TracePacket(int n, const float* px, const float* py, const float* vis_in,
-                   const uint32_t* key_in, const uint8_t* defer, SampleOut* out);
+                   const uint32_t* key_in, bool defer, SampleOut* out);
   void ResolveShadows();
   // The soft light's visibility v of centre sample p: colour = base + term * v.
   void SetShadowVis(int p, float v, const float* base);
@@ -369,7 +370,9 @@ struct Renderer::Impl {
   void BlurVisibility();
   V3 SampleTexture(const Texture& t, float u, float v) const;
   void TraceTile(int tile);
-  void TraceShadowOnly(int bx, int ex, int by, int ey);
+  // With the checkerboard, appends the block's even pixels that need the head-only ray to
+  // `head_batch` instead of tracing them.
+  void TraceShadowOnly(int bx, int ex, int by, int ey, std::vector<int>* head_batch);
   void RefineTile(int tile);
   void Combine();
   void MarkEdges();
@@ -731,7 +734,7 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
 // The packet's shading runs on 16-lane arrays (Eigen vectorises them with SSE): only the
 // lookups of each hit's mesh data are per lane.
 void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const float* vis_in,
-                                 const uint32_t* key_in, const uint8_t* defer, SampleOut* out) {
+                                 const uint32_t* key_in, bool defer, SampleOut* out) {
   using F16 = Eigen::Array<float, 16, 1>;
   using B16 = Eigen::Array<bool, 16, 1>;
   using Map16 = Eigen::Map<F16, Eigen::Aligned64>;
@@ -918,7 +921,7 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
           unshadowed[i] = vis_in[i];
           continue;
         }
-        if (soft && defer && defer[i]) {
+        if (soft && defer) {
           deferred[i] = true;
           if (!building_cache) continue;
         }
@@ -980,12 +983,14 @@ void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const 
     }
   }
   // The same sums a binary visibility gives (x + term * 0 == x); only the cache keeps them.
-  sh_r = cr;
-  sh_g = cg;
-  sh_b = cb;
-  lit_r = cr + kl_r;
-  lit_g = cg + kl_g;
-  lit_b = cb + kl_b;
+  if (building_cache) {
+    sh_r = cr;
+    sh_g = cg;
+    sh_b = cb;
+    lit_r = cr + kl_r;
+    lit_g = cg + kl_g;
+    lit_b = cb + kl_b;
+  }
   if (soft_light >= 0) {
     cr += kl_r * soft_unshadowed;
     cg += kl_g * soft_unshadowed;
@@ -1016,7 +1021,7 @@ void Renderer::Impl::TraceTile(int tile) {
   const int x1 = std::min(width, x0 + kTile), y1 = std::min(height, y0 + kTile);
   float px[16], py[16];
   int pix[16];
-  uint8_t defer[16];
+  bool even_lane[16];
   SampleOut out[16];
   Layers& L = cur;
   int64_t traced = 0;
@@ -1029,14 +1034,7 @@ void Renderer::Impl::TraceTile(int tile) {
       if (!trace_mask.bits()[block]) continue;
       const int ex = std::min(bx + kBlock, x1), ey = std::min(by + kBlock, y1);
       if (!primary_mask.bits()[block]) {
-        TraceShadowOnly(bx, ex, by, ey);
-        if (defer_shadows) {
-          for (int y = by; y < ey; ++y)
-            for (int x = bx + ((bx + y) & 1); x < ex; x += 2) {
-              const int p = y * width + x;
-              if (cache.cast[p] && cache_ray_vis[p] > 0) even[1].push_back(p);
-            }
-        }
+        TraceShadowOnly(bx, ex, by, ey, &even[1]);
         continue;
       }
       if (cull && (ex < cull_x0 || bx > cull_x1 || ey < cull_y0 || by > cull_y1)) {
@@ -1063,10 +1061,10 @@ void Renderer::Impl::TraceTile(int tile) {
           px[n] = x + 0.5f;
           py[n] = y + 0.5f;
           pix[n] = y * width + x;
-          defer[n] = defer_shadows;
+          even_lane[n] = ((x + y) & 1) == 0;
           ++n;
         }
-      TracePacket(n, px, py, nullptr, nullptr, defer, out);
+      TracePacket(n, px, py, nullptr, nullptr, defer_shadows, out);
       traced += n;
       // Raw pointers: the byte stores would make the compiler reload every vector's fields.
       float *color1 = L.color1.data(), *normal = L.normal.data(), *kl = L.key_light.data();
@@ -1086,7 +1084,7 @@ void Renderer::Impl::TraceTile(int tile) {
         vis[p] = out[i].vis;
         head_flag[p] = out[i].head ? 1 : 0;
         cast[p] = out[i].cast ? 1 : 0;
-        if (out[i].cast && defer_shadows && !((p % width + p / width) & 1)) {
+        if (out[i].cast && defer_shadows && even_lane[i]) {
           if (building_cache) {
             SetShadowVis(p, out[i].ray_vis, &L.color1[p * 3]);
           } else {
@@ -1113,9 +1111,16 @@ void Renderer::Impl::TraceTile(int tile) {
 // A block whose camera rays miss the head but whose shadow rays may not: its pass-1 values
 // are the cache's except for the soft light, whose shadow ray (the same ray a full trace
 // casts) is tested against the head alone where the static scene leaves the pixel lit.
-void Renderer::Impl::TraceShadowOnly(int bx, int ex, int by, int ey) {
+void Renderer::Impl::TraceShadowOnly(int bx, int ex, int by, int ey, std::vector<int>* head_batch) {
   CopyPass1(cache, &cur, width, bx, ex, by, ey);
-  if (defer_shadows) return;  // ResolveShadows traces them
+  if (defer_shadows) {  // the checkerboard: even pixels to the tile's batch, odd ones later
+    for (int y = by; y < ey; ++y)
+      for (int x = bx + ((bx + y) & 1); x < ex; x += 2) {
+        const int p = y * width + x;
+        if (cache.cast[p] && cache_ray_vis[p] > 0) head_batch->push_back(p);
+      }
+    return;
+  }
   alignas(64) int valid[16];
   alignas(64) RTCRay16 sr;
   int pix[16], n = 0, nshadow = 0;
@@ -1189,7 +1194,7 @@ void Renderer::Impl::RefineTile(int tile) {
         kin[i] = L.key[p];
         owner[i] = t;
       }
-      TracePacket(n, px, py, vin, kin, nullptr, out);
+      TracePacket(n, px, py, vin, kin, /*defer=*/false, out);
       for (int i = 0; i < n; ++i) {
         const int t = owner[i], p = todo[t];
         sum[t] += out[i].color;
