@@ -18,6 +18,8 @@ struct RenderCompareArgs {
   uint64_t seed = 1;
   int threads = 0;
   int crf = 18;
+  std::string x264_preset = "veryfast";
+  int x264_threads = 1;
   bool labels = false, force = false, pad = false;
 };
 
@@ -53,6 +55,8 @@ Status Run(const RenderCompareArgs& a) {
   o.pad = a.pad;
   o.threads = a.threads;
   o.crf = a.crf;
+  o.x264_preset = a.x264_preset;
+  o.x264_threads = a.x264_threads;
 
   std::signal(SIGINT, OnInterrupt);
   std::signal(SIGTERM, OnInterrupt);
@@ -96,6 +100,13 @@ void AddRenderCompareOptions(CLI::App& cmd) {
   cmd.add_option("--size", args->size, "Size of one head's video, WIDTHxHEIGHT (even)")
       ->capture_default_str();
   cmd.add_option("--crf", args->crf, "H.264 quality (lower is better)")->capture_default_str();
+  cmd.add_option("--x264-preset", args->x264_preset,
+                 "libx264 preset: faster ones encode sooner but make bigger files")
+      ->capture_default_str();
+  cmd.add_option("--x264-threads", args->x264_threads,
+                 "libx264 threads per video (fixed, so the bytes are the same on every machine)")
+      ->check(CLI::Range(1, 16))
+      ->capture_default_str();
   cmd.add_option("--threads", args->threads, "Renderer threads (0: all cores)");
   cmd.add_flag("--labels", args->labels, "Burn the system names into the videos (not blind)");
   cmd.add_flag("--force", args->force, "Re-make files that already exist");

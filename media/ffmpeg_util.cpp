@@ -105,4 +105,14 @@ Result<CodecContextPtr> OpenDecoder(const std::filesystem::path& path, AVFormatC
   return ctx;
 }
 
+SwsPtr MakeRgbToYuv420(int width, int height) {
+  SwsPtr sws(sws_getContext(width, height, AV_PIX_FMT_RGB24, width, height, AV_PIX_FMT_YUV420P,
+                            SWS_BICUBIC, nullptr, nullptr, nullptr));
+  if (!sws) return sws;
+  // inv_table describes the (unused) source YUV space; table the output: BT.709, limited range.
+  sws_setColorspaceDetails(sws.get(), sws_getCoefficients(SWS_CS_DEFAULT), 1,
+                           sws_getCoefficients(SWS_CS_ITU709), 0, 0, 1 << 16, 1 << 16);
+  return sws;
+}
+
 }  // namespace headwarp::media::internal

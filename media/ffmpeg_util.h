@@ -64,6 +64,11 @@ void InitFfmpegLogging();
 FramePtr MakeFrame();
 PacketPtr MakePacket();
 
+// The one sRGB -> video conversion (Mp4Writer and YuvConverter): RGB24 width x height ->
+// yuv420p of the same size, bicubic chroma filter, BT.709 matrix, limited range. Null when
+// swscale refuses the size.
+SwsPtr MakeRgbToYuv420(int width, int height);
+
 // Checks that `path` is a non-empty regular file, then opens it with libavformat and reads
 // its stream information. NotFound / InvalidInput naming the file otherwise.
 Result<InputFormatPtr> OpenInput(const std::filesystem::path& path);

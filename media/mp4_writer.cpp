@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <deque>
 #include <iterator>
 #include <mutex>
@@ -55,8 +56,14 @@ struct Mp4Writer::Impl {
   std::mutex mu;
   std::condition_variable not_empty;
   std::condition_variable not_full;
-  std::deque<ImageU8> queue;
-  std::vector<ImageU8> free_frames;
+  // A queued frame: sRGB for the encoder thread to convert, or yuv420p ready to encode.
+  struct Slot {
+    ImageU8 rgb;
+    FramePtr yuv;  // set: encode this frame as it is
+    bool is_yuv = false;
+  };
+  std::deque<Slot> queue;
+  std::vector<Slot> free_frames;
   bool closing = false;
   bool abort = false;
   bool failed = false;
@@ -106,21 +113,41 @@ struct Mp4Writer::Impl {
     }
   }
 
-  Status EncodeVideo(const ImageU8* image) {
-    if (image == nullptr) {
+  // One queued frame, or the flush when `slot` is null.
+  Status EncodeVideo(Slot* slot) {
+    if (slot == nullptr) {
       const int err = avcodec_send_frame(venc.get(), nullptr);
       if (err < 0) return Internal("libx264 flush: " + AvError(err));
       return WritePackets(venc.get(), vst);
     }
-    int err = av_frame_make_writable(vframe.get());
-    if (err < 0) return Internal("av_frame_make_writable: " + AvError(err));
-    const uint8_t* src[1] = {image->data.data()};
-    const int src_stride[1] = {3 * image->width};
-    sws_scale(sws.get(), src, src_stride, 0, image->height, vframe->data, vframe->linesize);
-    vframe->pts = video_encoded++;
-    err = avcodec_send_frame(venc.get(), vframe.get());
+    AVFrame* frame = slot->yuv.get();
+    if (!slot->is_yuv) {
+      int err = av_frame_make_writable(vframe.get());
+      if (err < 0) return Internal("av_frame_make_writable: " + AvError(err));
+      const uint8_t* src[1] = {slot->rgb.data.data()};
+      const int src_stride[1] = {3 * slot->rgb.width};
+      sws_scale(sws.get(), src, src_stride, 0, slot->rgb.height, vframe->data, vframe->linesize);
+      frame = vframe.get();
+    }
+    frame->pts = video_encoded++;
+    const int err = avcodec_send_frame(venc.get(), frame);
     if (err < 0) return Internal("libx264: " + AvError(err));
     return WritePackets(venc.get(), vst);
+  }
+
+  // A yuv420p frame of the video's size and tags, for a slot.
+  Result<FramePtr> NewYuvFrame() const {
+    FramePtr f = internal::MakeFrame();
+    f->format = AV_PIX_FMT_YUV420P;
+    f->width = opt.width;
+    f->height = opt.height;
+    f->colorspace = AVCOL_SPC_BT709;
+    f->color_primaries = AVCOL_PRI_BT709;
+    f->color_trc = AVCOL_TRC_BT709;
+    f->color_range = AVCOL_RANGE_MPEG;
+    const int err = av_frame_get_buffer(f.get(), 0);
+    if (err < 0) return Internal("av_frame_get_buffer: " + AvError(err));
+    return f;
   }
 
   // Sends AAC frames of exactly 1024 samples up to sample `limit` (the native encoder
@@ -153,19 +180,41 @@ struct Mp4Writer::Impl {
     return Status::Ok();
   }
 
-  Status EncodeFrame(const ImageU8& image) {
-    HW_RETURN_IF_ERROR(EncodeVideo(&image));
+  Status EncodeFrame(Slot& slot) {
+    HW_RETURN_IF_ERROR(EncodeVideo(&slot));
     return EncodeAudioUpTo(AudioSamplesFor(video_encoded), /*final=*/false);
+  }
+
+  // A free slot for the caller to fill, once the queue has room (or the encoder's error).
+  Result<Slot> TakeSlot() {
+    Slot slot;
+    std::unique_lock<std::mutex> lock(mu);
+    not_full.wait(lock,
+                  [&] { return static_cast<int>(queue.size()) < opt.queue_frames || failed; });
+    if (failed) return error;
+    if (!free_frames.empty()) {
+      slot = std::move(free_frames.back());
+      free_frames.pop_back();
+    }
+    return slot;
+  }
+
+  void Queue(Slot slot) {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      queue.push_back(std::move(slot));
+    }
+    not_empty.notify_one();
   }
 
   void Run() {
     for (;;) {
-      ImageU8 image;
+      Slot slot;
       {
         std::unique_lock<std::mutex> lock(mu);
         not_empty.wait(lock, [&] { return !queue.empty() || closing; });
         if (abort || queue.empty()) return;
-        image = std::move(queue.front());
+        slot = std::move(queue.front());
         queue.pop_front();
       }
       not_full.notify_one();
@@ -174,10 +223,10 @@ struct Mp4Writer::Impl {
         std::lock_guard<std::mutex> lock(mu);
         skip = failed;
       }
-      Status s = skip ? Status::Ok() : EncodeFrame(image);
+      Status s = skip ? Status::Ok() : EncodeFrame(slot);
       {
         std::lock_guard<std::mutex> lock(mu);
-        free_frames.push_back(std::move(image));
+        free_frames.push_back(std::move(slot));
         if (!s.ok() && !failed) {
           failed = true;
           error = s;
@@ -327,12 +376,8 @@ Result<std::unique_ptr<Mp4Writer>> Mp4Writer::Create(const std::filesystem::path
   impl->vst->avg_frame_rate = impl->fps_q;
   impl->vst->r_frame_rate = impl->fps_q;
 
-  impl->sws.reset(sws_getContext(o.width, o.height, AV_PIX_FMT_RGB24, o.width, o.height,
-                                 AV_PIX_FMT_YUV420P, SWS_BICUBIC, nullptr, nullptr, nullptr));
+  impl->sws = internal::MakeRgbToYuv420(o.width, o.height);
   if (!impl->sws) return Internal("sws_getContext failed");
-  // inv_table describes the (unused) source YUV space; table the output: BT.709, limited range.
-  sws_setColorspaceDetails(impl->sws.get(), sws_getCoefficients(SWS_CS_DEFAULT), 1,
-                           sws_getCoefficients(SWS_CS_ITU709), 0, 0, 1 << 16, 1 << 16);
   impl->vframe = internal::MakeFrame();
   impl->vframe->format = AV_PIX_FMT_YUV420P;
   impl->vframe->width = o.width;
@@ -409,26 +454,65 @@ Status Mp4Writer::AddFrame(const ImageU8& frame) {
                             std::to_string(m.opt.height),
                         "render every frame at the video size");
   }
-  ImageU8 slot;
-  {
-    std::unique_lock<std::mutex> lock(m.mu);
-    m.not_full.wait(
-        lock, [&] { return static_cast<int>(m.queue.size()) < m.opt.queue_frames || m.failed; });
-    if (m.failed) return m.error;
-    if (!m.free_frames.empty()) {
-      slot = std::move(m.free_frames.back());
-      m.free_frames.pop_back();
-    }
-  }
+  HW_ASSIGN_OR_RETURN(Impl::Slot slot, m.TakeSlot());
   // Copy outside the lock: the encoder thread keeps working meanwhile.
-  slot.width = frame.width;
-  slot.height = frame.height;
-  slot.data = frame.data;
-  {
-    std::lock_guard<std::mutex> lock(m.mu);
-    m.queue.push_back(std::move(slot));
+  slot.is_yuv = false;
+  slot.rgb.width = frame.width;
+  slot.rgb.height = frame.height;
+  slot.rgb.data = frame.data;
+  m.Queue(std::move(slot));
+  ++frames_added_;
+  return Status::Ok();
+}
+
+Status Mp4Writer::AddFrameTiles(std::initializer_list<const Yuv420Frame*> tiles) {
+  Impl& m = *impl_;
+  if (finished_) return Internal("Mp4Writer::AddFrameTiles called after Finish()");
+  int width = 0;
+  for (const Yuv420Frame* t : tiles) {
+    const size_t luma = static_cast<size_t>(t->width) * t->height;
+    if (t->height != m.opt.height || t->width <= 0 || t->width % 2 != 0 || t->y.size() != luma ||
+        t->u.size() != luma / 4 || t->v.size() != luma / 4) {
+      return InvalidInput(m.name,
+                          "frame " + std::to_string(frames_added_) + " has a " +
+                              std::to_string(t->width) + "x" + std::to_string(t->height) +
+                              " yuv420p tile; the video is " + std::to_string(m.opt.height) +
+                              " rows high",
+                          "convert frames rendered at the video's height");
+    }
+    width += t->width;
   }
-  m.not_empty.notify_one();
+  if (width != m.opt.width) {
+    return InvalidInput(m.name,
+                        "frame " + std::to_string(frames_added_) + "'s tiles are " +
+                            std::to_string(width) + " pixels wide in all, the video is " +
+                            std::to_string(m.opt.width),
+                        "give tiles whose widths add up to the video's width");
+  }
+  HW_ASSIGN_OR_RETURN(Impl::Slot slot, m.TakeSlot());
+  if (!slot.yuv) {
+    HW_ASSIGN_OR_RETURN(slot.yuv, m.NewYuvFrame());
+  }
+  // The encoder may still hold a reference to this slot's buffers: copy-on-write.
+  const int err = av_frame_make_writable(slot.yuv.get());
+  if (err < 0) return Internal("av_frame_make_writable: " + AvError(err));
+  AVFrame* f = slot.yuv.get();
+  int x0 = 0;  // luma column of the tile
+  for (const Yuv420Frame* t : tiles) {
+    for (int plane = 0; plane < 3; ++plane) {
+      const int shift = plane == 0 ? 0 : 1;
+      const int w = t->width >> shift, h = t->height >> shift;
+      const uint8_t* src = plane == 0 ? t->y.data() : plane == 1 ? t->u.data() : t->v.data();
+      for (int row = 0; row < h; ++row) {
+        std::memcpy(
+            f->data[plane] + static_cast<ptrdiff_t>(row) * f->linesize[plane] + (x0 >> shift),
+            src + static_cast<size_t>(row) * w, static_cast<size_t>(w));
+      }
+    }
+    x0 += t->width;
+  }
+  slot.is_yuv = true;
+  m.Queue(std::move(slot));
   ++frames_added_;
   return Status::Ok();
 }

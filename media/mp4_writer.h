@@ -9,6 +9,8 @@
 // the caller can render the next frame meanwhile) -> an internal encoder thread converts it
 // to yuv420p with swscale using the BT.709 matrix (limited range; the stream is tagged
 // BT.709 primaries/transfer/matrix) -> libx264 (preset, CRF, threads) -> the mp4 muxer.
+// AddFrameTiles queues frames the caller converted already (media/yuv.h), e.g. two heads
+// side by side, each converted once for all the files that show it.
 // Audio is resampled to audio_rate_hz when that differs from the waveform's rate, and encoded
 // with FFmpeg's native AAC encoder in frames of exactly 1024 samples (only the last may be
 // shorter), interleaved with the video as frames arrive.
@@ -27,12 +29,14 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <initializer_list>
 #include <memory>
 #include <string>
 
 #include "core/image.h"
 #include "core/status.h"
 #include "core/waveform.h"
+#include "media/yuv.h"
 
 namespace headwarp::media {
 
@@ -59,9 +63,14 @@ class Mp4Writer {
   Mp4Writer(const Mp4Writer&) = delete;
   Mp4Writer& operator=(const Mp4Writer&) = delete;
 
-  // Queues one frame (width x height, sRGB). Blocks while the queue is full. Returns an
-  // earlier encoder error if one happened.
+  // Queues one frame (width x height, sRGB), converted on the encoder thread. Blocks while
+  // the queue is full. Returns an earlier encoder error if one happened.
   Status AddFrame(const ImageU8& srgb_frame);
+  // Queues one frame made of yuv420p tiles placed left to right (each the video's height,
+  // widths adding up to its width): a single converted frame, or two side by side. The
+  // planes are copied; same blocking and errors as AddFrame. Converted with YuvConverter,
+  // a single tile encodes to the same bytes as AddFrame of its sRGB frame.
+  Status AddFrameTiles(std::initializer_list<const Yuv420Frame*> tiles);
   // Flushes encoders, writes the index (faststart) and renames the part file. Call once.
   Status Finish();
 

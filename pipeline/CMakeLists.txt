@@ -4,6 +4,6 @@ headwarp_add_library(pipeline
   SOURCES render_compare.cpp
   PUBLIC_DEPS headwarp::core
   PRIVATE_DEPS headwarp::media headwarp::features headwarp::motion headwarp::model
-               headwarp::baseline headwarp::render nlohmann_json::nlohmann_json)
+               headwarp::baseline headwarp::render nlohmann_json::nlohmann_json TBB::tbb)
 target_compile_definitions(headwarp_pipeline PRIVATE
   HEADWARP_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,6 @@
 #include "pipeline/render_compare.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include <optional>
 #include <set>
 
+#include <tbb/parallel_for.h>
 #include <unistd.h>
 
 #include "core/clock.h"
@@ -21,6 +23,7 @@
 #include "core/waveform.h"
 #include "media/audio.h"
 #include "media/mp4_writer.h"
+#include "media/yuv.h"
 #include "render/compose.h"
 #include "render/renderer.h"
 #include "render/scene_config.h"
@@ -176,6 +179,10 @@ Status CheckOptions(const RenderCompareOptions& o) {
     return InvalidInput({}, "system 'natural' needs --mocap with motion aligned with the audio");
   }
   if (!o.make_single && !o.make_pairs) return InvalidInput({}, "nothing to make");
+  if (o.crf < 0 || o.crf > 51) return InvalidInput({}, "--crf must be in 0..51", "use e.g. 18");
+  if (o.x264_threads < 1 || o.x264_threads > 16) {
+    return InvalidInput({}, "--x264-threads must be in 1..16", "use 1 (the default)");
+  }
   return Status::Ok();
 }
 
@@ -229,6 +236,7 @@ Json Settings(const RenderCompareOptions& o, const Inputs& in) {
   s["labels"] = o.labels;
   s["crf"] = o.crf;
   s["x264_preset"] = o.x264_preset;
+  s["x264_threads"] = o.x264_threads;
   s["scene_sha256"] = in.scene_sha256;
   s["model_sha256"] = in.model_sha256;
   s["baseline_model_sha256"] = in.baseline_sha256;
@@ -403,8 +411,7 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, Rendere
     mo.fps = o.fps;
     mo.crf = o.crf;
     mo.preset = o.x264_preset;
-    // A fixed thread count keeps the encoded bytes the same on every machine.
-    mo.threads = 2;
+    mo.threads = o.x264_threads;
     mo.audio_rate_hz = (wave.sample_rate_hz == 44100 || wave.sample_rate_hz == 48000)
                            ? wave.sample_rate_hz
                            : 48000.0;
@@ -415,7 +422,17 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, Rendere
     for (System s : f.shows) needed.insert(s);
   }
 
-  std::map<System, ImageU8> frames;
+  // Each shown system: its rendered frame and, without an overlay, that frame converted to
+  // yuv420p once for every file that shows it (the side-by-side files tile the planes).
+  const std::vector<System> shown(needed.begin(), needed.end());
+  const bool tiles = overlay.empty();
+  std::vector<ImageU8> frames(shown.size());
+  std::vector<media::Yuv420Frame> yuv(shown.size());
+  std::vector<media::YuvConverter> converters(shown.size());
+  std::vector<Status> converted(shown.size());
+  auto slot = [&](System s) {
+    return static_cast<size_t>(std::find(shown.begin(), shown.end(), s) - shown.begin());
+  };
   ImageU8 pair_frame;
   for (int64_t j = 0; j < seg.num_frames; ++j) {
     if (CancelRequested()) {
@@ -426,30 +443,40 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, Rendere
     const double t = seg.start_s + FrameTime(j, o.fps);
     {
       StageTimer timer(&report.render_s);
-      for (System s : needed) {
-        HW_RETURN_IF_ERROR(renderers.at(s)->Render(curves[s].At(t), &frames[s]));
+      for (size_t k = 0; k < shown.size(); ++k) {
+        const System s = shown[k];
+        HW_RETURN_IF_ERROR(renderers.at(s)->Render(curves.at(s).At(t), &frames[k]));
         if (o.labels) {
           const std::string name(SystemName(s));
-          render::DrawLabel(frames[s], name,
+          render::DrawLabel(frames[k], name,
                             (o.width_px - render::LabelWidthPx(name, label_style)) / 2,
                             o.height_px - 2 * render::LabelHeightPx(label_style), label_style);
         }
       }
+      // sRGB -> yuv420p once per system, for every file that shows it; in parallel.
+      if (tiles) {
+        tbb::parallel_for(size_t{0}, shown.size(), [&](size_t k) {
+          converted[k] = converters[k].Convert(frames[k], &yuv[k]);
+        });
+      }
+      for (const Status& c : converted) HW_RETURN_IF_ERROR(c);
     }
     StageTimer timer(&report.encode_wait_s);
     for (auto& [file, writer] : writers) {
-      if (file->shows.size() == 1 && overlay.empty()) {  // the rendered frame as it is
-        HW_RETURN_IF_ERROR(writer->AddFrame(frames[file->shows[0]]));
+      const std::vector<System>& sides = file->shows;
+      if (tiles) {
+        HW_RETURN_IF_ERROR(sides.size() == 1 ? writer->AddFrameTiles({&yuv[slot(sides[0])]})
+                                             : writer->AddFrameTiles(
+                                                   {&yuv[slot(sides[0])], &yuv[slot(sides[1])]}));
         continue;
       }
-      pair_frame = file->shows.size() == 1
-                       ? frames[file->shows[0]]
-                       : render::SideBySide(frames[file->shows[0]], frames[file->shows[1]]);
-      if (!overlay.empty()) {  // attention checks: an instruction across the top
-        render::DrawLabel(pair_frame, overlay,
-                          (pair_frame.width - render::LabelWidthPx(overlay, label_style)) / 2,
-                          render::LabelHeightPx(label_style), label_style);
-      }
+      // Attention checks: an instruction across the top of the whole frame.
+      pair_frame = sides.size() == 1
+                       ? frames[slot(sides[0])]
+                       : render::SideBySide(frames[slot(sides[0])], frames[slot(sides[1])]);
+      render::DrawLabel(pair_frame, overlay,
+                        (pair_frame.width - render::LabelWidthPx(overlay, label_style)) / 2,
+                        render::LabelHeightPx(label_style), label_style);
       HW_RETURN_IF_ERROR(writer->AddFrame(pair_frame));
     }
     progress.Add(1);

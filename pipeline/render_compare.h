@@ -62,6 +62,10 @@ struct RenderCompareOptions {
   int threads = 0;      // renderer threads; 0 = all cores
   int crf = 18;         // H.264 quality of the stimuli
   std::string x264_preset = "veryfast";
+  // libx264 threads of each video. Fixed (never "auto") so that the encoded bytes are the
+  // same on every machine; the files are encoded in parallel already, and one thread each
+  // costs the least CPU (measured in docs/render_compare.md).
+  int x264_threads = 1;
   // Single-system MP4s and side-by-side MP4s to make (a study plan may want only pairs).
   bool make_single = true;
   bool make_pairs = true;
@@ -96,6 +100,7 @@ struct RenderCompareReport {
   double audio_duration_s = 0;
   int64_t frames_rendered = 0;  // per system
   // Wall seconds by stage.
+  // render: every system's frame rendered and converted to yuv420p.
   double decode_s = 0, features_s = 0, synthesis_s = 0, render_s = 0, encode_wait_s = 0,
          total_s = 0;
 };

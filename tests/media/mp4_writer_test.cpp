@@ -9,6 +9,7 @@
 
 #include "media/audio.h"
 #include "media/video_reader.h"
+#include "media/yuv.h"
 #include "tests/common/test_support.h"
 #include "tests/media/media_test_util.h"
 
@@ -266,6 +267,121 @@ TEST(Mp4Writer, MisuseGivesErrors) {
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("warp-speed"), std::string::npos);
   EXPECT_FALSE(Exists(dir / "p.mp4.part"));
+}
+
+std::string ReadBytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// A frame that differs from TestFrame in colour, so a swapped or shifted tile shows.
+ImageU8 OtherFrame(int w, int h, int i) {
+  ImageU8 f = TestFrame(w, h, i + 3);
+  for (size_t k = 0; k < f.data.size(); k += 3) std::swap(f.data[k], f.data[k + 2]);
+  return f;
+}
+
+TEST(Mp4Writer, OneConvertedTileEncodesToTheSameBytesAsItsRgbFrame) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 96;
+  opt.height = 64;
+  opt.threads = 1;
+  ASSERT_TRUE(WriteVideo(dir / "rgb.mp4", opt, nullptr, 12).ok());
+  {
+    auto w = Mp4Writer::Create(dir / "yuv.mp4", opt, nullptr);
+    ASSERT_TRUE(w.ok()) << w.status().ToString();
+    YuvConverter conv;
+    Yuv420Frame yuv;
+    for (int i = 0; i < 12; ++i) {
+      ASSERT_TRUE(conv.Convert(TestFrame(opt.width, opt.height, i), &yuv).ok());
+      ASSERT_TRUE((*w)->AddFrameTiles({&yuv}).ok());
+    }
+    ASSERT_TRUE((*w)->Finish().ok());
+  }
+  const std::string a = ReadBytes(dir / "rgb.mp4"), b = ReadBytes(dir / "yuv.mp4");
+  ASSERT_GT(a.size(), 1000u);
+  EXPECT_TRUE(a == b) << "sizes " << a.size() << " and " << b.size();
+}
+
+TEST(Mp4Writer, TwoTilesShowEachFrameOnItsSide) {
+  // Lossless H.264 (crf 0): the decoded halves of the pair must equal the decoded single
+  // videos of each side, except next to the seam where the decoder's chroma upsampling reads
+  // both tiles.
+  TempDir dir;
+  constexpr int kW = 64, kH = 48, kFrames = 5;
+  Mp4Options single;
+  single.width = kW;
+  single.height = kH;
+  single.crf = 0;
+  single.threads = 1;
+  Mp4Options pair = single;
+  pair.width = 2 * kW;
+  auto left = Mp4Writer::Create(dir / "left.mp4", single, nullptr);
+  auto right = Mp4Writer::Create(dir / "right.mp4", single, nullptr);
+  auto both = Mp4Writer::Create(dir / "pair.mp4", pair, nullptr);
+  ASSERT_TRUE(left.ok() && right.ok() && both.ok());
+  YuvConverter conv;
+  Yuv420Frame l, r;
+  for (int i = 0; i < kFrames; ++i) {
+    ASSERT_TRUE(conv.Convert(TestFrame(kW, kH, i), &l).ok());
+    ASSERT_TRUE(conv.Convert(OtherFrame(kW, kH, i), &r).ok());
+    ASSERT_TRUE((*left)->AddFrameTiles({&l}).ok());
+    ASSERT_TRUE((*right)->AddFrameTiles({&r}).ok());
+    ASSERT_TRUE((*both)->AddFrameTiles({&l, &r}).ok());
+  }
+  ASSERT_TRUE((*left)->Finish().ok() && (*right)->Finish().ok() && (*both)->Finish().ok());
+
+  std::vector<ImageU8> lf, rf;
+  ASSERT_TRUE(ReadVideoFrames(dir / "left.mp4", [&](int, const ImageU8& f) {
+                lf.push_back(f);
+                return Status::Ok();
+              }).ok());
+  ASSERT_TRUE(ReadVideoFrames(dir / "right.mp4", [&](int, const ImageU8& f) {
+                rf.push_back(f);
+                return Status::Ok();
+              }).ok());
+  int compared = 0, mismatched = 0;
+  const Status read = ReadVideoFrames(dir / "pair.mp4", [&](int i, const ImageU8& f) {
+    if (f.width != 2 * kW || f.height != kH || i >= kFrames) {
+      return Internal("unexpected frame " + std::to_string(i));
+    }
+    for (int y = 0; y < kH; ++y) {
+      for (int x = 0; x < 2 * kW; ++x) {
+        if (std::abs(x - kW) <= 2) continue;  // the seam
+        const uint8_t* want = x < kW ? lf[i].at(x, y) : rf[i].at(x - kW, y);
+        for (int c = 0; c < 3; ++c) mismatched += f.at(x, y)[c] != want[c];
+        ++compared;
+      }
+    }
+    return Status::Ok();
+  });
+  ASSERT_TRUE(read.ok()) << read.ToString();
+  ASSERT_EQ(lf.size(), static_cast<size_t>(kFrames));
+  ASSERT_EQ(rf.size(), static_cast<size_t>(kFrames));
+  EXPECT_EQ(compared, kFrames * kH * (2 * kW - 5));
+  EXPECT_EQ(mismatched, 0);
+}
+
+TEST(Mp4Writer, TilesOfTheWrongSizeAreRejected) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 128;
+  opt.height = 64;
+  auto w = Mp4Writer::Create(dir / "t.mp4", opt, nullptr);
+  ASSERT_TRUE(w.ok());
+  YuvConverter conv;
+  Yuv420Frame half, short_tile;
+  ASSERT_TRUE(conv.Convert(TestFrame(64, 64, 0), &half).ok());
+  ASSERT_TRUE(conv.Convert(TestFrame(64, 32, 0), &short_tile).ok());
+  const Status narrow = (*w)->AddFrameTiles({&half});
+  EXPECT_EQ(narrow.code(), StatusCode::kInvalidInput);
+  EXPECT_NE(narrow.message().find("64 pixels wide"), std::string::npos) << narrow.ToString();
+  EXPECT_EQ((*w)->AddFrameTiles({&half, &short_tile}).code(), StatusCode::kInvalidInput);
+  EXPECT_EQ(conv.Convert(TestFrame(63, 64, 0), &half).code(), StatusCode::kInvalidInput);
+  EXPECT_TRUE((*w)->AddFrameTiles({&half, &half}).ok());
+  EXPECT_TRUE((*w)->Finish().ok());
+  EXPECT_EQ((*w)->frames_added(), 1);
 }
 
 }  // namespace
