@@ -5,7 +5,7 @@
 #     share of each stage (from the command's own report), peak RSS;
 #  2. the encoding floor measured in the same run: the ffmpeg command line encoding the same
 #     frames (decoded back from our files to raw yuv420p first, not timed) with the same
-#     settings (libx264 veryfast, CRF 18, 2 threads);
+#     settings (libx264 superfast, CRF 18, 1 thread per file, the four files at once);
 #  3. peak RSS for a ten-minute story (flat memory: frames stream from curve to encoder).
 #
 #   bench/render_compare_timing.sh BUILD_DIR [WORK_DIR]
@@ -30,22 +30,29 @@ rm -rf out60
 grep "render-compare:" time60.txt || true
 echo "wall $(wall_s time60.txt) s for 60 s of audio; peak RSS $(( $(peak_kb time60.txt) / 1024 )) MiB"
 
-echo "== encoding floor: the ffmpeg CLI on the same frames, same settings"
-floor=0
-for f in template framewise template_vs_framewise framewise_vs_template; do
-  size=$(ffprobe -v error -select_streams v:0 -show_entries stream=width,height -of csv=s=x:p=0 \
-         "out60/segment_000/$f.mp4")
+echo "== encoding floor: the ffmpeg CLI on the same frames, same settings, four files at once"
+files="template framewise template_vs_framewise framewise_vs_template"
+for f in $files; do
   ffmpeg -v error -y -i "out60/segment_000/$f.mp4" -f rawvideo -pix_fmt yuv420p "$f.yuv"
-  start=$(date +%s.%N)
-  ffmpeg -v error -y -f rawvideo -pix_fmt yuv420p -s "$size" -r 25 -i "$f.yuv" \
-         -c:v libx264 -preset veryfast -crf 18 -threads 2 -an "$f.floor.mp4"
-  end=$(date +%s.%N)
-  t=$(awk "BEGIN {print $end - $start}")
-  floor=$(awk "BEGIN {print $floor + $t}")
-  rm -f "$f.yuv"
-  echo "  $f ($size): $t s"
 done
-echo "encoding floor (sum of the four files): $floor s"
+encode_all() {
+  for f in $files; do
+    size=$(ffprobe -v error -select_streams v:0 -show_entries stream=width,height \
+           -of csv=s=x:p=0 "out60/segment_000/$f.mp4")
+    ffmpeg -v error -y -f rawvideo -pix_fmt yuv420p -s "$size" -r 25 -i "$f.yuv" \
+           -c:v libx264 -preset superfast -crf 18 -threads 1 -an "$f.floor.mp4" &
+  done
+  wait
+}
+/usr/bin/time -v bash -c "files='$files'; $(declare -f encode_all); encode_all" 2> floor.txt
+echo "encoding floor: wall $(wall_s floor.txt) s, CPU $(awk -F': ' '/User time/ {u=$2} /System time/ {s=$2} END {print u + s}' floor.txt) s"
+rm -f ./*.yuv
+
+echo "== this machine's parallel capacity: one CPU loop alone, then two at once"
+loop() { awk 'BEGIN { for (i = 0; i < 4e7; i++) s += i; print s > "/dev/null" }'; }
+t1=$( { /usr/bin/time -f %e bash -c "$(declare -f loop); loop"; } 2>&1 )
+t2=$( { /usr/bin/time -f %e bash -c "$(declare -f loop); loop & loop; wait"; } 2>&1 )
+echo "one loop $t1 s, two at once $t2 s: $(awk "BEGIN {printf \"%.2f\", 2 * $t1 / $t2}") cores' worth"
 
 echo "== ten-minute story (peak memory), 320x360 to keep the run short"
 sox story60.wav story60.wav story60.wav story60.wav story60.wav story60.wav story60.wav \

@@ -17,9 +17,9 @@ struct RenderCompareArgs {
   double segment_s = 60, start_s = 0, fps = 25;
   uint64_t seed = 1;
   int threads = 0;
-  int crf = 18;
-  std::string x264_preset = "veryfast";
-  int x264_threads = 1;
+  int crf = pipeline::RenderCompareOptions{}.crf;
+  std::string x264_preset = pipeline::RenderCompareOptions{}.x264_preset;
+  int x264_threads = pipeline::RenderCompareOptions{}.x264_threads;
   bool labels = false, force = false, pad = false;
 };
 

@@ -61,7 +61,10 @@ struct RenderCompareOptions {
   bool pad = false;     // hold the last natural pose when the mocap ends before a segment
   int threads = 0;      // renderer threads; 0 = all cores
   int crf = 18;         // H.264 quality of the stimuli
-  std::string x264_preset = "veryfast";
+  // libx264 preset. superfast: a quarter less encoder CPU than veryfast at the same CRF, at
+  // about three times the bitrate (a one-minute pair ~5 MB) and no lower fidelity (SSIM to
+  // the rendered frames 0.9992 vs 0.9988; docs/render_compare.md).
+  std::string x264_preset = "superfast";
   // libx264 threads of each video. Fixed (never "auto") so that the encoded bytes are the
   // same on every machine; the files are encoded in parallel already, and one thread each
   // costs the least CPU (measured in docs/render_compare.md).

@@ -283,6 +283,13 @@ TEST_F(RenderCompareE2ETest, BadInputFailsBeforeRendering) {
   RenderCompareOptions unwritable = o;
   unwritable.out_dir = "/proc/headwarp-cannot-write";
   expect_error(unwritable, "/proc/headwarp-cannot-write");
+
+  RenderCompareOptions threads = o;
+  threads.x264_threads = 0;
+  expect_error(threads, "--x264-threads");
+  RenderCompareOptions crf = o;
+  crf.crf = 52;
+  expect_error(crf, "--crf");
 }
 
 TEST(RenderCompareCliTest, ExitCodesAndHelp) {
@@ -297,6 +304,11 @@ TEST(RenderCompareCliTest, ExitCodesAndHelp) {
                             (dir / "o").string() + "'");
   EXPECT_EQ(missing.exit_code, 2) << missing.output;
   EXPECT_NE(missing.output.find("none.wav"), std::string::npos);
+  // The encoder settings are checked on the command line (CLI11 usage error: exit 1).
+  EXPECT_NE(help.output.find("--x264-preset"), std::string::npos);
+  auto threads = RunCommand("'" + exe.string() + "' x.wav --x264-threads 0");
+  EXPECT_EQ(threads.exit_code, 1) << threads.output;
+  EXPECT_NE(threads.output.find("x264-threads"), std::string::npos) << threads.output;
 }
 
 }  // namespace
