@@ -1,16 +1,22 @@
-// DecodeAudio / ProbeAudio / ResampleAudio (media/audio.h).
+// AudioReader, DecodeAudio, ProbeAudio, Resampler and ResampleAudio (media/audio.h).
 #include "media/audio.h"
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
+#include <span>
 #include <sstream>
 #include <vector>
 
+#include "core/check.h"
 #include "core/log.h"
 #include "media/ffmpeg_util.h"
 
 namespace headwarp::media {
+
+int64_t ResampledLength(int64_t samples, int in_rate_hz, int out_rate_hz) {
+  return (2 * samples * out_rate_hz + in_rate_hz) / (2 * static_cast<int64_t>(in_rate_hz));
+}
+
 namespace {
 
 using internal::AvError;
@@ -30,11 +36,6 @@ Result<int> IntegralRate(double rate_hz, std::string_view file, std::string_view
                        "round the rate, e.g. 16000");
   }
   return static_cast<int>(r);
-}
-
-// round(n * out / in) in exact integer arithmetic (n < 2^40, rates < 2^20).
-int64_t ResampledLength(int64_t n, int in_rate, int out_rate) {
-  return (2 * n * out_rate + in_rate) / (2 * static_cast<int64_t>(in_rate));
 }
 
 // Streaming converter: any channel layout and sample format at in_rate -> mono float at
@@ -176,153 +177,350 @@ Result<OpenedAudio> OpenAudio(const std::filesystem::path& path) {
   return a;
 }
 
-// Demuxes and decodes every packet of the audio stream, calling fn for each frame. Corrupt
-// packets are skipped with a warning (real recordings sometimes have one bad frame).
-Status DecodeFrames(OpenedAudio& a, const std::function<Status(const AVFrame&)>& fn) {
-  const std::string& name = a.info.path;
-  auto packet = internal::MakePacket();
-  auto frame = internal::MakeFrame();
-  int64_t bad_packets = 0;
-  bool read_error = false;
-  auto drain = [&]() -> Status {
+// Pulls decoded frames of the audio stream one at a time (demux -> decode). Corrupt packets
+// are skipped with a warning (real recordings sometimes have one bad frame), as is the rest
+// of a file whose reading fails part-way; both warnings come once, at the end.
+class FrameSource {
+ public:
+  explicit FrameSource(OpenedAudio* a)
+      : a_(a), packet_(internal::MakePacket()), frame_(internal::MakeFrame()) {}
+
+  // The next decoded frame, valid until the next call; nullptr at the end of the stream.
+  const AVFrame* Next() {
+    av_frame_unref(frame_.get());
     for (;;) {
-      const int err = avcodec_receive_frame(a.dec.get(), frame.get());
-      if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return Status::Ok();
-      if (err < 0) {
-        ++bad_packets;
-        return Status::Ok();
+      if (draining_) {
+        const int err = avcodec_receive_frame(a_->dec.get(), frame_.get());
+        if (err >= 0) return frame_.get();
+        draining_ = false;
+        if (err != AVERROR(EAGAIN) && err != AVERROR_EOF) ++bad_packets_;
       }
-      Status s = fn(*frame);
-      av_frame_unref(frame.get());
-      if (!s.ok()) return s;
+      if (flushed_) {
+        Report();
+        return nullptr;
+      }
+      // One packet, then drain what the decoder has (send, receive until EAGAIN).
+      const int err = demuxed_ ? AVERROR_EOF : av_read_frame(a_->fmt.get(), packet_.get());
+      if (err < 0) {
+        if (err != AVERROR_EOF) read_error_ = true;
+        demuxed_ = true;
+        avcodec_send_packet(a_->dec.get(), nullptr);
+        flushed_ = true;
+      } else {
+        if (packet_->stream_index == a_->stream) {
+          const int sent = avcodec_send_packet(a_->dec.get(), packet_.get());
+          if (sent < 0 && sent != AVERROR(EAGAIN)) ++bad_packets_;
+        }
+        av_packet_unref(packet_.get());
+      }
+      draining_ = true;
     }
-  };
-  for (;;) {
-    const int err = av_read_frame(a.fmt.get(), packet.get());
-    if (err == AVERROR_EOF) break;
-    if (err < 0) {
-      read_error = true;
-      break;
+  }
+
+ private:
+  void Report() {
+    if (reported_) return;
+    reported_ = true;
+    const std::string& name = a_->info.path;
+    if (bad_packets_ > 0) {
+      LogWarning(name + ": skipped " + std::to_string(bad_packets_) +
+                 " corrupt audio packet(s); the decoded audio has gaps there");
     }
-    if (packet->stream_index == a.stream) {
-      const int sent = avcodec_send_packet(a.dec.get(), packet.get());
-      if (sent < 0 && sent != AVERROR(EAGAIN)) ++bad_packets;
+    if (read_error_) {
+      LogWarning(name + ": reading stopped early at a damaged or truncated part of the file");
     }
-    av_packet_unref(packet.get());
-    HW_RETURN_IF_ERROR(drain());
   }
-  avcodec_send_packet(a.dec.get(), nullptr);
-  HW_RETURN_IF_ERROR(drain());
-  if (bad_packets > 0) {
-    LogWarning(name + ": skipped " + std::to_string(bad_packets) +
-               " corrupt audio packet(s); the decoded audio has gaps there");
-  }
-  if (read_error) {
-    LogWarning(name + ": reading stopped early at a damaged or truncated part of the file");
-  }
-  return Status::Ok();
-}
+
+  OpenedAudio* a_;
+  internal::PacketPtr packet_;
+  internal::FramePtr frame_;
+  bool draining_ = false, demuxed_ = false, flushed_ = false, reported_ = false;
+  bool read_error_ = false;
+  int64_t bad_packets_ = 0;
+};
 
 Status ZeroSamplesError(const std::string& name) {
   return InvalidInput(name, "the audio stream has zero samples",
                       "give a recording that contains audio");
 }
 
-// Non-finite samples are an error; samples beyond [-1, 1] (float sources) are a warning.
-Status CheckFinite(const std::vector<float>& samples, double rate_hz, std::string_view name) {
-  float peak = 0.0f;
-  bool all_finite = true;
-  for (const float x : samples) {
-    all_finite &= std::isfinite(x);
-    peak = std::max(peak, std::fabs(x));
-  }
-  if (all_finite) {
-    if (peak > 1.0f + 1e-6f) {
-      std::ostringstream s;
-      s << name << ": samples exceed [-1, 1] (peak " << peak << "); kept unclipped";
-      LogWarning(s.str());
+// Non-finite samples are an error; samples beyond [-1, 1] (float sources) are a warning,
+// given once for the whole stream with its peak.
+class SampleCheck {
+ public:
+  // `first_index` is the index of x[0] in the whole stream, for the error's time.
+  Status Check(std::span<const float> x, int64_t first_index, double rate_hz,
+               std::string_view name) {
+    bool all_finite = true;
+    for (const float v : x) {
+      all_finite &= std::isfinite(v);
+      peak_ = std::max(peak_, std::fabs(v));
+    }
+    if (all_finite) return Status::Ok();
+    for (size_t i = 0; i < x.size(); ++i) {
+      if (!std::isfinite(x[i])) {
+        std::ostringstream s;
+        s << "contains non-finite samples (NaN or infinity), first near t = "
+          << static_cast<double>(first_index + static_cast<int64_t>(i)) / rate_hz << " s";
+        return InvalidInput(name, s.str(), "repair or re-export the audio");
+      }
     }
     return Status::Ok();
   }
-  for (size_t i = 0; i < samples.size(); ++i) {
-    if (!std::isfinite(samples[i])) {
-      std::ostringstream s;
-      s << "contains non-finite samples (NaN or infinity), first near t = "
-        << static_cast<double>(i) / rate_hz << " s";
-      return InvalidInput(name, s.str(), "repair or re-export the audio");
-    }
+  void WarnOnce(std::string_view name) {
+    if (warned_ || !(peak_ > 1.0f + 1e-6f)) return;
+    warned_ = true;
+    std::ostringstream s;
+    s << name << ": samples exceed [-1, 1] (peak " << peak_ << "); kept unclipped";
+    LogWarning(s.str());
   }
+
+ private:
+  float peak_ = 0.0f;
+  bool warned_ = false;
+};
+
+Status CheckFinite(const std::vector<float>& samples, double rate_hz, std::string_view name) {
+  SampleCheck check;
+  HW_RETURN_IF_ERROR(check.Check(samples, 0, rate_hz, name));
+  check.WarnOnce(name);
   return Status::Ok();
 }
 
-}  // namespace
+// A MonoConverter whose output has exactly round(pushed * out_rate / in_rate) samples. The
+// total is known only at the end, so output beyond the exact length of what was pushed so
+// far is held back (the resampler's output lags its input, so this only ever holds its
+// last few samples); Finish cuts or zero-pads the tail. Output is taken in any amounts.
+class ExactConverter {
+ public:
+  Status Init(const AVChannelLayout& layout, AVSampleFormat format, int in_rate, int out_rate) {
+    in_rate_ = in_rate;
+    out_rate_ = out_rate;
+    return converter_.Init(layout, format, in_rate, out_rate);
+  }
+  Status Push(const uint8_t* const* data, int n) {
+    Compact();
+    pushed_ += n;
+    return converter_.Push(data, n, pending_);
+  }
+  Status Finish() {
+    Compact();
+    HW_RETURN_IF_ERROR(converter_.Flush(pending_));
+    finished_ = true;
+    const int64_t rest = ResampledLength(pushed_, in_rate_, out_rate_) - taken_;
+    pending_.resize(pending_pos_ + static_cast<size_t>(rest), 0.0f);
+    return Status::Ok();
+  }
+  // Output ready to take: final samples only.
+  int64_t Available() const {
+    const int64_t held = static_cast<int64_t>(pending_.size() - pending_pos_);
+    if (finished_) return held;
+    return std::min(held, ResampledLength(pushed_, in_rate_, out_rate_) - taken_);
+  }
+  // The next `n` <= Available() samples; valid until the next call.
+  std::span<const float> Take(int64_t n) {
+    const float* p = pending_.data() + pending_pos_;
+    pending_pos_ += static_cast<size_t>(n);
+    taken_ += n;
+    return {p, static_cast<size_t>(n)};
+  }
+  bool finished() const { return finished_; }
+  int64_t pushed() const { return pushed_; }
+  int64_t taken() const { return taken_; }
 
-Result<DecodedAudio> DecodeAudio(const std::filesystem::path& path, double target_rate_hz) {
-  HW_ASSIGN_OR_RETURN(OpenedAudio a, OpenAudio(path));
-  const std::string name = a.info.path;
-  const int in_rate = static_cast<int>(a.info.source_rate_hz);
-  int out_rate = in_rate;
-  if (target_rate_hz > 0) {
-    HW_ASSIGN_OR_RETURN(out_rate, IntegralRate(target_rate_hz, name, "the target rate"));
+ private:
+  // Drops what was taken once it is worth moving the rest.
+  void Compact() {
+    if (pending_pos_ == pending_.size()) {
+      pending_.clear();
+      pending_pos_ = 0;
+    } else if (pending_pos_ >= (1u << 16)) {
+      pending_.erase(pending_.begin(), pending_.begin() + static_cast<int64_t>(pending_pos_));
+      pending_pos_ = 0;
+    }
   }
 
-  DecodedAudio out;
-  std::vector<float>& samples = out.wave.samples;
-  // Reserve the expected length once: growing a vector of an hour of audio would briefly hold
-  // two or three copies (the memory target is 1.5x the output).
-  const AVStream* st = a.fmt->streams[a.stream];
+  MonoConverter converter_;
+  int in_rate_ = 0, out_rate_ = 0;
+  int64_t pushed_ = 0, taken_ = 0;
+  std::vector<float> pending_;
+  size_t pending_pos_ = 0;
+  bool finished_ = false;
+};
+
+}  // namespace
+
+struct AudioReader::Impl {
+  OpenedAudio a;
+  std::unique_ptr<FrameSource> source;  // points into `a`; Impl never moves
+  ExactConverter converter;
+  bool have_converter = false;
+  int frame_rate = 0, frame_channels = 0, frame_format = -1;
+  int out_rate = 0;
+  int64_t estimated = 0;
+  SampleCheck check;
+  Status error;  // sticky: once a read failed, every later one fails the same way
+
+  // Decodes and converts one more frame; at the end of the stream, finishes the converter.
+  Status DecodeMore() {
+    const std::string& name = a.info.path;
+    for (;;) {
+      const AVFrame* f = source->Next();
+      if (f == nullptr) {
+        if (!have_converter || converter.pushed() == 0) return ZeroSamplesError(name);
+        return converter.Finish();
+      }
+      if (f->nb_samples <= 0) continue;
+      if (!have_converter) {
+        frame_rate = f->sample_rate;
+        frame_channels = f->ch_layout.nb_channels;
+        frame_format = f->format;
+        const int header_rate = static_cast<int>(a.info.source_rate_hz);
+        if (frame_rate != header_rate) {
+          LogWarning(name + ": decoded sample rate " + std::to_string(frame_rate) +
+                     " Hz differs from the header's " + std::to_string(header_rate) +
+                     " Hz; using the decoded rate");
+        }
+        HW_RETURN_IF_ERROR(converter.Init(f->ch_layout, static_cast<AVSampleFormat>(f->format),
+                                          frame_rate, out_rate));
+        have_converter = true;
+        a.info.source_rate_hz = frame_rate;
+      } else if (f->sample_rate != frame_rate || f->ch_layout.nb_channels != frame_channels ||
+                 f->format != frame_format) {
+        return Unsupported(name, "the audio changes sample rate, channels or format mid-stream",
+                           "convert it first: ffmpeg -i IN -ac 1 -ar 16000 OUT.wav");
+      }
+      HW_RETURN_IF_ERROR(converter.Push(f->extended_data, f->nb_samples));
+      a.info.source_samples = converter.pushed();
+      a.info.duration_s = static_cast<double>(converter.pushed()) / frame_rate;
+      return Status::Ok();
+    }
+  }
+
+  // Takes up to n samples (appending them to `out` unless it is null); fewer at the end.
+  Result<int64_t> Take(int64_t n, std::vector<float>* out) {
+    HW_CHECK(n >= 0) << "AudioReader: negative sample count " << n;
+    if (!error.ok()) return error;
+    int64_t done = 0;
+    while (done < n) {
+      if (converter.Available() == 0) {
+        if (converter.finished()) break;
+        if (Status s = DecodeMore(); !s.ok()) return error = s;
+        continue;
+      }
+      const int64_t first = converter.taken();
+      const std::span<const float> x = converter.Take(std::min(n - done, converter.Available()));
+      if (Status s = check.Check(x, first, out_rate, a.info.path); !s.ok()) return error = s;
+      if (out != nullptr) out->insert(out->end(), x.begin(), x.end());
+      done += static_cast<int64_t>(x.size());
+    }
+    if (converter.finished() && converter.Available() == 0) check.WarnOnce(a.info.path);
+    return done;
+  }
+};
+
+AudioReader::AudioReader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+AudioReader::AudioReader(AudioReader&&) noexcept = default;
+AudioReader& AudioReader::operator=(AudioReader&&) noexcept = default;
+AudioReader::~AudioReader() = default;
+
+Result<AudioReader> AudioReader::Open(const std::filesystem::path& path, double target_rate_hz) {
+  auto impl = std::make_unique<Impl>();
+  HW_ASSIGN_OR_RETURN(impl->a, OpenAudio(path));
+  const std::string& name = impl->a.info.path;
+  // <= 0: the header's rate (also when the decoder reports another: then the decoded audio
+  // is resampled to it, with a warning).
+  impl->out_rate = static_cast<int>(impl->a.info.source_rate_hz);
+  if (target_rate_hz > 0) {
+    HW_ASSIGN_OR_RETURN(impl->out_rate, IntegralRate(target_rate_hz, name, "the target rate"));
+  }
+  impl->source = std::make_unique<FrameSource>(&impl->a);
+  const AVStream* st = impl->a.fmt->streams[impl->a.stream];
   double expected_s = 0.0;
   if (st->duration != AV_NOPTS_VALUE && st->duration > 0) {
     expected_s = static_cast<double>(st->duration) * av_q2d(st->time_base);
-  } else if (a.fmt->duration != AV_NOPTS_VALUE && a.fmt->duration > 0) {
-    expected_s = static_cast<double>(a.fmt->duration) / AV_TIME_BASE;
+  } else if (impl->a.fmt->duration != AV_NOPTS_VALUE && impl->a.fmt->duration > 0) {
+    expected_s = static_cast<double>(impl->a.fmt->duration) / AV_TIME_BASE;
   }
   if (expected_s > 0 && expected_s < 1e6) {
-    const double n = expected_s * out_rate;
-    samples.reserve(static_cast<size_t>(n + n / 1000.0 + 8192.0));
+    impl->estimated = static_cast<int64_t>(expected_s * impl->out_rate);
   }
+  // The first frame: the converter's input format, the decoded rate, and the zero-samples
+  // error all come from it.
+  HW_RETURN_IF_ERROR(impl->DecodeMore());
+  return AudioReader(std::move(impl));
+}
 
-  MonoConverter converter;
-  bool have_converter = false;
-  int64_t source_samples = 0;
-  int frame_rate = 0, frame_channels = 0, frame_format = -1;
-  auto on_frame = [&](const AVFrame& f) -> Status {
-    if (f.nb_samples <= 0) return Status::Ok();
-    if (!have_converter) {
-      frame_rate = f.sample_rate;
-      frame_channels = f.ch_layout.nb_channels;
-      frame_format = f.format;
-      if (frame_rate != in_rate) {
-        LogWarning(name + ": decoded sample rate " + std::to_string(frame_rate) +
-                   " Hz differs from the header's " + std::to_string(in_rate) +
-                   " Hz; using the decoded rate");
-      }
-      HW_RETURN_IF_ERROR(
-          converter.Init(f.ch_layout, static_cast<AVSampleFormat>(f.format), frame_rate, out_rate));
-      have_converter = true;
-    } else if (f.sample_rate != frame_rate || f.ch_layout.nb_channels != frame_channels ||
-               f.format != frame_format) {
-      return Unsupported(name, "the audio changes sample rate, channels or format mid-stream",
-                         "convert it first: ffmpeg -i IN -ac 1 -ar 16000 OUT.wav");
-    }
-    source_samples += f.nb_samples;
-    return converter.Push(f.extended_data, f.nb_samples, samples);
-  };
-  HW_RETURN_IF_ERROR(DecodeFrames(a, on_frame));
-  if (!have_converter || source_samples == 0) return ZeroSamplesError(name);
-  HW_RETURN_IF_ERROR(converter.Flush(samples));
+Result<int64_t> AudioReader::Read(int64_t max_samples, std::vector<float>& out) {
+  return impl_->Take(max_samples, &out);
+}
 
-  // The resampler's output length differs from the exact ratio by a few samples at the end;
-  // fix it so that sample n is at n / out_rate for the whole file.
-  const int64_t expected = ResampledLength(source_samples, frame_rate, out_rate);
-  samples.resize(static_cast<size_t>(expected), 0.0f);
-  HW_RETURN_IF_ERROR(CheckFinite(samples, out_rate, name));
+Result<int64_t> AudioReader::Skip(int64_t num_samples) { return impl_->Take(num_samples, nullptr); }
 
-  out.wave.sample_rate_hz = out_rate;
-  out.info = a.info;
-  out.info.source_rate_hz = frame_rate;
-  out.info.source_samples = source_samples;
-  out.info.duration_s = static_cast<double>(source_samples) / frame_rate;
+Result<Waveform> AudioReader::ReadExactly(int64_t num_samples) {
+  Waveform w;
+  w.sample_rate_hz = sample_rate_hz();
+  const int64_t from = position();
+  w.samples.reserve(static_cast<size_t>(num_samples));
+  HW_ASSIGN_OR_RETURN(const int64_t got, Read(num_samples, w.samples));
+  if (got < num_samples) {
+    std::ostringstream s;
+    s << "the audio ends at sample " << from + got << " (" << (from + got) / w.sample_rate_hz
+      << " s at " << w.sample_rate_hz << " Hz) but samples " << from << " to " << from + num_samples
+      << " were asked for";
+    return InvalidInput(impl_->a.info.path, s.str(),
+                        "the file may have changed while it was read; run again");
+  }
+  return w;
+}
+
+double AudioReader::sample_rate_hz() const { return impl_->out_rate; }
+int64_t AudioReader::position() const { return impl_->converter.taken(); }
+bool AudioReader::at_end() const {
+  return impl_->converter.finished() && impl_->converter.Available() == 0;
+}
+const AudioInfo& AudioReader::info() const { return impl_->a.info; }
+int64_t AudioReader::estimated_samples() const { return impl_->estimated; }
+
+Result<DecodedAudio> DecodeAudio(const std::filesystem::path& path, double target_rate_hz) {
+  HW_ASSIGN_OR_RETURN(AudioReader reader, AudioReader::Open(path, target_rate_hz));
+  DecodedAudio out;
+  out.wave.sample_rate_hz = reader.sample_rate_hz();
+  // Reserve the expected length once: growing a vector of an hour of audio would briefly hold
+  // two or three copies (the memory target is 1.5x the output).
+  if (const int64_t n = reader.estimated_samples(); n > 0) {
+    out.wave.samples.reserve(static_cast<size_t>(n + n / 1000 + 8192));
+  }
+  constexpr int64_t kChunk = 1 << 20;
+  for (;;) {
+    HW_ASSIGN_OR_RETURN(const int64_t got, reader.Read(kChunk, out.wave.samples));
+    if (got == 0) break;
+  }
+  out.info = reader.info();
+  return out;
+}
+
+Result<DecodedAudio> DecodeAudioViaSourceRate(const std::filesystem::path& path,
+                                              double target_rate_hz) {
+  HW_ASSIGN_OR_RETURN(AudioReader reader, AudioReader::Open(path, 0.0));
+  HW_ASSIGN_OR_RETURN(Resampler resampler,
+                      Resampler::Create(reader.sample_rate_hz(), target_rate_hz));
+  DecodedAudio out;
+  out.wave.sample_rate_hz = target_rate_hz;
+  if (const int64_t n = reader.estimated_samples(); n > 0) {
+    const int64_t m = ResampledLength(n, static_cast<int>(reader.sample_rate_hz()),
+                                      static_cast<int>(std::round(target_rate_hz)));
+    out.wave.samples.reserve(static_cast<size_t>(m + m / 1000 + 8192));
+  }
+  std::vector<float> chunk;
+  for (;;) {
+    chunk.clear();
+    HW_ASSIGN_OR_RETURN(const int64_t got, reader.Read(Resampler::kBlockSamples, chunk));
+    if (got == 0) break;
+    HW_RETURN_IF_ERROR(resampler.Push(chunk, out.wave.samples));
+  }
+  HW_RETURN_IF_ERROR(resampler.Finish(out.wave.samples));
+  out.info = reader.info();
   return out;
 }
 
@@ -330,17 +528,97 @@ Result<AudioInfo> ProbeAudio(const std::filesystem::path& path) {
   HW_ASSIGN_OR_RETURN(OpenedAudio a, OpenAudio(path));
   int64_t source_samples = 0;
   int rate = 0;
-  HW_RETURN_IF_ERROR(DecodeFrames(a, [&](const AVFrame& f) -> Status {
-    source_samples += f.nb_samples;
-    if (rate == 0) rate = f.sample_rate;
-    return Status::Ok();
-  }));
+  FrameSource source(&a);
+  while (const AVFrame* f = source.Next()) {
+    source_samples += f->nb_samples;
+    if (rate == 0) rate = f->sample_rate;
+  }
   if (source_samples == 0) return ZeroSamplesError(a.info.path);
   AudioInfo info = a.info;
   if (rate > 0) info.source_rate_hz = rate;
   info.source_samples = source_samples;
   info.duration_s = static_cast<double>(source_samples) / info.source_rate_hz;
   return info;
+}
+
+struct Resampler::Impl {
+  int in_rate = 0, out_rate = 0;
+  ExactConverter converter;
+  std::vector<float> block;  // input not yet converted, < kBlockSamples
+  int64_t pushed = 0;
+  SampleCheck check;
+  bool finished = false;
+
+  Status Convert(const float* x, int64_t n) {
+    const uint8_t* src = reinterpret_cast<const uint8_t*>(x);
+    return converter.Push(&src, static_cast<int>(n));
+  }
+  void Drain(std::vector<float>& out) {
+    const std::span<const float> y = converter.Take(converter.Available());
+    out.insert(out.end(), y.begin(), y.end());
+  }
+};
+
+Resampler::Resampler(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Resampler::Resampler(Resampler&&) noexcept = default;
+Resampler& Resampler::operator=(Resampler&&) noexcept = default;
+Resampler::~Resampler() = default;
+
+Result<Resampler> Resampler::Create(double in_rate_hz, double out_rate_hz) {
+  auto impl = std::make_unique<Impl>();
+  HW_ASSIGN_OR_RETURN(impl->in_rate, IntegralRate(in_rate_hz, "", "the input rate"));
+  HW_ASSIGN_OR_RETURN(impl->out_rate, IntegralRate(out_rate_hz, "", "the target rate"));
+  if (impl->in_rate != impl->out_rate) {
+    AVChannelLayout mono = AV_CHANNEL_LAYOUT_MONO;
+    HW_RETURN_IF_ERROR(
+        impl->converter.Init(mono, AV_SAMPLE_FMT_FLT, impl->in_rate, impl->out_rate));
+    impl->block.reserve(static_cast<size_t>(kBlockSamples));
+  }
+  return Resampler(std::move(impl));
+}
+
+Status Resampler::Push(std::span<const float> in, std::vector<float>& out) {
+  Impl& r = *impl_;
+  if (r.finished) return Internal("Resampler::Push after Finish");
+  HW_RETURN_IF_ERROR(r.check.Check(in, r.pushed, r.in_rate, "the waveform to resample"));
+  r.pushed += static_cast<int64_t>(in.size());
+  if (r.in_rate == r.out_rate) {
+    out.insert(out.end(), in.begin(), in.end());
+    return Status::Ok();
+  }
+  // Whole blocks, as ResampleAudio always converted them, so the chunking of the input
+  // never changes the output.
+  while (!in.empty()) {
+    const size_t room = static_cast<size_t>(kBlockSamples) - r.block.size();
+    const size_t n = std::min(room, in.size());
+    if (r.block.empty() && n == static_cast<size_t>(kBlockSamples)) {
+      HW_RETURN_IF_ERROR(r.Convert(in.data(), kBlockSamples));
+    } else {
+      r.block.insert(r.block.end(), in.begin(), in.begin() + static_cast<int64_t>(n));
+      if (r.block.size() == static_cast<size_t>(kBlockSamples)) {
+        HW_RETURN_IF_ERROR(r.Convert(r.block.data(), kBlockSamples));
+        r.block.clear();
+      }
+    }
+    in = in.subspan(n);
+  }
+  r.Drain(out);
+  return Status::Ok();
+}
+
+Status Resampler::Finish(std::vector<float>& out) {
+  Impl& r = *impl_;
+  if (r.finished) return Internal("Resampler::Finish called twice");
+  r.finished = true;
+  if (r.in_rate == r.out_rate) return Status::Ok();
+  if (r.pushed == 0) return Status::Ok();  // as ResampleAudio: no input, no output
+  if (!r.block.empty()) {
+    HW_RETURN_IF_ERROR(r.Convert(r.block.data(), static_cast<int64_t>(r.block.size())));
+    r.block.clear();
+  }
+  HW_RETURN_IF_ERROR(r.converter.Finish());
+  r.Drain(out);
+  return Status::Ok();
 }
 
 Result<Waveform> ResampleAudio(const Waveform& in, double target_rate_hz) {
@@ -353,19 +631,11 @@ Result<Waveform> ResampleAudio(const Waveform& in, double target_rate_hz) {
     out.samples = in.samples;
     return out;
   }
-  MonoConverter converter;
-  AVChannelLayout mono = AV_CHANNEL_LAYOUT_MONO;
-  HW_RETURN_IF_ERROR(converter.Init(mono, AV_SAMPLE_FMT_FLT, in_rate, out_rate));
+  HW_ASSIGN_OR_RETURN(Resampler resampler, Resampler::Create(in_rate, out_rate));
   const int64_t expected = ResampledLength(in.size(), in_rate, out_rate);
   out.samples.reserve(static_cast<size_t>(expected) + 8192);
-  constexpr int64_t kChunk = 1 << 16;
-  for (int64_t pos = 0; pos < in.size(); pos += kChunk) {
-    const int n = static_cast<int>(std::min<int64_t>(kChunk, in.size() - pos));
-    const uint8_t* src = reinterpret_cast<const uint8_t*>(in.samples.data() + pos);
-    HW_RETURN_IF_ERROR(converter.Push(&src, n, out.samples));
-  }
-  HW_RETURN_IF_ERROR(converter.Flush(out.samples));
-  out.samples.resize(static_cast<size_t>(expected), 0.0f);
+  HW_RETURN_IF_ERROR(resampler.Push(in.samples, out.samples));
+  HW_RETURN_IF_ERROR(resampler.Finish(out.samples));
   return out;
 }
 

@@ -11,6 +11,7 @@
 
 #include <unistd.h>
 
+#include "core/check.h"
 #include "core/clock.h"
 #include "core/csv.h"
 #include "core/curve.h"
@@ -142,7 +143,14 @@ namespace {
 
 // Everything loaded and checked before the first frame is rendered.
 struct Inputs {
-  media::DecodedAudio audio;
+  // The story's original audio, read segment by segment (never held whole: an hour at
+  // 48 kHz is 691 MB), and its length at that rate.
+  std::optional<media::AudioReader> story_audio;
+  int64_t story_samples = 0;
+  double story_rate_hz = 0;
+  // The story at 16 kHz for the features, resampled from the original rate exactly as
+  // features::Extract would; moved into Extract (and so freed) by ComputeCurves.
+  Waveform speech;
   std::string story_sha256;
   render::SceneConfig scene;
   fs::path scene_path, model_path, baseline_path;
@@ -185,9 +193,16 @@ Result<Inputs> LoadInputs(const RenderCompareOptions& o, RenderCompareReport& re
   Inputs in;
   {
     StageTimer t(&report.decode_s);
-    HW_ASSIGN_OR_RETURN(in.audio, media::DecodeAudio(o.story, 0.0));
+    HW_ASSIGN_OR_RETURN(in.story_audio, media::AudioReader::Open(o.story, 0.0));
+    HW_ASSIGN_OR_RETURN(media::DecodedAudio speech,
+                        media::DecodeAudioViaSourceRate(o.story, features::kFeatureSampleRateHz));
+    in.speech = std::move(speech.wave);
+    in.story_rate_hz = in.story_audio->sample_rate_hz();
+    in.story_samples = media::ResampledLength(speech.info.source_samples,
+                                              static_cast<int>(speech.info.source_rate_hz),
+                                              static_cast<int>(in.story_rate_hz));
   }
-  if (in.audio.wave.samples.empty()) {
+  if (in.story_samples <= 0) {
     return InvalidInput(o.story.string(), "has no audio samples", "give a recording with speech");
   }
   HW_ASSIGN_OR_RETURN(in.story_sha256, Hash(o.story));
@@ -324,17 +339,16 @@ Status WriteCurveCsv(const fs::path& path, const RotationCurve& curve) {
   return WriteFileAtomic(path, text);
 }
 
-// Stage 3: features of the whole story and one curve per system, each computed once.
-Result<std::map<System, RotationCurve>> ComputeCurves(const RenderCompareOptions& o,
-                                                      const Inputs& in,
+// Stage 3: features of the whole story and one curve per system, each computed once. The
+// 16 kHz story is consumed (freed) here, before the renderers are created.
+Result<std::map<System, RotationCurve>> ComputeCurves(const RenderCompareOptions& o, Inputs& in,
                                                       RenderCompareReport& report) {
-  const Waveform& wave = in.audio.wave;
   features::FeatureTrack track;
   {
     StageTimer t(&report.features_s);
     features::FeatureOptions fo;
     fo.source_name = o.story.string();
-    HW_ASSIGN_OR_RETURN(track, features::Extract(wave, fo));
+    HW_ASSIGN_OR_RETURN(track, features::Extract(std::move(in.speech), fo));
   }
   if (track.size() == 0) {
     return InvalidInput(o.story.string(),
@@ -382,16 +396,12 @@ Result<Renderers> CreateRenderers(const RenderCompareOptions& o, const Inputs& i
 
 // Stage 4 for one segment: the files of `files` whose `made` is set, under `out_dir`. Each
 // system they show is rendered once per frame; every writer that shows it gets the frame.
-Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, Renderers& renderers,
+Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Renderers& renderers,
                     std::map<System, RotationCurve>& curves, const SegmentPlan& seg,
                     const std::vector<PlannedFile>& files, const fs::path& out_dir,
                     const std::string& overlay, ProgressReporter& progress,
                     RenderCompareReport& report) {
   render::LabelStyle label_style;
-  Waveform seg_audio;
-  seg_audio.sample_rate_hz = wave.sample_rate_hz;
-  seg_audio.samples.assign(wave.samples.begin() + seg.first_sample,
-                           wave.samples.begin() + seg.first_sample + seg.num_samples);
 
   std::set<System> needed;
   std::vector<std::pair<const PlannedFile*, std::unique_ptr<media::Mp4Writer>>> writers;
@@ -405,8 +415,8 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, Rendere
     mo.preset = o.x264_preset;
     // A fixed thread count keeps the encoded bytes the same on every machine.
     mo.threads = 2;
-    mo.audio_rate_hz = (wave.sample_rate_hz == 44100 || wave.sample_rate_hz == 48000)
-                           ? wave.sample_rate_hz
+    mo.audio_rate_hz = (seg_audio.sample_rate_hz == 44100 || seg_audio.sample_rate_hz == 48000)
+                           ? seg_audio.sample_rate_hz
                            : 48000.0;
     mo.audio_bitrate = 192000;
     HW_ASSIGN_OR_RETURN(auto writer,
@@ -461,6 +471,24 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& wave, Rendere
   return Status::Ok();
 }
 
+// The original audio of `seg`, read on from where the previous segment ended (segments
+// come in increasing order; the samples between are decoded and dropped).
+Result<Waveform> SegmentAudio(const RenderCompareOptions& o, media::AudioReader& reader,
+                              const SegmentPlan& seg) {
+  HW_CHECK(seg.first_sample >= reader.position())
+      << "segments out of order: " << seg.first_sample << " < " << reader.position();
+  HW_RETURN_IF_ERROR(reader.Skip(seg.first_sample - reader.position()).status());
+  if (reader.position() < seg.first_sample) {
+    return InvalidInput(
+        o.story.string(),
+        "the audio ends at " +
+            FormatDouble(static_cast<double>(reader.position()) / reader.sample_rate_hz()) +
+            " s, before segment " + seg.name + " starts",
+        "the file may have changed while it was read; run again");
+  }
+  return reader.ReadExactly(seg.num_samples);
+}
+
 }  // namespace
 
 Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
@@ -474,9 +502,8 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
 
   // 1. Everything that can fail on bad input, before any rendering.
   HW_ASSIGN_OR_RETURN(Inputs in, LoadInputs(o, report));
-  const Waveform& wave = in.audio.wave;
-  report.audio_duration_s = wave.duration_s();
-  report.segments = PlanSegments(wave.size(), wave.sample_rate_hz, o.start_s, o.segment_s, o.fps);
+  report.audio_duration_s = static_cast<double>(in.story_samples) / in.story_rate_hz;
+  report.segments = PlanSegments(in.story_samples, in.story_rate_hz, o.start_s, o.segment_s, o.fps);
   if (report.segments.empty()) {
     return InvalidInput(o.story.string(),
                         "is shorter than --start-s (" + FormatDouble(o.start_s) + " s)",
@@ -490,7 +517,6 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
                         "give motion covering the audio, a shorter --segment-s, or --pad to "
                         "hold the last pose");
   }
-  HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in));
   HW_RETURN_IF_ERROR(CheckWritableDir(o.out_dir));
   const Json settings = Settings(o, in);
 
@@ -513,8 +539,11 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
     work.push_back(std::move(w));
   }
 
-  // 3. Features and one curve per system over the whole story.
+  // 3. Features and one curve per system over the whole story. The renderers come after:
+  // the features' buffers of a long story (about 0.5 GB for an hour) and the renderers
+  // (about 115 MiB each) are then never alive together.
   HW_ASSIGN_OR_RETURN(auto curves, ComputeCurves(o, in, report));
+  HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in));
 
   // 4. Segments: render each system once per frame, feed every file that shows it.
   int64_t total_frames = 0;
@@ -530,7 +559,12 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
       LogInfo("render-compare: " + seg_dir.string() + " is complete; kept (use --force to redo)");
       continue;
     }
-    HW_RETURN_IF_ERROR(RenderVideos(o, wave, renderers, curves, seg, w.files, o.out_dir,
+    Waveform seg_audio;
+    {
+      StageTimer t(&report.decode_s);
+      HW_ASSIGN_OR_RETURN(seg_audio, SegmentAudio(o, *in.story_audio, seg));
+    }
+    HW_RETURN_IF_ERROR(RenderVideos(o, seg_audio, renderers, curves, seg, w.files, o.out_dir,
                                     /*overlay=*/"", progress, report));
     report.frames_rendered += seg.num_frames;
 
@@ -570,8 +604,8 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
     m["settings"] = settings;
     m["story"] = {{"path", o.story.string()},
                   {"sha256", in.story_sha256},
-                  {"sample_rate_hz", wave.sample_rate_hz},
-                  {"duration_s", wave.duration_s()}};
+                  {"sample_rate_hz", in.story_rate_hz},
+                  {"duration_s", report.audio_duration_s}};
     m["segment"] = {{"index", seg.index},
                     {"start_s", seg.start_s},
                     {"duration_s", seg.duration_s},
@@ -629,8 +663,7 @@ Status RenderStimulus(const StimulusRequest& r) {
   HW_RETURN_IF_ERROR(CheckOptions(o));
   RenderCompareReport report;
   HW_ASSIGN_OR_RETURN(Inputs in, LoadInputs(o, report));
-  const Waveform& wave = in.audio.wave;
-  auto segments = PlanSegments(wave.size(), wave.sample_rate_hz, o.start_s, o.segment_s, o.fps);
+  auto segments = PlanSegments(in.story_samples, in.story_rate_hz, o.start_s, o.segment_s, o.fps);
   if (segments.empty()) {
     return InvalidInput(o.story.string(),
                         "is shorter than the stimulus start " + FormatDouble(o.start_s) + " s");
@@ -639,9 +672,9 @@ Status RenderStimulus(const StimulusRequest& r) {
   if (in.natural && in.natural->duration_s() + 1.0 / o.fps < seg.start_s + seg.duration_s) {
     return InvalidInput(o.mocap.string(), "the motion ends before the stimulus does");
   }
-  HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in));
   HW_RETURN_IF_ERROR(CheckWritableDir(o.out_dir));
   HW_ASSIGN_OR_RETURN(auto curves, ComputeCurves(o, in, report));
+  HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in));
   PlannedFile f;
   f.file.path = r.output.filename().string();
   f.file.kind = o.systems.size() == 1 ? "single" : "side_by_side";
@@ -649,8 +682,9 @@ Status RenderStimulus(const StimulusRequest& r) {
   f.shows = o.systems;
   ProgressReporter progress(r.output.filename().string(), seg.num_frames, "frames");
   progress.set_enabled(false);  // the job pool reports overall progress
-  return RenderVideos(o, wave, renderers, curves, seg, {f}, o.out_dir, r.overlay_text, progress,
-                      report);
+  HW_ASSIGN_OR_RETURN(const Waveform seg_audio, SegmentAudio(o, *in.story_audio, seg));
+  return RenderVideos(o, seg_audio, renderers, curves, seg, {f}, o.out_dir, r.overlay_text,
+                      progress, report);
 }
 
 }  // namespace headwarp::pipeline

@@ -1,6 +1,7 @@
 // render-compare: the study's stimuli from one story (paper §3.3). Everything joins here:
 //
-//   story audio --DecodeAudio (original rate)--> features::Extract (16 kHz, 100 Hz track)
+//   story audio --AudioReader (original rate) -> Resampler (16 kHz)--> features::Extract
+//     (100 Hz track; Extract consumes the 16 kHz story, so it is freed before rendering)
 //     -> one RotationCurve per system over the whole story (template model, frame-wise
 //        baseline, natural motion from --mocap), each computed once
 //     -> segments: the first `segment_s` from `start_s` and every later FULL one, cut at the
@@ -10,8 +11,11 @@
 //        single-head MP4 per system and side-by-side MP4s for every pairing in both left/right
 //        orders (media::Mp4Writer encodes on its own thread while the next frame renders)
 //     -> curves/<system>.csv (100 Hz, the segment re-timed to 0) and manifest.json.
+// Each segment's original audio is read from a second AudioReader as its turn comes
+// (segments are consecutive), so the story's waveform is never held whole.
 //
-// Memory is flat in the story length (frames stream from curve to encoder). Outputs are
+// Memory is flat in the story length (frames stream from curve to encoder) apart from the
+// features' pass over the 16 kHz story and the 100 Hz tracks and curves. Outputs are
 // atomic (`.part`, rename when complete): existing files are kept unless `force`, so a
 // re-run after an interruption completes what is missing; a manifest made with other
 // settings is an error rather than a silent mix. Everything that can be checked before

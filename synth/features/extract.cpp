@@ -13,16 +13,17 @@
 namespace headwarp::features {
 namespace {
 
-std::vector<float> DcBlocked(const std::vector<float>& x) {
-  std::vector<float> y(x.size());
+// y[i] = x[i] - x[i-1] + 0.995 y[i-1], in place: the raw samples are not needed afterwards,
+// and an hour at 16 kHz is 230 MB a copy.
+void DcBlockInPlace(std::vector<float>& x) {
   double prev_x = x.empty() ? 0.0 : x[0], prev_y = 0.0;
-  for (size_t i = 0; i < x.size(); ++i) {
-    const double v = x[i] - prev_x + 0.995 * prev_y;
-    prev_x = x[i];
+  for (float& sample : x) {
+    const float raw = sample;
+    const double v = raw - prev_x + 0.995 * prev_y;
+    prev_x = raw;
     prev_y = v;
-    y[i] = static_cast<float>(v);
+    sample = static_cast<float>(v);
   }
-  return y;
 }
 
 std::string Name(const FeatureOptions& options) {
@@ -70,7 +71,9 @@ Status ValidateFeatureOptions(const FeatureOptions& o) {
   return Status::Ok();
 }
 
-Result<FeatureTrack> Extract(const Waveform& wave, const FeatureOptions& options) {
+namespace {
+
+Status ValidateInput(const Waveform& wave, const FeatureOptions& options) {
   HW_RETURN_IF_ERROR(ValidateFeatureOptions(options));
   const std::string name = Name(options);
   if (!(wave.sample_rate_hz > 0.0) || !std::isfinite(wave.sample_rate_hz)) {
@@ -83,14 +86,14 @@ Result<FeatureTrack> Extract(const Waveform& wave, const FeatureOptions& options
                           "repair or re-export the audio; features need finite samples");
     }
   }
-  Waveform resampled;
-  const Waveform* in = &wave;
-  if (wave.sample_rate_hz != kFeatureSampleRateHz && !wave.samples.empty()) {
-    HW_ASSIGN_OR_RETURN(resampled, media::ResampleAudio(wave, kFeatureSampleRateHz));
-    in = &resampled;
-  }
+  return Status::Ok();
+}
+
+// Stages 2-7 on 16 kHz samples that this function owns (they are DC-blocked in place once
+// the energies are taken).
+Result<FeatureTrack> Extract16k(std::vector<float> x, const FeatureOptions& options) {
+  const std::string name = Name(options);
   const FrameGeometry geometry = DefaultFrameGeometry();
-  const std::vector<float>& x = in->samples;
   const int64_t num_frames = NumFeatureFrames(static_cast<int64_t>(x.size()), geometry);
 
   FeatureTrack track;
@@ -118,7 +121,8 @@ Result<FeatureTrack> Extract(const Waveform& wave, const FeatureOptions& options
   }
 
   // Periodicity on DC-blocked samples, so offsets do not read as voicing.
-  const std::vector<float> blocked = DcBlocked(x);
+  DcBlockInPlace(x);
+  const std::vector<float>& blocked = x;
   AcfPitchOptions acf_options;
   acf_options.min_pitch_hz = options.f0_min_hz;
   acf_options.max_pitch_hz = options.f0_max_hz;
@@ -133,7 +137,8 @@ Result<FeatureTrack> Extract(const Waveform& wave, const FeatureOptions& options
     nccf.f0_min_hz = options.f0_min_hz;
     nccf.f0_max_hz = options.f0_max_hz;
     nccf.dc_block = false;  // `blocked` is already DC-blocked
-    f0 = TrackPitchNccf(blocked, geometry, nccf).f0_hz;
+    // The tracker takes the samples and frees them once it has its padded copy.
+    f0 = TrackPitchNccf(std::move(x), geometry, nccf).f0_hz;
   }
 
   if (options.sma_frames > 1) {
@@ -158,12 +163,36 @@ Result<FeatureTrack> Extract(const Waveform& wave, const FeatureOptions& options
   return track;
 }
 
+}  // namespace
+
+Result<FeatureTrack> Extract(const Waveform& wave, const FeatureOptions& options) {
+  HW_RETURN_IF_ERROR(ValidateInput(wave, options));
+  if (wave.sample_rate_hz != kFeatureSampleRateHz && !wave.samples.empty()) {
+    HW_ASSIGN_OR_RETURN(Waveform resampled, media::ResampleAudio(wave, kFeatureSampleRateHz));
+    return Extract16k(std::move(resampled.samples), options);
+  }
+  return Extract16k(wave.samples, options);
+}
+
+Result<FeatureTrack> Extract(Waveform&& wave, const FeatureOptions& options) {
+  HW_RETURN_IF_ERROR(ValidateInput(wave, options));
+  std::vector<float> x = std::move(wave.samples);
+  wave.samples = {};
+  if (wave.sample_rate_hz != kFeatureSampleRateHz && !x.empty()) {
+    Waveform in{wave.sample_rate_hz, std::move(x)};
+    HW_ASSIGN_OR_RETURN(Waveform resampled, media::ResampleAudio(in, kFeatureSampleRateHz));
+    in = {};  // the source-rate samples are not needed past here
+    return Extract16k(std::move(resampled.samples), options);
+  }
+  return Extract16k(std::move(x), options);
+}
+
 Result<FeatureTrack> ExtractFromFile(const std::filesystem::path& audio,
                                      const FeatureOptions& options) {
   HW_ASSIGN_OR_RETURN(media::DecodedAudio decoded, media::DecodeAudio(audio, kFeatureSampleRateHz));
   FeatureOptions named = options;
   if (named.source_name.empty()) named.source_name = audio.string();
-  return Extract(decoded.wave, named);
+  return Extract(std::move(decoded.wave), named);
 }
 
 }  // namespace headwarp::features

@@ -64,6 +64,9 @@ struct FeatureOptions {
 Status ValidateFeatureOptions(const FeatureOptions& options);
 
 Result<FeatureTrack> Extract(const Waveform& wave, const FeatureOptions& options);
+// The same track, consuming `wave` (left empty): its samples (or their 16 kHz resampling)
+// are the analysis buffer, so an hour-long input is not copied (230 MB at 16 kHz).
+Result<FeatureTrack> Extract(Waveform&& wave, const FeatureOptions& options);
 // Decodes any audio file FFmpeg reads (media::DecodeAudio, mono, 16 kHz) and extracts.
 Result<FeatureTrack> ExtractFromFile(const std::filesystem::path& audio,
                                      const FeatureOptions& options);

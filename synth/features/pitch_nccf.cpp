@@ -113,15 +113,18 @@ struct Candidate {
   double log_f0 = 0.0;
 };
 
-}  // namespace
-
-NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& geometry,
-                         const NccfPitchOptions& options) {
+// The tracker; when `owned` is the storage of `samples`, it is freed as soon as the padded
+// copy is made (an hour at 16 kHz is 230 MB a buffer).
+NccfPitch Track(std::span<const float> samples, std::vector<float>* owned,
+                const FrameGeometry& geometry, const NccfPitchOptions& options) {
   const int64_t num_frames = NumFeatureFrames(static_cast<int64_t>(samples.size()), geometry);
   NccfPitch out;
   out.f0_hz.assign(static_cast<size_t>(num_frames), 0.0);
   out.periodicity.assign(static_cast<size_t>(num_frames), 0.0);
-  if (num_frames == 0) return out;
+  if (num_frames == 0) {
+    if (owned != nullptr) std::vector<float>().swap(*owned);
+    return out;
+  }
   HW_CHECK_EQ(geometry.sample_rate_hz, 16000.0);
   HW_CHECK_EQ(geometry.hop_samples % 2, 0);
   HW_CHECK(options.f0_min_hz > 0 && options.f0_max_hz > options.f0_min_hz);
@@ -154,6 +157,10 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
       std::copy(samples.begin(), samples.end(), y);
     }
     p16.MirrorPads();
+  }
+  if (owned != nullptr) {
+    samples = {};
+    std::vector<float>().swap(*owned);
   }
   // 2. Low-pass (Hamming-windowed sinc, cut-off 3.6 kHz) and decimation by 2.
   const int64_t n8 = (n + 1) / 2;
@@ -252,9 +259,14 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
     out.periodicity[t] = best_phi;
   }
 
-  // 5. Viterbi: state 0 = unvoiced, state k >= 1 = candidate k - 1.
+  // The signal is not needed past the candidates.
+  p16 = Padded();
+  p8 = Padded();
+
+  // 5. Viterbi: state 0 = unvoiced, state k >= 1 = candidate k - 1. Costs of the previous and
+  // the current frame only; back pointers for every frame.
   const double max_lag16d = fs / options.f0_min_hz;
-  std::vector<std::vector<double>> cost(static_cast<size_t>(num_frames));
+  std::vector<double> cost_prev, cost_cur;
   std::vector<std::vector<int>> back(static_cast<size_t>(num_frames));
   auto local = [&](int64_t t, std::vector<double>* lc) {
     const std::vector<Candidate>& list = cands[t];
@@ -267,7 +279,7 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
   };
   std::vector<double> lc;
   local(0, &lc);
-  cost[0] = lc;
+  cost_cur = lc;
   back[0].assign(lc.size(), -1);
   for (int64_t t = 1; t < num_frames; ++t) {
     // Voicing starts where the energy rises and stops where it falls: the change over the
@@ -284,8 +296,9 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
     local(t, &lc);
     const std::vector<Candidate>& cur = cands[t];
     const std::vector<Candidate>& prev = cands[t - 1];
-    const std::vector<double>& pc = cost[t - 1];
-    cost[t].assign(lc.size(), 0.0);
+    std::swap(cost_prev, cost_cur);
+    const std::vector<double>& pc = cost_prev;
+    cost_cur.assign(lc.size(), 0.0);
     back[t].assign(lc.size(), 0);
     for (size_t k = 0; k < lc.size(); ++k) {
       double best = std::numeric_limits<double>::infinity();
@@ -307,12 +320,12 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
           arg = static_cast<int>(j);
         }
       }
-      cost[t][k] = best + lc[k];
+      cost_cur[k] = best + lc[k];
       back[t][k] = arg;
     }
   }
-  int state = static_cast<int>(std::min_element(cost.back().begin(), cost.back().end()) -
-                               cost.back().begin());
+  int state =
+      static_cast<int>(std::min_element(cost_cur.begin(), cost_cur.end()) - cost_cur.begin());
   for (int64_t t = num_frames - 1; t >= 0; --t) {
     if (state > 0) out.f0_hz[t] = cands[t][state - 1].f0_hz;
     state = back[t][state];
@@ -350,6 +363,18 @@ NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& ge
     }
   }
   return out;
+}
+
+}  // namespace
+
+NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& geometry,
+                         const NccfPitchOptions& options) {
+  return Track(samples, nullptr, geometry, options);
+}
+
+NccfPitch TrackPitchNccf(std::vector<float>&& samples, const FrameGeometry& geometry,
+                         const NccfPitchOptions& options) {
+  return Track(samples, &samples, geometry, options);
 }
 
 }  // namespace headwarp::features

@@ -53,5 +53,9 @@ struct NccfPitch {
 
 NccfPitch TrackPitchNccf(std::span<const float> samples, const FrameGeometry& geometry,
                          const NccfPitchOptions& options);
+// The same, consuming `samples` (left empty): they are freed once the tracker's padded
+// copy is made, before its 8 kHz copy and candidate lattice exist (memory for long inputs).
+NccfPitch TrackPitchNccf(std::vector<float>&& samples, const FrameGeometry& geometry,
+                         const NccfPitchOptions& options);
 
 }  // namespace headwarp::features

@@ -5,6 +5,12 @@ headwarp_add_test(features_test
   SOURCES framing_test.cpp fft_test.cpp contours_test.cpp extract_test.cpp
   DEPS headwarp::features
   LABELS unit)
+# The features of a fixed signal against the CSV the code wrote before render-compare
+# streamed its audio (byte for byte).
+headwarp_add_test(features_golden_test
+  SOURCES extract_golden_test.cpp
+  DEPS headwarp::features headwarp::media headwarp_media_test_util
+  LABELS golden)
 headwarp_add_test(features_data_test
   SOURCES features_data_test.cpp
   DEPS headwarp::features

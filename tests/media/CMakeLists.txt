@@ -5,7 +5,7 @@ target_link_libraries(headwarp_media_test_util PUBLIC headwarp::test_support GTe
 headwarp_set_warnings(headwarp_media_test_util)
 
 headwarp_add_test(media_test
-  SOURCES audio_test.cpp mp4_writer_test.cpp
+  SOURCES audio_test.cpp audio_reader_test.cpp mp4_writer_test.cpp
   DEPS headwarp::media headwarp_media_test_util
   LABELS unit)
 
