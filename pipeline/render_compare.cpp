@@ -10,6 +10,9 @@
 #include <set>
 
 #include <unistd.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "core/check.h"
 #include "core/clock.h"
@@ -57,6 +60,15 @@ class StageTimer {
 };
 
 constexpr int kManifestVersion = 1;
+
+// Returns the heap's free pages to the system. The features and synthesis of a long story
+// free many small blocks (the pitch tracker's candidate lists: about 0.1 GB for an hour)
+// that glibc keeps resident; the encoders' large buffers are mmap'd and cannot reuse them.
+void ReleaseFreeHeap() {
+#if defined(__GLIBC__)
+  malloc_trim(0);
+#endif
+}
 
 }  // namespace
 
@@ -543,6 +555,7 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
   // the features' buffers of a long story (about 0.5 GB for an hour) and the renderers
   // (about 115 MiB each) are then never alive together.
   HW_ASSIGN_OR_RETURN(auto curves, ComputeCurves(o, in, report));
+  ReleaseFreeHeap();
   HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in));
 
   // 4. Segments: render each system once per frame, feed every file that shows it.
@@ -674,6 +687,7 @@ Status RenderStimulus(const StimulusRequest& r) {
   }
   HW_RETURN_IF_ERROR(CheckWritableDir(o.out_dir));
   HW_ASSIGN_OR_RETURN(auto curves, ComputeCurves(o, in, report));
+  ReleaseFreeHeap();
   HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in));
   PlannedFile f;
   f.file.path = r.output.filename().string();

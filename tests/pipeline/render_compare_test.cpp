@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <thread>
 
@@ -190,6 +191,76 @@ TEST_F(RenderCompareE2ETest, MakesEveryFileWithMatchingStreamsAndFrames) {
   EXPECT_NE(manifest->find("\"left\": \"natural\""), std::string::npos);
   EXPECT_NE(manifest->find("\"sha256\""), std::string::npos);
   EXPECT_NE(manifest->find("\"seed\": 1"), std::string::npos);
+}
+
+// Pearson correlation of a[i] and b[i + lag] over the overlap.
+double Correlation(const std::vector<float>& a, const std::vector<float>& b, int lag) {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  int64_t n = 0;
+  for (int64_t i = std::max(0, -lag);
+       i < static_cast<int64_t>(a.size()) && i + lag < static_cast<int64_t>(b.size()); ++i) {
+    const double x = a[i], y = b[i + lag];
+    sa += x;
+    sb += y;
+    saa += x * x;
+    sbb += y * y;
+    sab += x * y;
+    ++n;
+  }
+  if (n < 2) return 0;
+  const double cov = sab - sa * sb / n, va = saa - sa * sa / n, vb = sbb - sb * sb / n;
+  return va > 0 && vb > 0 ? cov / std::sqrt(va * vb) : 0;
+}
+
+double BestCorrelation(const std::vector<float>& a, const std::vector<float>& b, int max_lag,
+                       int* best_lag) {
+  double best = -1;
+  for (int lag = -max_lag; lag <= max_lag; ++lag) {
+    const double c = Correlation(a, b, lag);
+    if (c > best) {
+      best = c;
+      *best_lag = lag;
+    }
+  }
+  return best;
+}
+
+// The story's audio is read segment by segment (AudioReader: skip to the first, then each
+// in turn): every segment's MP4 carries exactly its own slice of the story, not a
+// neighbouring one.
+TEST_F(RenderCompareE2ETest, EachSegmentCarriesItsOwnSliceOfTheStory) {
+  TempDir dir;
+  const fs::path story = MakeSpeech(
+      dir, "Seven ships sailed north at dawn, and the harbour was quiet until the evening bell.");
+  auto audio = media::DecodeAudio(story, 0);
+  ASSERT_TRUE(audio.ok()) << audio.status().ToString();
+  const Waveform& wave = audio->wave;
+  ASSERT_GT(wave.duration_s(), 3.0);
+
+  RenderCompareOptions o = Options(dir, story);
+  o.systems = {System::kTemplate};
+  o.segment_s = 1.0;
+  o.start_s = 0.7;
+  auto report = RenderCompare(o);
+  ASSERT_TRUE(report.ok()) << report.status().ToString();
+  ASSERT_GE(report->segments.size(), 2u);
+  for (const SegmentPlan& seg : report->segments) {
+    auto muxed = media::DecodeAudio(o.out_dir / seg.name / "template.mp4", wave.sample_rate_hz);
+    ASSERT_TRUE(muxed.ok()) << muxed.status().ToString();
+    const auto slice = [&](int64_t first) {
+      return std::vector<float>(wave.samples.begin() + first,
+                                wave.samples.begin() + first + seg.num_samples);
+    };
+    int lag = 0;
+    const double own = BestCorrelation(slice(seg.first_sample), muxed->wave.samples, 3, &lag);
+    EXPECT_GT(own, 0.98) << seg.name << " (lag " << lag << ")";
+    // A slice 0.25 s later or earlier (what a skip of the wrong length would give) does not fit.
+    const int64_t shift = static_cast<int64_t>(0.25 * wave.sample_rate_hz);
+    const int64_t other = seg.first_sample + shift + seg.num_samples <= wave.size()
+                              ? seg.first_sample + shift
+                              : seg.first_sample - shift;
+    EXPECT_LT(BestCorrelation(slice(other), muxed->wave.samples, 3, &lag), 0.5) << seg.name;
+  }
 }
 
 TEST_F(RenderCompareE2ETest, ReRunsKeepFilesAndRefuseOtherSettings) {
