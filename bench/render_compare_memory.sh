@@ -10,7 +10,7 @@
 #
 #   nice -n 10 bench/render_compare_memory.sh BUILD_DIR [WORK_DIR]
 #
-# WORK_DIR (default: a new temporary folder) gets about 0.8 GB of WAV files and the videos;
+# WORK_DIR (default: a new temporary folder) gets about 0.6 GB of WAV files and the videos;
 # it is left in place (delete it when done). Nothing is written to the source tree.
 set -euo pipefail
 build=${1:?usage: render_compare_memory.sh BUILD_DIR [WORK_DIR]}
