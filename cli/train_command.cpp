@@ -67,6 +67,14 @@ Status RunTrain(TrainArgs args) {
       stderr, "  threshold scope %s (%s)%s\n", m.selected_threshold_scope().c_str(),
       m.options().threshold_scope.c_str(),
       scope_scores.empty() ? "" : (", held-out balanced accuracy:" + scope_scores).c_str());
+  std::string selector_scores;
+  for (const auto& [name, ba] : m.state_selector_selection().heldout_balanced_accuracy) {
+    selector_scores += " " + name + " " + std::to_string(100.0 * ba).substr(0, 4) + " %";
+  }
+  std::fprintf(
+      stderr, "  state selector %s (%s)%s\n", m.selected_state_selector().c_str(),
+      m.options().state_selector.c_str(),
+      selector_scores.empty() ? "" : (", held-out balanced accuracy:" + selector_scores).c_str());
   for (int a = 0; a < model::kNumAngles; ++a) {
     const char* names[] = {"pitch", "yaw", "roll"};
     if (m.selected_threshold_scope() == "angle") {
@@ -123,6 +131,15 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::stri
                  "Transition term P(state | previous state) of the state choice: 'none', "
                  "'markov' (weight 1) or 'select' (weight 0, 0.5, 1 or 2 by held-out balanced "
                  "accuracy over the training clips)")
+      ->capture_default_str();
+  cmd.add_option("--state-selector", o.state_selector,
+                 "State choice at each template change: 'gmm' (generative, p(inputs | state) "
+                 "with the transition term), 'logistic' (class-weighted multinomial logistic "
+                 "regression on the inputs, the angle and the previous state) or 'select' (the "
+                 "one with the higher held-out balanced accuracy over the training clips)")
+      ->capture_default_str();
+  cmd.add_option("--logistic-l2", o.logistic_l2,
+                 "Ridge penalty of the logistic state selector on its standardised slopes")
       ->capture_default_str();
   cmd.add_option("--shrinkage-samples", o.shrinkage_samples,
                  "Pseudo-count of the pooled model that sparse states are shrunk towards")

@@ -145,6 +145,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     motion::StateThresholds thresholds;
     AngleThresholds angle_thresholds;
     double transition_weight = 0;
+    std::string state_selector;
     motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
     RotationCurve curve;
   };
@@ -166,6 +167,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     fold.thresholds = model->thresholds();
     fold.angle_thresholds = model->angle_thresholds();
     fold.transition_weight = model->transition_weight();
+    fold.state_selector = model->selected_state_selector();
     fold.shape = model->shape();
     const ClipEvents ce = ExtractEvents(clips[f], model->inputs(), model->shape(),
                                         model->options().segmentation, model->angle_thresholds());
@@ -202,6 +204,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     r.fold_thresholds.push_back(folds[f].thresholds);
     r.fold_angle_thresholds.push_back(folds[f].angle_thresholds);
     r.fold_transition_weights.push_back(folds[f].transition_weight);
+    r.fold_state_selectors.push_back(folds[f].state_selector);
     r.shape = folds[f].shape;
     r.fold_curves.push_back(std::move(folds[f].curve));
   }
@@ -281,6 +284,9 @@ Status WriteEvaluation(const EvaluationResult& r, const std::filesystem::path& d
                      {"transition_weight", f < r.fold_transition_weights.size()
                                                ? nlohmann::json(r.fold_transition_weights[f])
                                                : nlohmann::json(nullptr)},
+                     {"state_selector", f < r.fold_state_selectors.size()
+                                            ? nlohmann::json(r.fold_state_selectors[f])
+                                            : nlohmann::json(nullptr)},
                      {"most_likely", ConfusionJson(r.fold_most_likely[f])},
                      {"sampled", ConfusionJson(r.fold_sampled[f])}});
     if (f < r.fold_angle_thresholds.size()) {

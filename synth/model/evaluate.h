@@ -73,8 +73,9 @@ struct EvaluationResult {
   motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
   std::vector<motion::StateThresholds> fold_thresholds;
   std::vector<AngleThresholds> fold_angle_thresholds;
-  std::vector<double> fold_transition_weights;  // TemplateModel::transition_weight per fold
-  std::vector<RotationCurve> fold_curves;       // per fold, the synthesised held-out clip
+  std::vector<double> fold_transition_weights;    // TemplateModel::transition_weight per fold
+  std::vector<std::string> fold_state_selectors;  // TemplateModel::selected_state_selector
+  std::vector<RotationCurve> fold_curves;         // per fold, the synthesised held-out clip
 };
 
 Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>& clips,

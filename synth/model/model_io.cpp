@@ -167,6 +167,8 @@ std::string TemplateModel::ToJson() const {
                   {"input_model", options_.input_model},
                   {"input_components", options_.input_components},
                   {"transition", options_.transition},
+                  {"state_selector", options_.state_selector},
+                  {"logistic_l2", options_.logistic_l2},
                   {"shrinkage_samples", options_.shrinkage_samples},
                   {"min_samples_per_component", options_.min_samples_per_component},
                   {"covariance_floor_relative", options_.covariance_floor_relative},
@@ -215,6 +217,28 @@ std::string TemplateModel::ToJson() const {
     }
     j["transition_selection"] = {{"weight", transition_selection_.weight},
                                  {"heldout_balanced_accuracy", scores}};
+  }
+  {
+    json scores = json::object();
+    for (const auto& [candidate, score] : selector_selection_.heldout_balanced_accuracy) {
+      scores[candidate] = score;
+    }
+    json logistic = nullptr;
+    if (logistic_.has_value()) {
+      json coefficients = json::array();
+      for (int k = 0; k < logistic_->num_classes(); ++k) {
+        coefficients.push_back(VecJson(logistic_->coefficients().row(k)));
+      }
+      logistic = {{"features",
+                   "inputs, angle one-hot (pitch, yaw, roll), previous-state "
+                   "one-hot (slow, medium, fast; all 0 when unknown)"},
+                  {"feature_mean", VecJson(logistic_->feature_mean())},
+                  {"feature_sd", VecJson(logistic_->feature_sd())},
+                  {"coefficients", coefficients}};  // [state][intercept, slopes...]
+    }
+    j["state_selector"] = {{"selected", selector_selection_.selected},
+                           {"heldout_balanced_accuracy", scores},
+                           {"logistic", logistic}};
   }
   json angles = json::array();
   for (int a = 0; a < kNumAngles; ++a) {
@@ -273,15 +297,17 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   }
   HW_ASSIGN_OR_RETURN(double version, r.Number(j, "version", "model"));
   // Version 2 has no transition term: it loads as transition "none" (weight 0), which is
-  // exactly the model it was.
-  if (version != kModelFormatVersion && version != 2) {
+  // exactly the model it was. Versions 2 and 3 have no state selector option: they load as
+  // the "gmm" selector, the only one they had.
+  if (version != kModelFormatVersion && version != 2 && version != 3) {
     return Unsupported(what,
                        "model format version " + std::to_string(static_cast<int>(version)) +
-                           " is not supported (this headwarp reads versions 2 and " +
+                           " is not supported (this headwarp reads versions 2 to " +
                            std::to_string(kModelFormatVersion) + ")",
                        "retrain the model with this headwarp version");
   }
   const bool has_transitions = version >= 3;
+  const bool has_selector = version >= 4;
   TemplateModel m;
   HW_ASSIGN_OR_RETURN(std::string shape_name, r.String(j, "template_shape", "model"));
   auto shape = motion::ParseTemplateShape(shape_name);
@@ -333,6 +359,11 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
     HW_ASSIGN_OR_RETURN(m.options_.transition, r.String(*opt, "transition", op));
   } else {
     m.options_.transition = "none";
+  }
+  m.options_.state_selector = "gmm";
+  if (has_selector) {
+    HW_ASSIGN_OR_RETURN(m.options_.state_selector, r.String(*opt, "state_selector", op));
+    HW_ASSIGN_OR_RETURN(m.options_.logistic_l2, r.Number(*opt, "logistic_l2", op));
   }
   HW_ASSIGN_OR_RETURN(m.options_.shrinkage_samples, r.Number(*opt, "shrinkage_samples", op));
   HW_ASSIGN_OR_RETURN(double mspc, r.Number(*opt, "min_samples_per_component", op));
@@ -427,6 +458,50 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
         return r.Bad(tp + ".heldout_balanced_accuracy." + candidate, "is not weight: number");
       }
       m.transition_selection_.heldout_balanced_accuracy.emplace_back(w, score.get<double>());
+    }
+  }
+  m.selector_selection_ = StateSelectorSelection{};
+  if (has_selector) {
+    const std::string sp = "model.state_selector";
+    HW_ASSIGN_OR_RETURN(const json* ss, r.Field(j, "state_selector", "model"));
+    HW_ASSIGN_OR_RETURN(m.selector_selection_.selected, r.String(*ss, "selected", sp));
+    if (m.selector_selection_.selected != "gmm" && m.selector_selection_.selected != "logistic") {
+      return r.Bad(sp + ".selected", "is neither 'gmm' nor 'logistic'");
+    }
+    HW_ASSIGN_OR_RETURN(const json* scores, r.Field(*ss, "heldout_balanced_accuracy", sp));
+    if (!scores->is_object()) return r.Bad(sp + ".heldout_balanced_accuracy", "is not an object");
+    for (const auto& [candidate, score] : scores->items()) {
+      HW_ASSIGN_OR_RETURN(double v,
+                          r.ToNumber(score, sp + ".heldout_balanced_accuracy." + candidate));
+      m.selector_selection_.heldout_balanced_accuracy.emplace_back(candidate, v);
+    }
+    HW_ASSIGN_OR_RETURN(const json* lj, r.Field(*ss, "logistic", sp));
+    const bool want = m.selector_selection_.selected == "logistic";
+    if (want != !lj->is_null()) {
+      return r.Bad(sp + ".logistic", want ? "is missing for the selected logistic selector"
+                                          : "is given although the selector is 'gmm'");
+    }
+    if (want) {
+      const std::string lp = sp + ".logistic";
+      const int dims = u_dims + 2 * kNumAngles;
+      HW_ASSIGN_OR_RETURN(const json* mj, r.Field(*lj, "feature_mean", lp));
+      HW_ASSIGN_OR_RETURN(Eigen::VectorXd mean, r.Vector(*mj, lp + ".feature_mean", dims));
+      HW_ASSIGN_OR_RETURN(const json* sdj, r.Field(*lj, "feature_sd", lp));
+      HW_ASSIGN_OR_RETURN(Eigen::VectorXd sd, r.Vector(*sdj, lp + ".feature_sd", dims));
+      HW_ASSIGN_OR_RETURN(const json* cj, r.Field(*lj, "coefficients", lp));
+      if (!cj->is_array() || cj->size() != kNumStates) {
+        return r.Bad(lp + ".coefficients", "must have one row per state (3)");
+      }
+      Eigen::MatrixXd coefficients(kNumStates, dims + 1);
+      for (int k = 0; k < kNumStates; ++k) {
+        HW_ASSIGN_OR_RETURN(
+            Eigen::VectorXd row,
+            r.Vector((*cj)[k], lp + ".coefficients[" + std::to_string(k) + "]", dims + 1));
+        coefficients.row(k) = row.transpose();
+      }
+      auto lr = LogisticRegression::Create(std::move(mean), std::move(sd), std::move(coefficients));
+      if (!lr.ok()) return r.Bad(lp, lr.status().message());
+      m.logistic_ = std::move(*lr);
     }
   }
   HW_ASSIGN_OR_RETURN(const json* angles, r.Field(j, "angles", "model"));

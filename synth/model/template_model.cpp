@@ -272,6 +272,61 @@ double TransitionTerm(const TransitionMatrix& t, const std::array<double, kNumSt
   return weight * (std::log(t[prev_state][s]) - std::log(prior[s]));
 }
 
+// Mean recall over the true states that occur ([true][predicted] counts); 0 when none occurs.
+double BalancedAccuracyOf(const std::array<std::array<int64_t, kNumStates>, kNumStates>& counts) {
+  double recall_sum = 0;
+  int present = 0;
+  for (int t = 0; t < kNumStates; ++t) {
+    const int64_t row = counts[t][0] + counts[t][1] + counts[t][2];
+    if (row == 0) continue;
+    recall_sum += static_cast<double>(counts[t][t]) / static_cast<double>(row);
+    ++present;
+  }
+  return present > 0 ? recall_sum / present : 0.0;
+}
+
+// The logistic selector (TrainingOptions::state_selector "logistic") fitted on the events
+// `idx`, with balanced class weights over all angles' events.
+Result<LogisticRegression> FitLogisticSelector(const std::vector<ChangeEvent>& events,
+                                               const std::vector<int>& idx,
+                                               const TrainingOptions& options) {
+  const int dims = static_cast<int>(events[idx.front()].inputs.size()) + 2 * kNumAngles;
+  Eigen::MatrixXd x(static_cast<int>(idx.size()), dims);
+  std::vector<int> y(idx.size());
+  for (int k = 0; k < static_cast<int>(idx.size()); ++k) {
+    const ChangeEvent& e = events[idx[k]];
+    x.row(k) = SelectorFeatures(e.angle, e.prev_state, e.inputs).transpose();
+    y[k] = static_cast<int>(e.state);
+  }
+  LogisticOptions lo;
+  lo.l2 = options.logistic_l2;
+  return LogisticRegression::Fit(x, y, kNumStates, lo);
+}
+
+// Balanced accuracy of the logistic selector's most likely state in a leave-one-clip-out
+// over the training clips (pooled confusion over the held-out clips).
+Result<double> LogisticHeldoutBalancedAccuracy(const std::vector<ChangeEvent>& events,
+                                               const std::vector<int>& clip_of, int num_clips,
+                                               const TrainingOptions& options) {
+  std::array<std::array<int64_t, kNumStates>, kNumStates> counts{};
+  for (int held = 0; held < num_clips; ++held) {
+    std::vector<int> train, test;
+    for (int i = 0; i < static_cast<int>(events.size()); ++i) {
+      (clip_of[i] == held ? test : train).push_back(i);
+    }
+    if (test.empty() || train.empty()) continue;
+    HW_ASSIGN_OR_RETURN(const LogisticRegression lr, FitLogisticSelector(events, train, options));
+    for (int i : test) {
+      const ChangeEvent& e = events[i];
+      const Eigen::VectorXd lp = lr.LogPosterior(SelectorFeatures(e.angle, e.prev_state, e.inputs));
+      int arg = 0;
+      lp.maxCoeff(&arg);
+      ++counts[static_cast<int>(e.state)][arg];
+    }
+  }
+  return BalancedAccuracyOf(counts);
+}
+
 // TrainingOptions::transition "select": for each clip of the training set, the state-selection
 // models (with the pooling and components already chosen per state), priors and transitions
 // are refitted on the other clips; each candidate weight predicts the most likely state of the
@@ -340,15 +395,7 @@ Result<TransitionSelection> SelectTransitionWeight(
       }
       ++counts[static_cast<int>(events[i].state)][arg];
     }
-    double recall_sum = 0;
-    int present = 0;
-    for (int t = 0; t < kNumStates; ++t) {
-      const int64_t row = counts[t][0] + counts[t][1] + counts[t][2];
-      if (row == 0) continue;
-      recall_sum += static_cast<double>(counts[t][t]) / static_cast<double>(row);
-      ++present;
-    }
-    const double score = present > 0 ? recall_sum / present : 0.0;
+    const double score = BalancedAccuracyOf(counts);
     best.heldout_balanced_accuracy.emplace_back(w, score);
     if (score > best_score) {
       best_score = score;
@@ -375,6 +422,16 @@ const std::vector<std::string>& KnownInputNames() {
                                                   "log_energy_ahead",
                                                   "voicing_ahead"};
   return kNames;
+}
+
+Eigen::VectorXd SelectorFeatures(int angle, int prev_state, const Eigen::VectorXd& u) {
+  HW_CHECK(angle >= 0 && angle < kNumAngles) << "angle " << angle;
+  HW_CHECK(prev_state >= -1 && prev_state < kNumStates) << "prev_state " << prev_state;
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(u.size() + 2 * kNumAngles);
+  x.head(u.size()) = u;
+  x[u.size() + angle] = 1.0;
+  if (prev_state >= 0) x[u.size() + kNumAngles + prev_state] = 1.0;
+  return x;
 }
 
 std::vector<std::string> DefaultInputs() {
@@ -406,6 +463,13 @@ Status ValidateTrainingOptions(const TrainingOptions& o) {
   if (o.transition != "none" && o.transition != "markov" && o.transition != "select") {
     return InvalidInput("", "unknown transition term '" + o.transition + "'",
                         "use 'none', 'markov' or 'select'");
+  }
+  if (o.state_selector != "gmm" && o.state_selector != "logistic" && o.state_selector != "select") {
+    return InvalidInput("", "unknown state selector '" + o.state_selector + "'",
+                        "use 'gmm', 'logistic' or 'select'");
+  }
+  if (!(o.logistic_l2 > 0) || !std::isfinite(o.logistic_l2)) {
+    return InvalidInput("", "logistic_l2 must be finite and > 0");
   }
   if (o.input_model != "angle" && o.input_model != "pooled" && o.input_model != "select") {
     return InvalidInput("", "unknown input model '" + o.input_model + "'",
@@ -571,46 +635,32 @@ Result<TemplateModel> TemplateModel::Train(const std::vector<TrainingClip>& clip
                                            const TrainingOptions& options) {
   HW_RETURN_IF_ERROR(ValidateTrainingOptions(options));
   if (clips.empty()) return InvalidInput("", "no training clips", "add items to the corpus");
-  if (options.threshold_scope != "select") return TrainWithScope(clips, options);
-  // "select": a model per scope; the one whose best held-out balanced accuracy over the
-  // training clips (the transition-weight selection's scores) is higher wins, ties to pooled.
+  if (options.threshold_scope != "select") return TrainWithScope(clips, options, false);
+  // "select": a model per scope; the one whose held-out balanced accuracy over the training
+  // clips (that of the state selector in use: heldout_score_) is higher wins, ties to pooled.
   std::vector<std::pair<std::string, double>> scores;
   std::optional<TemplateModel> best;
-  double best_score = -1;
+  double best_score = -2;
   for (const char* scope : {"pooled", "angle"}) {
     TrainingOptions o = options;
     o.threshold_scope = scope;
-    if (o.transition != "select") o.transition = "select";  // the scores come from there
-    HW_ASSIGN_OR_RETURN(TemplateModel m, TrainWithScope(clips, o));
-    double score = -1;
-    for (const auto& [w, ba] : m.transition_selection_.heldout_balanced_accuracy) {
-      const bool allowed =
-          options.transition == "select" || w == (options.transition == "none" ? 0.0 : 1.0);
-      if (allowed) score = std::max(score, ba);
-    }
-    scores.emplace_back(scope, score);
-    if (score > best_score) {
-      best_score = score;
+    HW_ASSIGN_OR_RETURN(TemplateModel m, TrainWithScope(clips, o, true));
+    scores.emplace_back(scope, m.heldout_score_);
+    if (m.heldout_score_ > best_score) {
+      best_score = m.heldout_score_;
       best = std::move(m);
     }
   }
   HW_CHECK(best.has_value());
-  // The winner trained with transition "select"; with a fixed transition option, retrain
-  // the winning scope exactly as asked.
-  if (options.transition != "select") {
-    TrainingOptions o = options;
-    o.threshold_scope = best->options_.threshold_scope;
-    HW_ASSIGN_OR_RETURN(best, TrainWithScope(clips, o));
-  }
   best->selected_threshold_scope_ = best->options_.threshold_scope;
   best->options_.threshold_scope = "select";
-  best->options_.transition = options.transition;
   best->threshold_scope_scores_ = std::move(scores);
   return std::move(*best);
 }
 
 Result<TemplateModel> TemplateModel::TrainWithScope(const std::vector<TrainingClip>& clips,
-                                                    const TrainingOptions& options) {
+                                                    const TrainingOptions& options,
+                                                    bool need_score) {
   TemplateModel m;
   m.options_ = options;
   m.selected_threshold_scope_ = options.threshold_scope;
@@ -807,12 +857,44 @@ Result<TemplateModel> TemplateModel::TrainWithScope(const std::vector<TrainingCl
     }
     m.transition_selection_ = TransitionSelection{};
     m.transition_selection_.weight = options.transition == "none" ? 0.0 : 1.0;
-    if (options.transition == "select" && clips.size() >= 2) {
-      HW_ASSIGN_OR_RETURN(m.transition_selection_,
-                          SelectTransitionWeight(events, clip_of, static_cast<int>(clips.size()),
-                                                 m.input_selection_, u_dims, options,
-                                                 gmm::Rng::DeriveSeed(options.seed, 2000)));
+  }
+  // Stage 5-6: the held-out scores of the selectors (only those some choice needs), the
+  // transition weight, the selector.
+  const bool inner = clips.size() >= 2;
+  const bool select_selector = options.state_selector == "select" && inner;
+  const bool score_gmm = inner && (options.transition == "select" || select_selector ||
+                                   (need_score && options.state_selector == "gmm"));
+  const bool score_logistic =
+      inner && (select_selector || (need_score && options.state_selector == "logistic"));
+  double gmm_score = -1, logistic_score = -1;
+  if (score_gmm) {
+    HW_ASSIGN_OR_RETURN(
+        TransitionSelection ts,
+        SelectTransitionWeight(events, clip_of, static_cast<int>(clips.size()), m.input_selection_,
+                               u_dims, options, gmm::Rng::DeriveSeed(options.seed, 2000)));
+    // The GMM selector's score: that of its best weight among those the options allow.
+    for (const auto& [w, ba] : ts.heldout_balanced_accuracy) {
+      if (options.transition == "select" || w == m.transition_selection_.weight) {
+        gmm_score = std::max(gmm_score, ba);
+      }
     }
+    if (options.transition == "select") m.transition_selection_ = std::move(ts);
+  }
+  if (score_logistic) {
+    HW_ASSIGN_OR_RETURN(
+        logistic_score,
+        LogisticHeldoutBalancedAccuracy(events, clip_of, static_cast<int>(clips.size()), options));
+  }
+  m.selector_selection_ = StateSelectorSelection{};
+  m.selector_selection_.selected = options.state_selector == "logistic" ? "logistic" : "gmm";
+  if (select_selector) {
+    m.selector_selection_.heldout_balanced_accuracy = {{"gmm", gmm_score},
+                                                       {"logistic", logistic_score}};
+    if (logistic_score > gmm_score) m.selector_selection_.selected = "logistic";
+  }
+  m.heldout_score_ = m.selector_selection_.selected == "logistic" ? logistic_score : gmm_score;
+  if (m.selector_selection_.selected == "logistic") {
+    HW_ASSIGN_OR_RETURN(m.logistic_, FitLogisticSelector(events, all, options));
   }
   for (int a = 0; a < kNumAngles; ++a) {
     AngleModel& am = m.angles_[a];
@@ -885,6 +967,10 @@ std::array<double, kNumStates> TemplateModel::PooledStatePrior() const {
 
 std::array<double, kNumStates> TemplateModel::DecisionScores(int angle, int prev_state,
                                                              const Eigen::VectorXd& u) const {
+  if (logistic_.has_value()) {
+    const Eigen::VectorXd lp = logistic_->LogPosterior(SelectorFeatures(angle, prev_state, u));
+    return {lp[0], lp[1], lp[2]};
+  }
   auto d = StateEvidence(angle, prev_state, u);
   const auto pooled = PooledStatePrior();
   for (int s = 0; s < kNumStates; ++s) {
@@ -901,12 +987,22 @@ MotionState TemplateModel::MostLikelyState(int angle, int prev_state,
 
 std::array<double, kNumStates> TemplateModel::StatePosterior(int angle, int prev_state,
                                                              const Eigen::VectorXd& u) const {
-  const auto ll = StateEvidence(angle, prev_state, u);
   std::array<double, kNumStates> lp{};
   double mx = -std::numeric_limits<double>::infinity();
-  for (int s = 0; s < kNumStates; ++s) {
-    lp[s] = std::log(angles_[angle].state_prior[s]) + ll[s];
-    mx = std::max(mx, lp[s]);
+  if (logistic_.has_value()) {
+    // The regression's posterior assumes equal state proportions; p(s | x) ∝ p_w(s | x) pi_s.
+    const auto d = DecisionScores(angle, prev_state, u);
+    const auto pooled = PooledStatePrior();
+    for (int s = 0; s < kNumStates; ++s) {
+      lp[s] = d[s] + std::log(pooled[s]);
+      mx = std::max(mx, lp[s]);
+    }
+  } else {
+    const auto ll = StateEvidence(angle, prev_state, u);
+    for (int s = 0; s < kNumStates; ++s) {
+      lp[s] = std::log(angles_[angle].state_prior[s]) + ll[s];
+      mx = std::max(mx, lp[s]);
+    }
   }
   std::array<double, kNumStates> p{};
   double total = 0;

@@ -25,16 +25,24 @@
 //      Markov part of the IOMM: s_prev is the state of the template that just ended; +1
 //      smoothing per cell) and the range of natural positions and amplitudes; the weight w of
 //      the transition term is fixed by the options or chosen by held-out balanced accuracy in
-//      a leave-one-clip-out over the training clips (TrainingOptions::transition).
+//      a leave-one-clip-out over the training clips (TrainingOptions::transition);
+//   6. the state selector (TrainingOptions::state_selector): the generative choice of stages
+//      4-5 ("gmm"), or a class-weighted multinomial logistic regression on
+//      [u, angle one-hot, previous-state one-hot] (synth/model/logistic.h, "logistic"), or the
+//      one of the two with the higher held-out balanced accuracy in a leave-one-clip-out over
+//      the training clips ("select"). Either way the duration and amplitude GMMs of stage 4
+//      sample the template given the chosen state, as in the paper.
 //
 // Synthesis (TemplateModel::Synthesize): event-driven, each angle on its own template clock.
 // At the earliest pending change time tau (ties: lower angle first) that angle only gets a
 // new template: the state is SAMPLED from
 //   p(s | s_prev, u) ∝ prior_s (P(s | s_prev) / prior_s)^w p(u | s)
 // (w = 1: the input-output Markov model P(s | s_prev) p(u | s); w = 0: no transition term; an
-// unknown s_prev, at the start, has no transition term) or, for analysis, the most likely
-// state (argmax of the same expression divided by the state proportion over all angles:
-// the balanced-accuracy decision), then log d from the duration
+// unknown s_prev, at the start, has no transition term), or with the logistic selector from
+//   p(s | s_prev, u, angle) ∝ p_w(s | s_prev, u, angle) prior_pooled(s)
+// (p_w the class-weighted regression's posterior, which assumes equal state proportions), or,
+// for analysis, the most likely state (argmax of the posterior divided by the state
+// proportion over all angles: the balanced-accuracy decision), then log d from the duration
 // model conditioned on u (redrawn until it falls in the state's frequency band, else
 // clamped), then log a from the amplitude model conditioned on (log d, u), clamped to the
 // natural amplitude range and so that the end value stays in the natural position range. The
@@ -56,6 +64,7 @@
 #include "core/status.h"
 #include "synth/features/feature_track.h"
 #include "synth/gmm/gmm.h"
+#include "synth/model/logistic.h"
 #include "synth/motion/states.h"
 #include "synth/motion/templates.h"
 
@@ -63,8 +72,9 @@ namespace headwarp::model {
 
 inline constexpr int kNumAngles = 3;           // rotation-vector components: 0 pitch, 1 yaw, 2 roll
 inline constexpr int kNumStates = 3;           // motion::MotionState slow, medium, fast
-inline constexpr int kModelFormatVersion = 3;  // 2: input_model / input_selection
+inline constexpr int kModelFormatVersion = 4;  // 2: input_model / input_selection
                                                // 3: transitions (v2 loads without)
+                                               // 4: state_selector (v2, v3 load as "gmm")
 
 // The names of the inputs a model can condition on (TrainingOptions::inputs):
 //   "prev_log_duration", "prev_log_amplitude"  the template of the same angle that just ended
@@ -119,6 +129,15 @@ struct TrainingOptions {
   //             models refitted per held-out clip with the chosen pooling and components;
   //             TransitionSelection records the scores). With fewer than 2 clips: "markov".
   std::string transition = "select";
+  // The state selector (stage 6 of the header comment):
+  //   "gmm": the generative choice p(s | s_prev, u) ∝ prior_s (P(s | s_prev) / prior_s)^w p(u | s);
+  //   "logistic": class-weighted (balanced) multinomial logistic regression on
+  //               SelectorFeatures (u, angle one-hot, previous-state one-hot), L2 `logistic_l2`;
+  //   "select": the one with the higher balanced accuracy of the most likely state in a
+  //             leave-one-clip-out over the TRAINING clips only (gmm: its best allowed
+  //             transition weight's score; ties: gmm). With fewer than 2 clips: "gmm".
+  std::string state_selector = "select";
+  double logistic_l2 = 1.0;  // ridge on the standardised slopes, in units of samples
   // Pseudo-count of the pooled model in the shrinkage (see the header comment).
   double shrinkage_samples = 20.0;
   // A mixture component needs about this many samples; fewer samples use fewer components.
@@ -218,6 +237,18 @@ struct TransitionSelection {
 
 using TransitionMatrix = std::array<std::array<double, kNumStates>, kNumStates>;
 
+// How the state selector was chosen (TrainingOptions::state_selector).
+struct StateSelectorSelection {
+  std::string selected = "gmm";  // "gmm" or "logistic"
+  // Held-out balanced accuracy per candidate ("gmm", "logistic"); empty when fixed by the
+  // options.
+  std::vector<std::pair<std::string, double>> heldout_balanced_accuracy;
+};
+
+// The logistic selector's features of a change of `angle`: [u, angle one-hot (3),
+// previous-state one-hot (3; all zero for an unknown previous state, prev_state -1)].
+Eigen::VectorXd SelectorFeatures(int angle, int prev_state, const Eigen::VectorXd& u);
+
 struct AngleModel {
   std::array<double, kNumStates> state_prior{};  // training proportions (with +1 smoothing)
   TransitionMatrix transition{};  // [s_prev][s_new] = P(s_new | s_prev), rows sum to 1
@@ -274,21 +305,23 @@ class TemplateModel {
 
   // log p(u | s) for each state of `angle` (the state-selection likelihoods).
   std::array<double, kNumStates> StateLogLikelihoods(int angle, const Eigen::VectorXd& u) const;
-  // log of (P(s | s_prev) / prior_s)^w p(u | s) per state: the evidence for each state
-  // beyond its prior. prev_state -1 (unknown): log p(u | s).
+  // log of (P(s | s_prev) / prior_s)^w p(u | s) per state: the generative (gmm) selector's
+  // evidence for each state beyond its prior. prev_state -1 (unknown): log p(u | s).
   std::array<double, kNumStates> StateEvidence(int angle, int prev_state,
                                                const Eigen::VectorXd& u) const;
   // The decision that maximises balanced accuracy over the events of all angles together:
   // log p(s | s_prev, u, angle) - log prior_pooled(s) + const, i.e. StateEvidence +
-  // log prior_angle(s) - log prior_pooled(s). (Dividing by the angle's own prior instead
-  // would throw away what the angle says about the state when the angles' state
-  // proportions differ.)
+  // log prior_angle(s) - log prior_pooled(s) (gmm selector) or log p_w(s | features)
+  // (logistic selector, trained with balanced class weights). (Dividing by the angle's own prior
+  // instead would throw away what the angle says about the state when the angles' state proportions
+  // differ.)
   std::array<double, kNumStates> DecisionScores(int angle, int prev_state,
                                                 const Eigen::VectorXd& u) const;
   motion::MotionState MostLikelyState(int angle, int prev_state, const Eigen::VectorXd& u) const;
   // State proportions of the training events over all angles (+1 smoothing).
   std::array<double, kNumStates> PooledStatePrior() const;
-  // p(s | s_prev, u) ∝ prior_s exp(StateEvidence).
+  // p(s | s_prev, u) ∝ prior_s exp(StateEvidence) (gmm selector), or
+  // ∝ p_w(s | SelectorFeatures) prior_pooled(s) (logistic selector).
   std::array<double, kNumStates> StatePosterior(int angle, int prev_state,
                                                 const Eigen::VectorXd& u) const;
 
@@ -316,14 +349,22 @@ class TemplateModel {
   const InputModelSelection& input_selection(int state) const { return input_selection_[state]; }
   const TransitionSelection& transition_selection() const { return transition_selection_; }
   double transition_weight() const { return transition_selection_.weight; }
+  // "gmm" or "logistic": the selector in use (with state_selector "select", the one chosen).
+  const std::string& selected_state_selector() const { return selector_selection_.selected; }
+  const StateSelectorSelection& state_selector_selection() const { return selector_selection_; }
+  // The logistic selector; nullptr unless it is the selector in use.
+  const LogisticRegression* logistic_selector() const {
+    return logistic_.has_value() ? &*logistic_ : nullptr;
+  }
   const Provenance& provenance() const { return provenance_; }
   void set_provenance(Provenance p) { provenance_ = std::move(p); }
   double min_amplitude_rad() const { return options_.segmentation.min_excursion_rad; }
 
  private:
   void BuildConditioners();
+  // need_score: compute heldout_score_ even when no option asks for a held-out selection.
   static Result<TemplateModel> TrainWithScope(const std::vector<TrainingClip>& clips,
-                                              const TrainingOptions& options);
+                                              const TrainingOptions& options, bool need_score);
 
   TrainingOptions options_;
   motion::TemplateShape shape_ = motion::TemplateShape::kHalfCosine;
@@ -336,6 +377,11 @@ class TemplateModel {
   std::array<int64_t, kNumStates> training_state_counts_{};
   std::array<InputModelSelection, kNumStates> input_selection_;
   TransitionSelection transition_selection_;
+  StateSelectorSelection selector_selection_;
+  std::optional<LogisticRegression> logistic_;
+  // Held-out balanced accuracy over the training clips of the selector in use (the threshold
+  // scope selection's score); -1 when not computed. Not saved.
+  double heldout_score_ = -1;
 
   // Derived at load/train time (not saved).
   struct Conditioners {

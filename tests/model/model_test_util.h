@@ -139,6 +139,7 @@ inline TrainingOptions TestOptions() {
   o.input_components = 1;
   o.transition = "markov";       // "select" refits per held-out clip; it has its own test
   o.threshold_scope = "pooled";  // "select" trains twice; it has its own test
+  o.state_selector = "gmm";      // "logistic" and "select" have their own tests
   return o;
 }
 

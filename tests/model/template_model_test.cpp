@@ -336,7 +336,9 @@ TEST(TemplateModelTest, LoadRejectsBadFiles) {
     std::string expect;
   };
   const std::vector<Case> cases = {
-      {Replace(good, "\"version\": 3", "\"version\": 4"), "version 4"},
+      {Replace(good, "\"version\": 4", "\"version\": 5"), "version 5"},
+      {Replace(good, "\"selected\": \"gmm\"", "\"selected\": \"svm\""), "neither 'gmm'"},
+      {Replace(good, "\"logistic\": null", "\"logistic\": {}"), "selector is 'gmm'"},
       {Replace(good, "\"transition\": [", "\"transitions\": ["), "transition is missing"},
       {Replace(good, "\"template_shape\"", "\"template_shapes\""), "template_shape is missing"},
       {Replace(good, "\"min_position_rad\": ", "\"min_position_rad\": null, \"x\": "),
@@ -424,6 +426,22 @@ TEST(TemplateModelTest, TransitionMatrixIsRecovered) {
   }
 }
 
+// The fraction of consecutive synthetic templates of an angle that share their state.
+double SelfTransitionFraction(const TemplateModel& model) {
+  SynthesisTrace trace;
+  SynthesisOptions so;
+  so.seed = 4;
+  EXPECT_TRUE(model.Synthesize(SyntheticFeatures(20000, 2), so, &trace).ok());
+  double same = 0, total = 0;
+  for (int a = 0; a < kNumAngles; ++a) {
+    for (size_t i = 2; i < trace.states[a].size(); ++i) {
+      same += trace.states[a][i] == trace.states[a][i - 1] ? 1 : 0;
+      total += 1;
+    }
+  }
+  return same / total;
+}
+
 TEST(TemplateModelTest, TransitionTermEntersTheStateChoice) {
   const TemplateModel* markov = &StickyModel();
   TrainingOptions o = TestOptions();
@@ -445,22 +463,8 @@ TEST(TemplateModelTest, TransitionTermEntersTheStateChoice) {
   }
   // Synthesis follows the chain: with the term, consecutive templates of an angle share
   // their state more often than without it.
-  auto self_transitions = [](const TemplateModel& model) {
-    SynthesisTrace trace;
-    SynthesisOptions so;
-    so.seed = 4;
-    EXPECT_TRUE(model.Synthesize(SyntheticFeatures(20000, 2), so, &trace).ok());
-    double same = 0, total = 0;
-    for (int a = 0; a < kNumAngles; ++a) {
-      for (size_t i = 2; i < trace.states[a].size(); ++i) {
-        same += trace.states[a][i] == trace.states[a][i - 1] ? 1 : 0;
-        total += 1;
-      }
-    }
-    return same / total;
-  };
   // The stationary chain keeps its state ~70 % of the time, independent draws ~46 %.
-  EXPECT_GT(self_transitions(*markov), self_transitions(*none) + 0.1);
+  EXPECT_GT(SelfTransitionFraction(*markov), SelfTransitionFraction(*none) + 0.1);
 }
 
 TEST(TemplateModelTest, TransitionWeightSelectionIsHeldOutAndRecorded) {
@@ -574,14 +578,146 @@ TEST(TemplateModelTest, MostLikelyStateIsTheBalancedAccuracyDecision) {
 }
 
 TEST(TemplateModelTest, VersionTwoFilesLoadWithoutTransitions) {
-  // A version-2 file has no transition fields; the extra ones of version 3 are not read.
-  std::string v2 = Replace(SharedModel().ToJson(), "\"version\": 3", "\"version\": 2");
+  // A version-2 file has no transition fields; the extra ones of versions 3 and 4 are not
+  // read.
+  std::string v2 = Replace(SharedModel().ToJson(), "\"version\": 4", "\"version\": 2");
   auto m = TemplateModel::FromJson(v2, "old.json");
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   EXPECT_EQ(m->options().transition, "none");
   EXPECT_EQ(m->transition_weight(), 0.0);
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m->angle(1).states[0].input_model.dims());
   EXPECT_EQ(m->StatePosterior(1, 0, u), m->StatePosterior(1, -1, u));
+}
+
+// A process whose state the previous state predicts (sticky chain): the logistic selector
+// must learn it from the previous-state one-hot.
+TrainingOptions LogisticOptionsForTest() {
+  TrainingOptions o = TestOptions();
+  o.state_selector = "logistic";
+  return o;
+}
+
+const TemplateModel& LogisticModel() {
+  static const TemplateModel* m = [] {
+    auto r = TemplateModel::Train(StickyClips(), LogisticOptionsForTest());
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    return new TemplateModel(std::move(r).value());
+  }();
+  return *m;
+}
+
+TEST(TemplateModelTest, LogisticSelectorDecidesAndSamplesFromItsPosterior) {
+  const TemplateModel& m = LogisticModel();
+  EXPECT_EQ(m.selected_state_selector(), "logistic");
+  ASSERT_NE(m.logistic_selector(), nullptr);
+  EXPECT_TRUE(m.state_selector_selection().heldout_balanced_accuracy.empty());
+  const int u_dims = m.angle(0).states[0].input_model.dims();
+  EXPECT_EQ(m.logistic_selector()->dims(), u_dims + 6);
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(u_dims);
+  const auto pooled = m.PooledStatePrior();
+  for (int prev = -1; prev < kNumStates; ++prev) {
+    const Eigen::VectorXd lp = m.logistic_selector()->LogPosterior(SelectorFeatures(1, prev, u));
+    const auto d = m.DecisionScores(1, prev, u);
+    const auto post = m.StatePosterior(1, prev, u);
+    double z = 0;
+    for (int s = 0; s < kNumStates; ++s) z += std::exp(lp[s]) * pooled[s];
+    for (int s = 0; s < kNumStates; ++s) {
+      EXPECT_DOUBLE_EQ(d[s], lp[s]);
+      EXPECT_NEAR(post[s], std::exp(lp[s]) * pooled[s] / z, 1e-12);
+    }
+  }
+  // The sticky chain: the previous state raises the score of the same next state.
+  for (int s = 0; s < kNumStates; ++s) {
+    const int other = (s + 1) % kNumStates;
+    EXPECT_GT(m.DecisionScores(0, s, u)[s] - m.DecisionScores(0, other, u)[s], 0.3) << s;
+  }
+  // Synthesis follows the chain through the previous-state input: the stationary chain
+  // keeps its state ~70 % of the time, independent draws ~46 %.
+  EXPECT_GT(SelfTransitionFraction(m), 0.58);
+}
+
+TEST(TemplateModelTest, LogisticSelectorSurvivesSaveLoadAndThreads) {
+  const TemplateModel& m = LogisticModel();
+  auto loaded = TemplateModel::FromJson(m.ToJson(), "t.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_EQ(loaded->ToJson(), m.ToJson());
+  ASSERT_NE(loaded->logistic_selector(), nullptr);
+  TrainingOptions o = LogisticOptionsForTest();
+  o.threads = 2;
+  auto two = TemplateModel::Train(StickyClips(), o);
+  ASSERT_TRUE(two.ok()) << two.status().ToString();
+  EXPECT_EQ(two->ToJson(), m.ToJson());
+  const auto track = SyntheticFeatures(6000, 3);
+  SynthesisOptions so;
+  so.seed = 9;
+  auto c1 = m.Synthesize(track, so);
+  auto c2 = loaded->Synthesize(track, so);
+  auto c3 = two->Synthesize(track, so);
+  ASSERT_TRUE(c1.ok() && c2.ok() && c3.ok());
+  const std::string t1 = *motion::FormatMotion(*c1, "csv");
+  EXPECT_EQ(t1, *motion::FormatMotion(*c2, "csv"));
+  EXPECT_EQ(t1, *motion::FormatMotion(*c3, "csv"));
+  // The gmm selector gives another curve from the same seed (the selector is used).
+  auto g = StickyModel().Synthesize(track, so);
+  ASSERT_TRUE(g.ok());
+  EXPECT_NE(t1, *motion::FormatMotion(*g, "csv"));
+  // A selected logistic selector without its parameters is a damaged file.
+  const std::string text = m.ToJson();
+  const size_t at = text.find("\"feature_mean\"");
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_FALSE(
+      TemplateModel::FromJson(Replace(text, "\"feature_mean\"", "\"feature_means\""), "bad.json")
+          .ok());
+}
+
+TEST(TemplateModelTest, StateSelectorSelectionIsHeldOutAndRecorded) {
+  TrainingOptions o = TestOptions();
+  o.state_selector = "select";
+  o.transition = "select";
+  auto m = TemplateModel::Train(KnownClips(StickyProcess(), 3, 60.0, 41), o);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  const auto& sc = m->state_selector_selection().heldout_balanced_accuracy;
+  ASSERT_EQ(sc.size(), 2u);
+  EXPECT_EQ(sc[0].first, "gmm");
+  EXPECT_EQ(sc[1].first, "logistic");
+  // The gmm candidate's score is its best transition weight's.
+  double best = -1;
+  for (const auto& [w, ba] : m->transition_selection().heldout_balanced_accuracy) {
+    best = std::max(best, ba);
+  }
+  EXPECT_EQ(sc[0].second, best);
+  EXPECT_GT(sc[1].second, 0.4);  // the previous state is evidence: better than chance
+  EXPECT_EQ(m->selected_state_selector(), sc[1].second > sc[0].second ? "logistic" : "gmm");
+  EXPECT_EQ(m->logistic_selector() != nullptr, m->selected_state_selector() == "logistic");
+  auto loaded = TemplateModel::FromJson(m->ToJson(), "t.json");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_EQ(loaded->state_selector_selection().heldout_balanced_accuracy, sc);
+  EXPECT_EQ(loaded->ToJson(), m->ToJson());
+  o.state_selector = "svm";
+  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+  o.state_selector = "logistic";
+  o.logistic_l2 = 0;
+  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+}
+
+TEST(TemplateModelTest, VersionThreeFilesLoadAsTheGmmSelector) {
+  // A version-3 file has no state selector; it loads as the gmm selector it was, even when the
+  // text carries version-4 fields (which are then not read).
+  const std::string v4 = StickyModel().ToJson();
+  std::string v3 = Replace(v4, "\"version\": 4", "\"version\": 3");
+  v3 = Replace(v3, "\"state_selector\": \"gmm\"", "\"unused_selector\": \"gmm\"");
+  auto m = TemplateModel::FromJson(v3, "old.json");
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  EXPECT_EQ(m->options().state_selector, "gmm");
+  EXPECT_EQ(m->selected_state_selector(), "gmm");
+  EXPECT_EQ(m->logistic_selector(), nullptr);
+  EXPECT_EQ(m->transition_weight(), StickyModel().transition_weight());
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(m->angle(1).states[0].input_model.dims());
+  EXPECT_EQ(m->StatePosterior(1, 0, u), StickyModel().StatePosterior(1, 0, u));
+  // Saved again, it is a version-4 file equal to the original.
+  EXPECT_EQ(m->ToJson(), v4);
+  EXPECT_FALSE(
+      TemplateModel::FromJson(Replace(v4, "\"version\": 4", "\"version\": 5"), "new.json").ok());
 }
 
 }  // namespace
