@@ -124,8 +124,8 @@ std::vector<std::string> FrameHashes(const fs::path& video) {
 }
 
 // A system's "model" reaches the renderer. One segment of real speech shown by three template
-// systems: the default model, a copy of it named in the study, and a copy whose state priors
-// are pushed to "fast". The copy must render exactly the default's frames, the changed model
+// systems: the default model, a copy of it named in the study, and a copy whose state choice
+// is pushed to "fast" (GMM selector, priors at "fast"). The copy must render exactly the default's frames, the changed model
 // other frames, and a study naming a missing model must fail before anything is planned.
 TEST(StudyCliTest, SystemModelsReachTheRenderer) {
   TempDir dir;
@@ -136,7 +136,12 @@ TEST(StudyCliTest, SystemModelsReachTheRenderer) {
   ASSERT_TRUE(text.ok()) << text.status().ToString();
   WriteText(dir / "same.json", *text);
   auto model = nlohmann::json::parse(*text);
+  // Both state choices pushed to "fast": the GMM selector's priors, and the logistic
+  // selector's intercept of the fast class (row 2, column 0), whichever the default uses.
   for (auto& angle : model.at("angles")) angle["state_prior"] = {0.001, 0.001, 0.998};
+  if (model.contains("state_selector") && model["state_selector"].contains("logistic")) {
+    model["state_selector"]["logistic"]["coefficients"][2][0] = 20.0;
+  }
   WriteText(dir / "fast.json", model.dump(1));
   const auto study = [&](const std::string& fast_model) {
     return "{\"name\":\"models\",\"design\":\"all_pairs\",\"participants\":2,"
