@@ -125,7 +125,7 @@ std::vector<std::string> FrameHashes(const fs::path& video) {
 
 // A system's "model" reaches the renderer. One segment of real speech shown by three template
 // systems: the default model, a copy of it named in the study, and a copy whose state choice
-// is pushed to "fast" (GMM selector, priors at "fast"). The copy must render exactly the default's frames, the changed model
+// is pushed to "fast". The copy must render exactly the default's frames, the changed model
 // other frames, and a study naming a missing model must fail before anything is planned.
 TEST(StudyCliTest, SystemModelsReachTheRenderer) {
   TempDir dir;
