@@ -59,22 +59,19 @@ Status RunTrain(TrainArgs args) {
                std::string(motion::TemplateShapeName(m.shape())).c_str(), m.transition_weight(),
                m.options().transition.c_str(), std::chrono::duration<double>(t1 - t0).count(),
                std::chrono::duration<double>(t2 - t1).count(), args.output.c_str());
-  std::string scope_scores;
-  for (const auto& [scope, ba] : m.threshold_scope_scores()) {
-    scope_scores += " " + scope + " " + std::to_string(100.0 * ba).substr(0, 4) + " %";
-  }
-  std::fprintf(
-      stderr, "  threshold scope %s (%s)%s\n", m.selected_threshold_scope().c_str(),
-      m.options().threshold_scope.c_str(),
-      scope_scores.empty() ? "" : (", held-out balanced accuracy:" + scope_scores).c_str());
-  std::string selector_scores;
-  for (const auto& [name, ba] : m.state_selector_selection().heldout_balanced_accuracy) {
-    selector_scores += " " + name + " " + std::to_string(100.0 * ba).substr(0, 4) + " %";
-  }
-  std::fprintf(
-      stderr, "  state selector %s (%s)%s\n", m.selected_state_selector().c_str(),
-      m.options().state_selector.c_str(),
-      selector_scores.empty() ? "" : (", held-out balanced accuracy:" + selector_scores).c_str());
+  // ", held-out balanced accuracy: a 51.8 % b 49.9 %", or nothing without scores.
+  const auto scores = [](const auto& by_name) {
+    std::string text;
+    for (const auto& [name, ba] : by_name) {
+      text += " " + name + " " + std::to_string(100.0 * ba).substr(0, 4) + " %";
+    }
+    return text.empty() ? text : ", held-out balanced accuracy:" + text;
+  };
+  std::fprintf(stderr, "  threshold scope %s (%s)%s\n", m.selected_threshold_scope().c_str(),
+               m.options().threshold_scope.c_str(), scores(m.threshold_scope_scores()).c_str());
+  std::fprintf(stderr, "  state selector %s (%s)%s\n", m.selected_state_selector().c_str(),
+               m.options().state_selector.c_str(),
+               scores(m.state_selector_selection().heldout_balanced_accuracy).c_str());
   for (int a = 0; a < model::kNumAngles; ++a) {
     const char* names[] = {"pitch", "yaw", "roll"};
     if (m.selected_threshold_scope() == "angle") {

@@ -135,7 +135,7 @@ struct Mp4Writer::Impl {
     return WritePackets(venc.get(), vst);
   }
 
-  // A yuv420p frame of the video's size and tags, for a slot.
+  // A yuv420p frame of the video's size and tags (the swscale target and each tile slot).
   Result<FramePtr> NewYuvFrame() const {
     FramePtr f = internal::MakeFrame();
     f->format = AV_PIX_FMT_YUV420P;
@@ -378,16 +378,7 @@ Result<std::unique_ptr<Mp4Writer>> Mp4Writer::Create(const std::filesystem::path
 
   impl->sws = internal::MakeRgbToYuv420(o.width, o.height);
   if (!impl->sws) return Internal("sws_getContext failed");
-  impl->vframe = internal::MakeFrame();
-  impl->vframe->format = AV_PIX_FMT_YUV420P;
-  impl->vframe->width = o.width;
-  impl->vframe->height = o.height;
-  impl->vframe->colorspace = AVCOL_SPC_BT709;
-  impl->vframe->color_primaries = AVCOL_PRI_BT709;
-  impl->vframe->color_trc = AVCOL_TRC_BT709;
-  impl->vframe->color_range = AVCOL_RANGE_MPEG;
-  err = av_frame_get_buffer(impl->vframe.get(), 0);
-  if (err < 0) return Internal("av_frame_get_buffer: " + AvError(err));
+  HW_ASSIGN_OR_RETURN(impl->vframe, impl->NewYuvFrame());
 
   // Audio: the native AAC encoder, mono, float planar.
   if (audio != nullptr) {
