@@ -1,5 +1,7 @@
 #include "render/region.h"
 
+#include <tbb/parallel_for.h>
+
 #include <cmath>
 
 namespace headwarp::render {
@@ -33,8 +35,12 @@ BlockMask BlockMask::Minus(const BlockMask& other) const {
   return out;
 }
 
+void BlockMask::Add(const BlockMask& other) {
+  for (size_t i = 0; i < bits_.size(); ++i) bits_[i] |= other.bits_[i];
+}
+
 void MarkTriangleBoxes(const std::vector<Eigen::Vector2f>& pixels,
-                       const std::vector<uint32_t>& indices, int block_px, float margin_px,
+                       std::span<const uint32_t> indices, int block_px, float margin_px,
                        BlockMask* mask) {
   const float inv = 1.0f / block_px;
   // Locals: a byte store may alias the mask's own fields, which would be reloaded each time.
@@ -73,7 +79,7 @@ int GridCell(float v, float origin, float inv_cell, int n) {
 }  // namespace
 
 void CoverageGrid::Build(const std::vector<Eigen::Vector2f>& points,
-                         const std::vector<uint32_t>& indices, int cells, float margin) {
+                         const std::vector<uint32_t>& indices, int cells, float margin, int parts) {
   nx_ = ny_ = 0;
   if (points.empty() || indices.size() < 3) return;
   Eigen::Vector2f lo = points[0], hi = points[0];
@@ -89,20 +95,36 @@ void CoverageGrid::Build(const std::vector<Eigen::Vector2f>& points,
   origin_ = lo;
   nx_ = static_cast<int>(std::ceil(size.x() / cell_)) + 1;
   ny_ = static_cast<int>(std::ceil(size.y() / cell_)) + 1;
-  covered_.assign(size_t(nx_) * ny_, 0);
-  uint8_t* const covered = covered_.data();  // a local: see MarkTriangleBoxes
+  // Triangle slices of whole triangles; slice 0 covers into covered_, the others into
+  // buffers of their own, added below (one writer per byte).
+  parts = std::max(1, parts);
+  const size_t tris = indices.size() / 3, cells_n = size_t(nx_) * ny_;
+  covered_.assign(cells_n, 0);
+  part_covered_.resize(parts - 1);
+  for (auto& b : part_covered_) b.assign(cells_n, 0);
   const int nx = nx_, ny = ny_;
   const float ox = origin_.x(), oy = origin_.y(), inv = inv_cell_;
-  for (size_t t = 0; t + 2 < indices.size(); t += 3) {
-    const Eigen::Vector2f& a = points[indices[t]];
-    const Eigen::Vector2f& b = points[indices[t + 1]];
-    const Eigen::Vector2f& c = points[indices[t + 2]];
-    const int x0 = GridCell(std::min({a.x(), b.x(), c.x()}) - margin, ox, inv, nx);
-    const int x1 = GridCell(std::max({a.x(), b.x(), c.x()}) + margin, ox, inv, nx);
-    const int y0 = GridCell(std::min({a.y(), b.y(), c.y()}) - margin, oy, inv, ny);
-    const int y1 = GridCell(std::max({a.y(), b.y(), c.y()}) + margin, oy, inv, ny);
-    for (int y = y0; y <= y1; ++y)
-      for (int x = x0; x <= x1; ++x) covered[size_t(y) * nx + x] = 1;
+  auto cover = [&](int part) {
+    uint8_t* const covered = part == 0 ? covered_.data() : part_covered_[part - 1].data();
+    const size_t t_end = tris * (part + 1) / parts;
+    for (size_t t = 3 * (tris * part / parts); t < 3 * t_end; t += 3) {
+      const Eigen::Vector2f& a = points[indices[t]];
+      const Eigen::Vector2f& b = points[indices[t + 1]];
+      const Eigen::Vector2f& c = points[indices[t + 2]];
+      const int x0 = GridCell(std::min({a.x(), b.x(), c.x()}) - margin, ox, inv, nx);
+      const int x1 = GridCell(std::max({a.x(), b.x(), c.x()}) + margin, ox, inv, nx);
+      const int y0 = GridCell(std::min({a.y(), b.y(), c.y()}) - margin, oy, inv, ny);
+      const int y1 = GridCell(std::max({a.y(), b.y(), c.y()}) + margin, oy, inv, ny);
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) covered[size_t(y) * nx + x] = 1;
+    }
+  };
+  if (parts == 1) {
+    cover(0);
+  } else {
+    tbb::parallel_for(0, parts, cover);
+    for (const auto& b : part_covered_)
+      for (size_t i = 0; i < cells_n; ++i) covered_[i] |= b[i];
   }
   sat_.assign(size_t(nx_ + 1) * (ny_ + 1), 0);
   for (int y = 0; y < ny_; ++y) {

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace headwarp::render {
@@ -34,6 +35,8 @@ class BlockMask {
   void Dilate(int k);
   // Blocks marked here and not in `other`.
   BlockMask Minus(const BlockMask& other) const;
+  // Marks the blocks marked in `other` too (same size).
+  void Add(const BlockMask& other);
   const std::vector<uint8_t>& bits() const { return bits_; }
   uint8_t* data() { return bits_.data(); }  // row-major, width() per row
 
@@ -45,9 +48,11 @@ class BlockMask {
 // Marks the blocks (`block_px` pixels square) that the pixel-space bounding box of any
 // triangle, grown by `margin_px`, overlaps. `pixels` holds each vertex's image position.
 // A ray through an image point can only hit a triangle (all of whose vertices are in front
-// of a pinhole camera) when the point lies in the triangle's projection.
+// of a pinhole camera) when the point lies in the triangle's projection. `indices` may be a
+// slice of a mesh's (whole triangles): slices marked into separate masks and added give the
+// same mask as the whole list.
 void MarkTriangleBoxes(const std::vector<Eigen::Vector2f>& pixels,
-                       const std::vector<uint32_t>& indices, int block_px, float margin_px,
+                       std::span<const uint32_t> indices, int block_px, float margin_px,
                        BlockMask* mask);
 
 // Which cells of a plane the triangles' 2-D bounding boxes cover, with a summed-area table
@@ -55,9 +60,10 @@ void MarkTriangleBoxes(const std::vector<Eigen::Vector2f>& pixels,
 class CoverageGrid {
  public:
   // The grid spans the points' bounding box (grown by `margin`) with about `cells` cells
-  // along its longer side.
+  // along its longer side. With `parts` > 1 the triangles are covered in that many slices
+  // at once (TBB, in the caller's arena); the grid is the same.
   void Build(const std::vector<Eigen::Vector2f>& points, const std::vector<uint32_t>& indices,
-             int cells, float margin);
+             int cells, float margin, int parts = 1);
   // Whether any covered cell overlaps the box [lo, hi].
   bool AnyInBox(const Eigen::Vector2f& lo, const Eigen::Vector2f& hi) const;
   bool empty() const { return nx_ == 0; }
@@ -67,7 +73,8 @@ class CoverageGrid {
   float cell_ = 1, inv_cell_ = 1;
   int nx_ = 0, ny_ = 0;
   std::vector<uint8_t> covered_;
-  std::vector<int32_t> sat_;  // (nx + 1) x (ny + 1)
+  std::vector<std::vector<uint8_t>> part_covered_;  // parts 1.. of a sliced Build
+  std::vector<int32_t> sat_;                        // (nx + 1) x (ny + 1)
 };
 
 }  // namespace headwarp::render

@@ -19,6 +19,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <span>
 #include <thread>
 
 #include "core/log.h"
@@ -283,6 +284,7 @@ struct Renderer::Impl {
   Layers cur, cache;
   int soft_light = -1;  // index of the light whose shadow is softened, or -1
   int soft_radius_px = 0;
+  std::vector<float> blur_weights;  // the filter's Gaussian, 2 * soft_radius_px + 1 taps
   bool incremental = true;
   bool checkerboard_shadows = true;
   bool cache_ready = false;
@@ -307,6 +309,7 @@ struct Renderer::Impl {
   // Blocks whose camera rays may meet the head (primary), those plus the blocks whose shadow
   // rays may (trace), and their reach (post); the same of the previous frame.
   BlockMask primary_mask, trace_mask, post_mask, prev_trace, prev_post;
+  BlockMask primary_half;  // the second half of the head's triangles, marked at once
   ImageU8 cache_srgb;
   std::unique_ptr<tbb::task_arena> arena;
   SrgbEncoder encoder;
@@ -361,12 +364,21 @@ struct Renderer::Impl {
   // `ray_vis`.
   void TracePacket(int n, const float* px, const float* py, const float* vis_in,
                    const uint32_t* key_in, bool defer, SampleOut* out);
+  // The checkerboard's odd pixels (when shadows are deferred), then the shadow filter's row
+  // pass on the same rows: a row's filter reads only that row's visibility.
   void ResolveShadows();
   // The soft light's visibility v of centre sample p: colour = base + term * v.
   void SetShadowVis(int p, float v, const float* base);
   // Traces the shadow rays of the centre samples `list` (against the head alone from the
   // cache's origins, or against the whole scene from this frame's) and sets their visibility.
   void TraceShadowBatch(const std::vector<int>& list, bool head_only);
+  bool Blurs() const { return soft_light >= 0 && soft_radius_px > 0; }
+  // One line (a row, or a column) of the shadow filter, src -> dst, over the post mask's
+  // blocks; `sum` and `frac` are scratch of at least the line's length + 1.
+  template <bool kRow>
+  void BlurLine(const float* src, float* dst, int line, std::vector<double>& sum,
+                std::vector<double>& frac) const;
+  // The shadow filter's column pass (its row pass runs in ResolveShadows).
   void BlurVisibility();
   V3 SampleTexture(const Texture& t, float u, float v) const;
   void TraceTile(int tile);
@@ -615,6 +627,13 @@ Status Renderer::Impl::Build() {
         static_cast<int>(std::lround(config.lights[i].angular_radius_deg * height / 720.0));
   }
   if (quality == Quality::kDraft) soft_radius_px = 0;
+  {
+    const int rad = soft_radius_px;
+    const float sigma = std::max(0.5f, rad / 2.0f);
+    blur_weights.resize(2 * rad + 1);
+    for (int k = -rad; k <= rad; ++k)
+      blur_weights[k + rad] = std::exp(-0.5f * k * k / (sigma * sigma));
+  }
   sky =
       V3(float(config.ambient_sky[0]), float(config.ambient_sky[1]), float(config.ambient_sky[2]));
   ground = V3(float(config.ambient_ground[0]), float(config.ambient_ground[1]),
@@ -640,7 +659,8 @@ Status Renderer::Impl::Build() {
   const int reach_px = (defer_shadows ? 1 : 0) + (soft_radius_px > 0 ? soft_radius_px : 0) +
                        (qs.extra_samples > 0 ? 1 : 0);
   post_margin_blocks = (reach_px + kBlock - 1) / kBlock;
-  primary_mask = trace_mask = post_mask = prev_trace = prev_post = BlockMask(blocks_x, blocks_y);
+  primary_mask = trace_mask = post_mask = prev_trace = prev_post = primary_half =
+      BlockMask(blocks_x, blocks_y);
   arena = std::make_unique<tbb::task_arena>(threads);
   if (incremental) BuildCache();
   return Status::Ok();
@@ -733,8 +753,11 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
 
 // The packet's shading runs on 16-lane arrays (Eigen vectorises them with SSE): only the
 // lookups of each hit's mesh data are per lane.
-void Renderer::Impl::TracePacket(int n, const float* px, const float* py, const float* vis_in,
-                                 const uint32_t* key_in, bool defer, SampleOut* out) {
+// Flattened: without it, GCC -O2 leaves many of the 16-lane Eigen expressions as calls
+// (4 % of a frame at default quality, measured).
+[[gnu::flatten]] void Renderer::Impl::TracePacket(int n, const float* px, const float* py,
+                                                  const float* vis_in, const uint32_t* key_in,
+                                                  bool defer, SampleOut* out) {
   using F16 = Eigen::Array<float, 16, 1>;
   using B16 = Eigen::Array<bool, 16, 1>;
   using Map16 = Eigen::Map<F16, Eigen::Aligned64>;
@@ -1165,10 +1188,15 @@ void Renderer::Impl::RefineTile(int tile) {
   Layers& L = cur;
   const int ns = qs.extra_samples, first = (ns + 1) / 2;
   std::vector<int> todo;
-  for (int y = y0; y < y1; ++y)
-    for (int x = x0; x < x1; ++x)
-      if (L.flags[y * width + x] && post_mask.Get(x / kBlock, y / kBlock))
-        todo.push_back(y * width + x);
+  const uint8_t* flags = L.flags.data();
+  for (int y = y0; y < y1; ++y) {
+    const int by = y / kBlock;
+    for (int bx = x0 / kBlock; bx * kBlock < x1; ++bx) {
+      if (!post_mask.Get(bx, by)) continue;
+      for (int x = bx * kBlock, xe = std::min(x1, x + kBlock); x < xe; ++x)
+        if (flags[y * width + x]) todo.push_back(y * width + x);
+    }
+  }
   if (todo.empty()) return;
   // Every pixel's samples go through packets in a fixed order; accumulate per pixel.
   std::vector<V3> sum(todo.size(), V3::Zero());
@@ -1270,11 +1298,21 @@ void Renderer::Impl::TraceShadowBatch(const std::vector<int>& list, bool head_on
 // alone in the blocks only its shadow may reach (the static part is known from the cache),
 // and taken from the cache in the rest, which the head cannot change.
 void Renderer::Impl::ResolveShadows() {
-  if (!defer_shadows) return;
+  if (!defer_shadows && !Blurs()) return;
   Layers& L = cur;
   arena->execute([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
       ScopedFtzDaz ftz;
+      auto blur_rows = [&] {
+        if (!Blurs()) return;
+        std::vector<double> sum(width + 1), frac(width + 1);
+        for (int y = r.begin(); y < r.end(); ++y)
+          BlurLine<true>(L.vis.data(), L.vis_tmp.data(), y, sum, frac);
+      };
+      if (!defer_shadows) {
+        blur_rows();
+        return;
+      }
       std::vector<int> pending[2];  // against the whole scene, against the head alone
       const uint8_t* cast = L.cast.data();
       const uint32_t* key = L.key.data();
@@ -1314,6 +1352,7 @@ void Renderer::Impl::ResolveShadows() {
       }
       TraceShadowBatch(pending[0], false);
       TraceShadowBatch(pending[1], true);
+      blur_rows();
     });
   });
 }
@@ -1324,75 +1363,74 @@ void Renderer::Impl::ResolveShadows() {
 // difference. Windows that are all lit or all shadowed (most of the image) are skipped by a
 // prefix-sum test, so the cost is proportional to the penumbra area. Only the post mask's
 // pixels are filtered; the others keep their values.
-void Renderer::Impl::BlurVisibility() {
+template <bool kRow>
+void Renderer::Impl::BlurLine(const float* src, float* dst, int line, std::vector<double>& sum,
+                              std::vector<double>& frac) const {
   const int rad = soft_radius_px;
-  Layers& L = cur;
-  std::vector<float> wts(2 * rad + 1);
-  const float sigma = std::max(0.5f, rad / 2.0f);
-  for (int k = -rad; k <= rad; ++k) wts[k + rad] = std::exp(-0.5f * k * k / (sigma * sigma));
+  const float* wts = blur_weights.data();
+  // Locals: dst's stores could alias the layers' own fields.
+  const uint32_t* key = cur.key.data();
+  const float *depth = cur.depth.data(), *normal = cur.normal.data();
+  double *psum = sum.data(), *pfrac = frac.data();
   auto similar = [&](int p, int q) {
-    if (L.key[q] != L.key[p] || L.key[p] == kMissKey) return false;
-    if (std::abs(L.depth[q] - L.depth[p]) > 0.02f * L.depth[p]) return false;
-    const float dn = L.normal[p * 3] * L.normal[q * 3] + L.normal[p * 3 + 1] * L.normal[q * 3 + 1] +
-                     L.normal[p * 3 + 2] * L.normal[q * 3 + 2];
+    if (key[q] != key[p] || key[p] == kMissKey) return false;
+    if (std::abs(depth[q] - depth[p]) > 0.02f * depth[p]) return false;
+    const float dn = normal[p * 3] * normal[q * 3] + normal[p * 3 + 1] * normal[q * 3 + 1] +
+                     normal[p * 3 + 2] * normal[q * 3 + 2];
     return dn > 0.7f;
   };
-  // One direction: rows or columns; each run of masked blocks along a line is filtered with
-  // prefix sums over the run plus the filter's reach.
-  auto pass = [&](const std::vector<float>& src, std::vector<float>& dst, bool rows) {
-    const int lines = rows ? height : width, len = rows ? width : height;
-    const int nb = rows ? blocks_x : blocks_y;
-    arena->execute([&] {
-      tbb::parallel_for(
-          tbb::blocked_range<int>(0, lines, 4), [&](const tbb::blocked_range<int>& r) {
-            std::vector<double> sum(len + 1), frac(len + 1);
-            for (int line = r.begin(); line < r.end(); ++line) {
-              auto idx = [&](int i) { return rows ? line * width + i : i * width + line; };
-              const int bl = line / kBlock;
-              auto masked = [&](int b) {
-                return rows ? post_mask.Get(b, bl) : post_mask.Get(bl, b);
-              };
-              for (int b = 0; b < nb;) {
-                if (!masked(b)) {
-                  ++b;
-                  continue;
-                }
-                const int first = b;
-                while (b < nb && masked(b)) ++b;
-                const int a0 = first * kBlock, a1 = std::min(len, b * kBlock);
-                const int lo = std::max(0, a0 - rad), hi = std::min(len, a1 + rad);
-                sum[0] = frac[0] = 0;
-                for (int i = lo; i < hi; ++i) {
-                  const float v = src[idx(i)];
-                  sum[i - lo + 1] = sum[i - lo] + v;
-                  frac[i - lo + 1] = frac[i - lo] + (v > 0.0f && v < 1.0f ? 1 : 0);
-                }
-                for (int i = a0; i < a1; ++i) {
-                  const int p = idx(i);
-                  const int a = std::max(0, i - rad), e = std::min(len - 1, i + rad);
-                  const double s = sum[e + 1 - lo] - sum[a - lo];
-                  const double nfrac = frac[e + 1 - lo] - frac[a - lo];
-                  if (nfrac == 0 && (s == 0 || s == e - a + 1)) {
-                    dst[p] = src[p];
-                    continue;
-                  }
-                  float acc = 0, wsum = 0;
-                  for (int k = a; k <= e; ++k) {
-                    const int q = idx(k);
-                    if (q != p && !similar(p, q)) continue;
-                    const float w = wts[k - i + rad];
-                    acc += w * src[q];
-                    wsum += w;
-                  }
-                  dst[p] = acc / wsum;
-                }
-              }
-            }
-          });
+  // Each run of masked blocks along the line is filtered with prefix sums over the run plus
+  // the filter's reach.
+  const int len = kRow ? width : height, nb = kRow ? blocks_x : blocks_y, w = width;
+  auto idx = [&](int i) { return kRow ? line * w + i : i * w + line; };
+  const int bl = line / kBlock;
+  auto masked = [&](int b) { return kRow ? post_mask.Get(b, bl) : post_mask.Get(bl, b); };
+  for (int b = 0; b < nb;) {
+    if (!masked(b)) {
+      ++b;
+      continue;
+    }
+    const int first = b;
+    while (b < nb && masked(b)) ++b;
+    const int a0 = first * kBlock, a1 = std::min(len, b * kBlock);
+    const int lo = std::max(0, a0 - rad), hi = std::min(len, a1 + rad);
+    psum[0] = pfrac[0] = 0;
+    for (int i = lo; i < hi; ++i) {
+      const float v = src[idx(i)];
+      psum[i - lo + 1] = psum[i - lo] + v;
+      pfrac[i - lo + 1] = pfrac[i - lo] + (v > 0.0f && v < 1.0f ? 1 : 0);
+    }
+    for (int i = a0; i < a1; ++i) {
+      const int p = idx(i);
+      const int a = std::max(0, i - rad), e = std::min(len - 1, i + rad);
+      const double s = psum[e + 1 - lo] - psum[a - lo];
+      const double nfrac = pfrac[e + 1 - lo] - pfrac[a - lo];
+      if (nfrac == 0 && (s == 0 || s == e - a + 1)) {
+        dst[p] = src[p];
+        continue;
+      }
+      float acc = 0, wsum = 0;
+      for (int k = a; k <= e; ++k) {
+        const int q = idx(k);
+        if (q != p && !similar(p, q)) continue;
+        const float wk = wts[k - i + rad];
+        acc += wk * src[q];
+        wsum += wk;
+      }
+      dst[p] = acc / wsum;
+    }
+  }
+}
+
+void Renderer::Impl::BlurVisibility() {
+  Layers& L = cur;
+  arena->execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, width, 4), [&](const tbb::blocked_range<int>& r) {
+      std::vector<double> sum(height + 1), frac(height + 1);
+      for (int x = r.begin(); x < r.end(); ++x)
+        BlurLine<false>(L.vis_tmp.data(), L.vis_blur.data(), x, sum, frac);
     });
-  };
-  pass(L.vis, L.vis_tmp, true);
-  pass(L.vis_tmp, L.vis_blur, false);
+  });
 }
 
 // The post mask's pixels: the filtered shadow applied to the centre sample's colour, the
@@ -1545,15 +1583,21 @@ void Renderer::Impl::ComputeMasks() {
     primary_mask.SetAll();
     trace_mask = primary_mask;
   } else {
-    // The camera's blocks and the light's coverage grid are independent: build both at once.
-    // One pixel of margin covers rounding in the projection and in the ray directions.
+    // The camera's blocks and the light's coverage grid are independent: build both at once,
+    // each from two halves of the triangles. One pixel of margin covers rounding in the
+    // projection and in the ray directions.
+    const std::span<const uint32_t> tris(head_tris);
+    const size_t half = 3 * (tris.size() / 6);
+    primary_half.Clear();
     arena->execute([&] {
       tbb::parallel_invoke(
-          [&] { MarkTriangleBoxes(head_px, head_tris, kBlock, 1.0f, &primary_mask); },
+          [&] { MarkTriangleBoxes(head_px, tris.first(half), kBlock, 1.0f, &primary_mask); },
+          [&] { MarkTriangleBoxes(head_px, tris.subspan(half), kBlock, 1.0f, &primary_half); },
           [&] {
-            if (l) shadow_grid.Build(head_light, head_tris, 256, 1e-4f * scene_scale);
+            if (l) shadow_grid.Build(head_light, head_tris, 128, 1e-4f * scene_scale, 2);
           });
     });
+    primary_mask.Add(primary_half);
     trace_mask = primary_mask;
     if (l) {
       arena->execute([&] {
@@ -1614,7 +1658,7 @@ void Renderer::Impl::RenderFrame() {
     });
   });
   ResolveShadows();
-  if (soft_light >= 0 && soft_radius_px > 0) BlurVisibility();
+  if (Blurs()) BlurVisibility();
   Combine();
   if (qs.extra_samples > 0) {
     MarkEdges();
@@ -1648,10 +1692,12 @@ void Renderer::Impl::Encode(ImageU8* out) {
     });
     return;
   }
-  std::copy(cache_srgb.data.begin(), cache_srgb.data.end(), out->data.begin());
   arena->execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
+          const size_t row = size_t(width) * 3;  // the cache's image under everything
+          std::copy(cache_srgb.data.begin() + r.begin() * row,
+                    cache_srgb.data.begin() + r.end() * row, dst + r.begin() * row);
           const SrgbEncoder::Table lut = encoder.table();  // locals: dst's bytes alias the rest
           const float* src = color.data();
           ForEachSpan(post_mask, r.begin(), r.end(), [&](int x0, int x1, int y) {

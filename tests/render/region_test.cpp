@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <span>
+#include <vector>
 
 namespace headwarp::render {
 namespace {
@@ -75,8 +77,25 @@ TEST(Region, TriangleBoxesMarkEveryCoveredBlock) {
   BlockMask g(40, 30), out(40, 30);
   MarkTriangleBoxes(t.pts, t.idx, 4, 6.0f, &g);
   EXPECT_GT(g.Count(), m.Count());
-  MarkTriangleBoxes({V2(-50, -50), V2(-40, -50), V2(-45, -30)}, {0, 1, 2}, 4, 1.0f, &out);
+  const std::vector<uint32_t> one = {0, 1, 2};
+  MarkTriangleBoxes({V2(-50, -50), V2(-40, -50), V2(-45, -30)}, one, 4, 1.0f, &out);
   EXPECT_EQ(out.Count(), 0);
+}
+
+// The renderer marks two halves of the head's triangles at once and adds the masks.
+TEST(Region, TriangleSlicesAddUpToTheWholeMask) {
+  std::mt19937 rng(3);
+  const Triangles t = RandomTriangles(41, 160, 10, rng);
+  BlockMask whole(40, 30), first(40, 30), second(40, 30);
+  MarkTriangleBoxes(t.pts, t.idx, 4, 1.0f, &whole);
+  const std::span<const uint32_t> idx(t.idx);
+  const size_t half = 3 * (idx.size() / 6);
+  MarkTriangleBoxes(t.pts, idx.first(half), 4, 1.0f, &first);
+  MarkTriangleBoxes(t.pts, idx.subspan(half), 4, 1.0f, &second);
+  EXPECT_LT(first.Count(), whole.Count());  // each half alone misses blocks
+  EXPECT_LT(second.Count(), whole.Count());
+  first.Add(second);
+  EXPECT_EQ(first.bits(), whole.bits());
 }
 
 TEST(Region, CoverageGridFindsEveryBoxThatOverlapsATriangle) {
@@ -109,6 +128,16 @@ TEST(Region, CoverageGridFindsEveryBoxThatOverlapsATriangle) {
   EXPECT_GT(no, 100);  // far from every triangle: no
   EXPECT_GT(yes, 10);
   EXPECT_FALSE(grid.AnyInBox(V2(5, 5), V2(6, 6)));
+  // Built from several slices of the triangles at once: the same answers.
+  for (int parts : {2, 3, 7}) {
+    CoverageGrid sliced;
+    sliced.Build(t.pts, t.idx, 128, 1e-4f, parts);
+    std::mt19937 boxes(17);
+    for (int k = 0; k < 2000; ++k) {
+      const V2 lo(u(boxes), u(boxes)), hi = lo + V2(0.01f, 0.01f);
+      ASSERT_EQ(sliced.AnyInBox(lo, hi), grid.AnyInBox(lo, hi)) << parts << " " << lo.transpose();
+    }
+  }
   CoverageGrid none;
   none.Build({}, {}, 64, 0);
   EXPECT_TRUE(none.empty());
