@@ -4,13 +4,20 @@
 // nod), so each frame pays the per-frame instance update like a real video.
 //
 //   build/<dir>/bench/render_bench --benchmark_counters_tabular=true
-// The ratio to report is BM_Render/<quality> / BM_PrimaryOnly (docs/render.md).
+// The ratio to report is BM_Render/<quality> / BM_PrimaryOnly (docs/render.md), and
+// BM_DefaultOverBare measures it interleaved: on a shared virtual machine whose speed drifts
+// by 10-30 % within minutes, runs seconds apart are not comparable, chunks of frames
+// alternating between the two loops are.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <memory>
+#include <vector>
 
 #include "render/renderer.h"
 
@@ -88,6 +95,55 @@ void BM_PrimaryOnly(benchmark::State& state) {
   state.counters["hit_px"] = static_cast<double>(hits);
 }
 
+// Default quality against the bare loop, 2 threads, in alternating chunks of 5 frames (the
+// same poses for both): the medians of the chunks' wall and process CPU times, per frame,
+// and their ratios.
+void BM_DefaultOverBare(benchmark::State& state) {
+  auto r = Make(render::Quality::kDefault, 2);
+  auto bare = Make(render::Quality::kDraft, 2);
+  if (!r || !bare) {
+    state.SkipWithError("cannot load scenes/default.json (set HEADWARP_SOURCE_DIR)");
+    return;
+  }
+  constexpr int kChunk = 5;
+  auto cpu_now = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  };
+  std::vector<double> wall[2], cpu[2];
+  headwarp::ImageU8 img;
+  int64_t i = 0, hits = 0;
+  for (auto _ : state) {
+    for (int which = 0; which < 2; ++which) {
+      const auto w0 = std::chrono::steady_clock::now();
+      const double c0 = cpu_now();
+      for (int k = 0; k < kChunk; ++k) {
+        const Vec3 pose = Pose(i + k);
+        const bool ok =
+            which == 0 ? r->Render(pose, &img).ok() : bare->TracePrimaryOnly(pose, &hits).ok();
+        if (!ok) state.SkipWithError("render failed");
+      }
+      wall[which].push_back(
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count() / kChunk);
+      cpu[which].push_back((cpu_now() - c0) / kChunk);
+    }
+    i += kChunk;
+    benchmark::DoNotOptimize(hits);
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  const double wd = median(wall[0]), wb = median(wall[1]);
+  const double cd = median(cpu[0]), cb = median(cpu[1]);
+  state.SetLabel("default / bare loop, 2 threads, interleaved");
+  state.counters["default_ms"] = 1e3 * wd;
+  state.counters["bare_ms"] = 1e3 * wb;
+  state.counters["wall_ratio"] = wb > 0 ? wd / wb : 0.0;
+  state.counters["cpu_ratio"] = cb > 0 ? cd / cb : 0.0;
+}
+
 // Process CPU time (all threads) is reported next to wall time: on a shared, loaded machine
 // the CPU ratio is the steadier comparison.
 BENCHMARK(BM_PrimaryOnly)
@@ -106,6 +162,7 @@ BENCHMARK(BM_Render)
     ->UseRealTime()
     ->MeasureProcessCPUTime()
     ->MinTime(2.0);
+BENCHMARK(BM_DefaultOverBare)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(10.0);
 
 }  // namespace
 

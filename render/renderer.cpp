@@ -8,6 +8,7 @@
 #include "render/renderer.h"
 
 #include <embree3/rtcore.h>
+#include <emmintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
@@ -34,6 +35,17 @@ constexpr int kTile = 32;
 constexpr int kBlock = 4;  // pixels per side of a block: one 16-ray packet in pass 1
 constexpr uint32_t kMissKey = 0xFFFFFFFFu;
 constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// 1 / sqrt(x) in 16 lanes with SSE's IEEE square root and division: what the per-lane code
+// computes, bit for bit, in a quarter of the instructions. (Eigen's vectorised sqrt is an
+// approximation under EIGEN_FAST_MATH, and its select() evaluates a lane at a time, so
+// `cond.select(1 / x.sqrt(), ...)` ran a scalar sqrt and division per lane.)
+Eigen::Array<float, 16, 1> InvSqrt(const Eigen::Array<float, 16, 1>& x) {
+  Eigen::Array<float, 16, 1> r;
+  for (int k = 0; k < 16; k += 4)
+    _mm_storeu_ps(&r[k], _mm_div_ps(_mm_set1_ps(1.0f), _mm_sqrt_ps(_mm_loadu_ps(&x[k]))));
+  return r;
+}
 
 // Lane i of a 16-wide packet: a fresh primary ray from org along dir, no hit yet.
 void SetPacketLane(RTCRayHit16& rh, int i, const float org[3], const float dir[3]) {
@@ -867,13 +879,13 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
     }
   }
   const F16 gl2 = gnx * gnx + gny * gny + gnz * gnz;
-  const F16 ginv = (gl2 > 0.0f).select(1.0f / gl2.sqrt(), F16::Ones());
+  const F16 ginv = (gl2 > 0.0f).select(InvSqrt(gl2), F16::Ones());
   gnx *= ginv;
   gny *= ginv;
   gnz *= ginv;
   const F16 sl2 = snx * snx + sny * sny + snz * snz;
   const B16 has_sn = sl2 > 0.0f;
-  const F16 sinv = has_sn.select(1.0f / sl2.sqrt(), F16::Zero());
+  const F16 sinv = has_sn.select(InvSqrt(sl2), F16::Zero());
   snx = has_sn.select(snx * sinv, gnx);
   sny = has_sn.select(sny * sinv, gny);
   snz = has_sn.select(snz * sinv, gnz);
@@ -981,7 +993,7 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
     // follows the roughness: a documented simplification of glTF's BRDF.
     const F16 hx = d.x() + vx, hy = d.y() + vy, hz = d.z() + vz;
     const F16 h2 = hx * hx + hy * hy + hz * hz;
-    const F16 hinv = (h2 > 0.0f).select(1.0f / h2.sqrt(), F16::Zero());
+    const F16 hinv = (h2 > 0.0f).select(InvSqrt(h2), F16::Zero());
     const F16 nh = ((snx * hx + sny * hy + snz * hz) * hinv).max(0.0f);
     const F16 vh = ((vx * hx + vy * hy + vz * hz) * hinv).max(0.0f);
     const F16 m1 = 1.0f - vh, m2 = m1 * m1;
@@ -1477,26 +1489,55 @@ void Renderer::Impl::MarkEdges() {
       const uint32_t* key = L.key.data();  // locals: the flag stores could alias the vectors
       const float* luma = L.luma.data();
       uint8_t* flags = L.flags.data();
-      ForEachSpan(post_mask, r.begin(), r.end(), [&](int sx0, int sx1, int y) {
+      // One pixel, its neighbourhood clipped at the image's border.
+      auto mark = [&](int x, int y) {
+        const int p = y * width + x;
+        const int x0 = std::max(0, x - 1), x1 = std::min(width - 1, x + 1);
         const int y0 = std::max(0, y - 1), y1 = std::min(height - 1, y + 1);
-        for (int x = sx0; x < sx1; ++x) {
-          const int p = y * width + x;
-          const int x0 = std::max(0, x - 1), x1 = std::min(width - 1, x + 1);
-          const uint32_t k0 = key[p];
-          const float l0 = luma[p];
-          uint8_t f = 0;
-          for (int yy = y0; yy <= y1 && !f; ++yy) {
-            for (int xx = x0; xx <= x1; ++xx) {
-              const int q = yy * width + xx;
-              // Background pixels only test keys: the gradient never crosses the threshold.
-              if (key[q] != k0 || (k0 != kMissKey && std::abs(luma[q] - l0) > thr)) {
-                f = 1;
-                break;
-              }
+        const uint32_t k0 = key[p];
+        const float l0 = luma[p];
+        uint8_t f = 0;
+        for (int yy = y0; yy <= y1 && !f; ++yy) {
+          for (int xx = x0; xx <= x1; ++xx) {
+            const int q = yy * width + xx;
+            // Background pixels only test keys: the gradient never crosses the threshold.
+            if (key[q] != k0 || (k0 != kMissKey && std::abs(luma[q] - l0) > thr)) {
+              f = 1;
+              break;
             }
           }
-          flags[p] = f;
         }
+        flags[p] = f;
+      };
+      // Four pixels away from the border at once (SSE2), the same test.
+      const __m128i miss = _mm_set1_epi32(static_cast<int>(kMissKey));
+      const __m128 vthr = _mm_set1_ps(thr);
+      const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7FFFFFFF));
+      const int offsets[8] = {-width - 1, -width, -width + 1, -1, 1, width - 1, width, width + 1};
+      auto mark4 = [&](int p) {
+        const __m128i k0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(key + p));
+        const __m128 l0 = _mm_loadu_ps(luma + p);
+        const __m128i hit = _mm_xor_si128(_mm_cmpeq_epi32(k0, miss), _mm_set1_epi32(-1));
+        __m128i any = _mm_setzero_si128();
+        for (const int o : offsets) {
+          const __m128i kq = _mm_loadu_si128(reinterpret_cast<const __m128i*>(key + p + o));
+          const __m128 d = _mm_and_ps(_mm_sub_ps(_mm_loadu_ps(luma + p + o), l0), abs_mask);
+          const __m128i step = _mm_and_si128(_mm_castps_si128(_mm_cmpgt_ps(d, vthr)), hit);
+          any = _mm_or_si128(
+              any, _mm_or_si128(step, _mm_xor_si128(_mm_cmpeq_epi32(kq, k0), _mm_set1_epi32(-1))));
+        }
+        const int bits = _mm_movemask_ps(_mm_castsi128_ps(any));
+        for (int i = 0; i < 4; ++i) flags[p + i] = (bits >> i) & 1;
+      };
+      ForEachSpan(post_mask, r.begin(), r.end(), [&](int sx0, int sx1, int y) {
+        if (y == 0 || y == height - 1) {
+          for (int x = sx0; x < sx1; ++x) mark(x, y);
+          return;
+        }
+        int x = sx0;
+        if (x == 0) mark(x++, y);
+        for (; x + 4 <= std::min(sx1, width - 1); x += 4) mark4(y * width + x);
+        for (; x < sx1; ++x) mark(x, y);
       });
     });
   });
