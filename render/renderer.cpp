@@ -404,6 +404,8 @@ struct Renderer::Impl {
   void ComputeMasks();
   void RestoreFromCache();
   void RenderFrame();
+  // The tiles (row-major over the image) that hold a block of `mask`.
+  std::vector<int> TilesWith(const BlockMask& mask) const;
   void Encode(ImageU8* out);
   // Calls fn(x0, x1, y) for each row span of pixels inside the blocks of `mask` on rows
   // [y_begin, y_end).
@@ -1679,8 +1681,21 @@ void Renderer::Impl::RestoreFromCache() {
   });
 }
 
+std::vector<int> Renderer::Impl::TilesWith(const BlockMask& mask) const {
+  constexpr int kPer = kTile / kBlock;  // blocks per tile side
+  const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
+  std::vector<uint8_t> any(size_t(tiles_x) * tiles_y, 0);
+  const uint8_t* bits = mask.bits().data();
+  for (int by = 0; by < blocks_y; ++by)
+    for (int bx = 0; bx < blocks_x; ++bx)
+      if (bits[by * blocks_x + bx]) any[(by / kPer) * tiles_x + bx / kPer] = 1;
+  std::vector<int> list;
+  for (int t = 0; t < tiles_x * tiles_y; ++t)
+    if (any[t]) list.push_back(t);
+  return list;
+}
+
 void Renderer::Impl::RenderFrame() {
-  const int tiles = ((width + kTile - 1) / kTile) * ((height + kTile - 1) / kTile);
   shadow_rays = 0;
   refined_pixels = 0;
   refine_samples = 0;
@@ -1693,22 +1708,24 @@ void Renderer::Impl::RenderFrame() {
     trace_mask.SetAll();
     post_mask.SetAll();
   }
-  arena->execute([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
-      for (int t = r.begin(); t < r.end(); ++t) TraceTile(t);
+  // Only the tiles with work in them are scheduled (a sixth of them at 640x720): the order
+  // of tiles does not change any pixel.
+  auto for_tiles = [&](const BlockMask& mask, auto fn) {
+    const std::vector<int> list = TilesWith(mask);
+    arena->execute([&] {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, list.size(), 1),
+                        [&](const tbb::blocked_range<size_t>& r) {
+                          for (size_t k = r.begin(); k < r.end(); ++k) fn(list[k]);
+                        });
     });
-  });
+  };
+  for_tiles(trace_mask, [&](int t) { TraceTile(t); });
   ResolveShadows();
   if (Blurs()) BlurVisibility();
   Combine();
   if (qs.extra_samples > 0) {
     MarkEdges();
-    arena->execute([&] {
-      tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1),
-                        [&](const tbb::blocked_range<int>& r) {
-                          for (int t = r.begin(); t < r.end(); ++t) RefineTile(t);
-                        });
-    });
+    for_tiles(post_mask, [&](int t) { RefineTile(t); });
   }
   stats.primary_rays = traced_pixels.load() + refine_samples.load();
   stats.shadow_rays = shadow_rays.load();
