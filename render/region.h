@@ -4,7 +4,7 @@
 //   mask.Clear();
 //   MarkTriangleBoxes(head_vertices_in_pixels, head_indices, 4, 0.5f, &mask);  // camera rays
 //   CoverageGrid shadow;                               // the head seen from the key light
-//   shadow.Build(head_vertices_in_light_plane, head_indices, 256);
+//   shadow.Build(head_vertices_in_light_plane, head_indices, 128, margin, /*parts=*/2);
 //   if (shadow.AnyInBox(block_points_in_light_plane)) mask.Set(bx, by);
 //   mask.Dilate(2);                                    // the later stages' pixel reach
 //
