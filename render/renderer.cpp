@@ -667,7 +667,7 @@ Status Renderer::Impl::Build() {
   // filter's radius, one more pixel for the edge marks).
   blocks_x = (width + kBlock - 1) / kBlock;
   blocks_y = (height + kBlock - 1) / kBlock;
-  defer_shadows = checkerboard_shadows && soft_light >= 0 && soft_radius_px > 0;
+  defer_shadows = checkerboard_shadows && Blurs();
   // Each later stage reads this far from a pixel: the checkerboard's neighbours, the shadow
   // filter, the edge marks.
   const int reach_px = (defer_shadows ? 1 : 0) + (soft_radius_px > 0 ? soft_radius_px : 0) +
@@ -1232,7 +1232,7 @@ void Renderer::Impl::RefineTile(int tile) {
         const auto off = SubpixelOffset(k);
         px[i] = (p % width) + off[0];
         py[i] = (p / width) + off[1];
-        vin[i] = soft_light >= 0 && soft_radius_px > 0 ? L.vis_blur[p] : -1.0f;
+        vin[i] = Blurs() ? L.vis_blur[p] : -1.0f;
         kin[i] = L.key[p];
         owner[i] = t;
       }
@@ -1451,7 +1451,7 @@ void Renderer::Impl::BlurVisibility() {
 // coverage of the centre sample, the edge measure; refinement comes later.
 void Renderer::Impl::Combine() {
   Layers& L = cur;
-  const bool blur = soft_light >= 0 && soft_radius_px > 0;
+  const bool blur = Blurs();
   arena->execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
@@ -1515,18 +1515,19 @@ void Renderer::Impl::MarkEdges() {
       const __m128i miss = _mm_set1_epi32(static_cast<int>(kMissKey));
       const __m128 vthr = _mm_set1_ps(thr);
       const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7FFFFFFF));
+      const __m128i all = _mm_set1_epi32(-1);  // x ^ all = ~x
       const int offsets[8] = {-width - 1, -width, -width + 1, -1, 1, width - 1, width, width + 1};
       auto mark4 = [&](int p) {
         const __m128i k0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(key + p));
         const __m128 l0 = _mm_loadu_ps(luma + p);
-        const __m128i hit = _mm_xor_si128(_mm_cmpeq_epi32(k0, miss), _mm_set1_epi32(-1));
+        const __m128i hit = _mm_xor_si128(_mm_cmpeq_epi32(k0, miss), all);
         __m128i any = _mm_setzero_si128();
         for (const int o : offsets) {
           const __m128i kq = _mm_loadu_si128(reinterpret_cast<const __m128i*>(key + p + o));
           const __m128 d = _mm_and_ps(_mm_sub_ps(_mm_loadu_ps(luma + p + o), l0), abs_mask);
           const __m128i step = _mm_and_si128(_mm_castps_si128(_mm_cmpgt_ps(d, vthr)), hit);
-          any = _mm_or_si128(
-              any, _mm_or_si128(step, _mm_xor_si128(_mm_cmpeq_epi32(kq, k0), _mm_set1_epi32(-1))));
+          const __m128i other = _mm_xor_si128(_mm_cmpeq_epi32(kq, k0), all);
+          any = _mm_or_si128(any, _mm_or_si128(step, other));
         }
         const int bits = _mm_movemask_ps(_mm_castsi128_ps(any));
         for (int i = 0; i < 4; ++i) flags[p + i] = (bits >> i) & 1;
