@@ -35,6 +35,9 @@ constexpr int kTile = 32;
 constexpr int kBlock = 4;  // pixels per side of a block: one 16-ray packet in pass 1
 constexpr uint32_t kMissKey = 0xFFFFFFFFu;
 constexpr float kInf = std::numeric_limits<float>::infinity();
+// Relative distance within which a head hit and the cache's static hit count as a tie
+// (Embree's distance test rounds at about 1e-7; see Renderer::Impl::ResolveTies).
+constexpr float kTieTolerance = 4e-6f;
 
 // 1 / sqrt(x) in 16 lanes with SSE's IEEE square root and division: what the per-lane code
 // computes, bit for bit, in a quarter of the instructions. (Eigen's vectorised sqrt is an
@@ -366,6 +369,7 @@ struct Renderer::Impl {
     V3 shadow_org;                 // where the soft-shadowed light's shadow ray starts
     V3 color_lit, color_shadowed;  // `color` with that light at visibility 1 and 0 (cache only)
     bool head;
+    bool cached;    // traced against the head alone and missed it: the cache's sample holds
     bool cast;      // the soft-shadowed light needs a shadow ray here (lit, facing it)
     float ray_vis;  // that ray's result when it was traced, else -1
   };
@@ -373,9 +377,17 @@ struct Renderer::Impl {
   // when the lane hits object `key_in[i]`. `defer` leaves that light's visibility to the
   // checkerboard (vis 0 and `color` without the term for now; TraceShadowBatch and
   // ResolveShadows set it); while building the cache the ray is traced anyway and reported in
-  // `ray_vis`.
+  // `ray_vis`. With `far`, the rays are traced against the head alone up to far[i] (the
+  // cache's static hit of that pixel centre): a lane that misses the head there is only
+  // marked `cached`, since a full trace would find the cache's sample.
   void TracePacket(int n, const float* px, const float* py, const float* vis_in,
-                   const uint32_t* key_in, bool defer, SampleOut* out);
+                   const uint32_t* key_in, bool defer, SampleOut* out, const float* far = nullptr);
+  // After a head-only trace up to `far` (a little beyond: kTieTolerance): a lane that hit
+  // the head within that tolerance of far[i] meets a static surface at the same distance
+  // (surfaces that touch, as at the neck). Which of the two a full trace reports then depends
+  // on its traversal order and on how Embree rounds its distance test, so those lanes are
+  // traced again against the whole scene. Head hits are given `top`'s instance id.
+  void ResolveTies(int n, const float* far, RTCRayHit16* rh) const;
   // The checkerboard's odd pixels (when shadows are deferred), then the shadow filter's row
   // pass on the same rows: a row's filter reads only that row's visibility.
   void ResolveShadows();
@@ -397,6 +409,9 @@ struct Renderer::Impl {
   // With the checkerboard, appends the block's even pixels that need the head-only ray to
   // `head_batch` instead of tracing them.
   void TraceShadowOnly(int bx, int ex, int by, int ey, std::vector<int>* head_batch);
+  // A primary block's centre sample p that missed the head (TracePacket's `cached`); even:
+  // x + y is even. Appends p to `head_batch` when its head-only shadow ray is needed.
+  void TakeCachedSample(int p, bool even, std::vector<int>* head_batch);
   void RefineTile(int tile);
   void Combine();
   void MarkEdges();
@@ -767,11 +782,49 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
 
 // The packet's shading runs on 16-lane arrays (Eigen vectorises them with SSE): only the
 // lookups of each hit's mesh data are per lane.
+void Renderer::Impl::ResolveTies(int n, const float* far, RTCRayHit16* rh) const {
+  alignas(64) int tie[16];
+  int ties = 0;
+  for (int i = 0; i < 16; ++i) {
+    const bool hit = i < n && rh->hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+    if (hit) rh->hit.instID[0][i] = head_inst_id;  // head_top's instance is `top`'s head
+    tie[i] = hit && rh->ray.tfar[i] >= far[i] * (1 - kTieTolerance) ? -1 : 0;
+    ties += tie[i] != 0;
+  }
+  if (ties == 0) return;
+  // The whole packet again, exactly as a full trace casts it: Embree's coherent traversal
+  // order (and so the tie's winner) depends on the packet's active lanes.
+  alignas(64) RTCRayHit16 full = *rh;
+  alignas(64) int valid[16];
+  for (int i = 0; i < 16; ++i) {
+    valid[i] = i < n ? -1 : 0;
+    full.ray.tfar[i] = kInf;
+    full.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    full.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect16(valid, top, &ctx, &full);
+  for (int i = 0; i < 16; ++i) {
+    if (!tie[i]) continue;
+    rh->ray.tfar[i] = full.ray.tfar[i];
+    rh->hit.Ng_x[i] = full.hit.Ng_x[i];
+    rh->hit.Ng_y[i] = full.hit.Ng_y[i];
+    rh->hit.Ng_z[i] = full.hit.Ng_z[i];
+    rh->hit.u[i] = full.hit.u[i];
+    rh->hit.v[i] = full.hit.v[i];
+    rh->hit.primID[i] = full.hit.primID[i];
+    rh->hit.geomID[i] = full.hit.geomID[i];
+    rh->hit.instID[0][i] = full.hit.instID[0][i];
+  }
+}
+
 // Flattened: without it, GCC -O2 leaves many of the 16-lane Eigen expressions as calls
 // (4 % of a frame at default quality, measured).
 [[gnu::flatten]] void Renderer::Impl::TracePacket(int n, const float* px, const float* py,
                                                   const float* vis_in, const uint32_t* key_in,
-                                                  bool defer, SampleOut* out) {
+                                                  bool defer, SampleOut* out, const float* far) {
   using F16 = Eigen::Array<float, 16, 1>;
   using B16 = Eigen::Array<bool, 16, 1>;
   using Map16 = Eigen::Map<F16, Eigen::Aligned64>;
@@ -798,6 +851,8 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
     Map16(rh.ray.org_z).setConstant(cam_pos.z());
     Map16(rh.ray.tnear).setZero();
     Map16(rh.ray.tfar).setConstant(kInf);
+    if (far)
+      for (int i = 0; i < n; ++i) rh.ray.tfar[i] = far[i] * (1 + kTieTolerance);
     Map16(rh.ray.time).setZero();
     for (int i = 0; i < 16; ++i) {
       rh.ray.mask[i] = 0xFFFFFFFFu;
@@ -810,7 +865,8 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect16(valid, top, &ctx, &rh);
+  rtcIntersect16(valid, far ? head_top : top, &ctx, &rh);
+  if (far) ResolveTies(n, far, &rh);
 
   // Per lane: what was hit, the interpolated normal, the base colour.
   B16 hit = B16::Constant(false), head = B16::Constant(false);
@@ -823,7 +879,10 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
     o.shadow_org = V3::Zero();
     o.cast = false;
     o.ray_vis = -1;
-    hit[i] = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+    const bool any_hit = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+    o.cached = far && (!any_hit || rh.hit.instID[0][i] != head_inst_id);
+    if (o.cached) continue;
+    hit[i] = any_hit;
     if (!hit[i]) {
       const int row = std::clamp(static_cast<int>(py[i]), 0, height - 1);
       o.color = background_rows[row];
@@ -1056,7 +1115,7 @@ void Renderer::Impl::TraceTile(int tile) {
   const int tiles_x = (width + kTile - 1) / kTile;
   const int x0 = (tile % tiles_x) * kTile, y0 = (tile / tiles_x) * kTile;
   const int x1 = std::min(width, x0 + kTile), y1 = std::min(height, y0 + kTile);
-  float px[16], py[16];
+  float px[16], py[16], far[16];
   int pix[16];
   bool even_lane[16];
   SampleOut out[16];
@@ -1099,9 +1158,10 @@ void Renderer::Impl::TraceTile(int tile) {
           py[n] = y + 0.5f;
           pix[n] = y * width + x;
           even_lane[n] = ((x + y) & 1) == 0;
+          if (cache_ready) far[n] = cache.depth[pix[n]];
           ++n;
         }
-      TracePacket(n, px, py, nullptr, nullptr, defer_shadows, out);
+      TracePacket(n, px, py, nullptr, nullptr, defer_shadows, out, cache_ready ? far : nullptr);
       traced += n;
       // Raw pointers: the byte stores would make the compiler reload every vector's fields.
       float *color1 = L.color1.data(), *normal = L.normal.data(), *kl = L.key_light.data();
@@ -1110,6 +1170,10 @@ void Renderer::Impl::TraceTile(int tile) {
       uint8_t *head_flag = L.head_flag.data(), *cast = L.cast.data();
       for (int i = 0; i < n; ++i) {
         const int p = pix[i];
+        if (out[i].cached) {
+          TakeCachedSample(p, even_lane[i], &even[1]);
+          continue;
+        }
         for (int c = 0; c < 3; ++c) {
           color1[p * 3 + c] = out[i].color[c];
           normal[p * 3 + c] = out[i].normal[c];
@@ -1143,6 +1207,24 @@ void Renderer::Impl::TraceTile(int tile) {
   TraceShadowBatch(even[0], false);
   TraceShadowBatch(even[1], true);
   traced_pixels.fetch_add(traced, std::memory_order_relaxed);
+}
+
+// A pixel-centre ray of a primary block that misses the head: the pass-1 values are the
+// cache's, the soft light's shadow ray is tested against the head alone where the static
+// scene leaves the pixel lit (as in a shadow-only block; with the checkerboard only for even
+// pixels, the odd ones are left to ResolveShadows).
+void Renderer::Impl::TakeCachedSample(int p, bool even, std::vector<int>* head_batch) {
+  for (int c = 0; c < 3; ++c) {
+    cur.color1[p * 3 + c] = cache.color1[p * 3 + c];
+    cur.key_light[p * 3 + c] = cache.key_light[p * 3 + c];
+    cur.normal[p * 3 + c] = cache.normal[p * 3 + c];
+  }
+  cur.key[p] = cache.key[p];
+  cur.depth[p] = cache.depth[p];
+  cur.vis[p] = cache.vis[p];
+  cur.head_flag[p] = cache.head_flag[p];
+  cur.cast[p] = cache.cast[p];
+  if (cache.cast[p] && cache_ray_vis[p] > 0 && (even || !defer_shadows)) head_batch->push_back(p);
 }
 
 // A block whose camera rays miss the head but whose shadow rays may not: its pass-1 values
@@ -1329,6 +1411,7 @@ void Renderer::Impl::ResolveShadows() {
       }
       std::vector<int> pending[2];  // against the whole scene, against the head alone
       const uint8_t* cast = L.cast.data();
+      const uint8_t* head_flag = L.head_flag.data();
       const uint32_t* key = L.key.data();
       const float* vis = L.vis.data();
       auto visit = [&](int x0, int x1, int y) {
@@ -1336,7 +1419,9 @@ void Renderer::Impl::ResolveShadows() {
           const int p = y * width + x;
           if (!cast[p]) continue;
           const int bx = x / kBlock, by = y / kBlock;
-          const bool fresh = !cache_ready || primary_mask.Get(bx, by);
+          // Traced this frame against the whole scene: only the head's pixels (the others'
+          // pass-1 values are the cache's, even in primary blocks).
+          const bool fresh = !cache_ready || head_flag[p];
           const float* base = fresh ? &L.color1[p * 3] : &cache_shadowed[p * 3];
           if (x > 0 && y > 0 && x + 1 < width && y + 1 < height) {
             const float v = vis[p - 1];

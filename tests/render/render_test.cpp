@@ -429,6 +429,48 @@ TEST(Tracer, IncrementalFramesEqualFullFrames) {
   }
 }
 
+// Incremental frames trace a primary block against the head alone, up to the static hit the
+// cache holds. Where the head touches a static surface (as a neck meets a torso) the two are
+// at the same distance and only a full trace knows which it reports; here a head box sits
+// exactly on a static copy of itself, so every ray to its front face is such a tie, and the
+// frames must still equal full frames (object ids, depths, colours).
+TEST(Tracer, IncrementalFramesEqualFullFramesWhereSurfacesTouch) {
+  TempDir dir;
+  const std::string nodes =
+      "[{\"name\": \"Root\", \"children\": [1, 2]}, {\"name\": \"Head\", \"mesh\": 0}, "
+      "{\"name\": \"Wall\", \"mesh\": 0}]";
+  WriteText(dir / "t.gltf", GltfJson(UnitBox(), "", 4, nodes));
+  const std::string light =
+      "[{\"direction_to_light\": [0.3, 0.5, 1], \"intensity\": 2, \"angular_radius_deg\": 6, "
+      "\"shadows\": true}]";
+  for (const char* quality : {"draft", "default"}) {
+    WriteText(dir / "t.json",
+              ConfigJson("t.gltf", "Head", 5.0, 30.0, 96, 96, quality, "[0, 0, 0]", light));
+    RenderOptions o;
+    o.threads = 2;
+    auto inc = MakeRenderer(dir / "t.json", o);
+    o.incremental = false;
+    auto full = MakeRenderer(dir / "t.json", o);
+    ASSERT_TRUE(inc && full);
+    // At rest the boxes coincide; rolled, the head's front face stays in the wall's plane.
+    for (const Vec3& pose : {Vec3(0, 0, 0), Vec3(0, 0, 0.3), Vec3(0.2, 0, 0), Vec3(0, 0, -0.5)}) {
+      RenderLayers a, b;
+      ASSERT_TRUE(inc->RenderWithLayers(pose, &a).ok());
+      ASSERT_TRUE(full->RenderWithLayers(pose, &b).ok());
+      EXPECT_TRUE(a.is_head == b.is_head) << quality << " pose " << pose.transpose();
+      EXPECT_TRUE(a.depth == b.depth) << quality << " pose " << pose.transpose();
+      EXPECT_TRUE(a.color.data == b.color.data) << quality << " pose " << pose.transpose();
+    }
+    // The test means something only if the full trace reports the static box at some ties.
+    RenderLayers rest;
+    ASSERT_TRUE(full->RenderWithLayers(Vec3::Zero(), &rest).ok());
+    size_t wall_px = 0;
+    for (size_t i = 0; i < rest.is_head.size(); ++i)
+      wall_px += rest.coverage[i] > 0 && !rest.is_head[i];
+    EXPECT_GT(wall_px, 40u) << quality;
+  }
+}
+
 // The checkerboard of shadow rays (odd pixels take their four agreeing neighbours'
 // visibility) is an approximation: against tracing every pixel's ray it must save about half
 // the rays and change almost nothing, incremental or not.
