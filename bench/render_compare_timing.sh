@@ -10,7 +10,7 @@
 #
 #   bench/render_compare_timing.sh BUILD_DIR [WORK_DIR]
 set -euo pipefail
-build=${1:?usage: render_compare_timing.sh BUILD_DIR [WORK_DIR]}
+build=$(cd "${1:?usage: render_compare_timing.sh BUILD_DIR [WORK_DIR]}" && pwd)
 work=${2:-$(mktemp -d)}
 here="$(cd "$(dirname "$0")/.." && pwd)"
 rc="$build/cli/render-compare"

@@ -31,6 +31,165 @@ namespace {
 constexpr int kAacFrameSamples = 1024;  // the native AAC encoder's frame size
 }  // namespace
 
+struct AacTrack::Impl {
+  std::string name;          // the audio's source, for messages
+  std::vector<float> audio;  // mono, at `rate`
+  int rate = 0;
+  CodecContextPtr enc;
+  FramePtr frame;
+  PacketPtr scratch;
+
+  std::mutex mu;
+  int64_t pos = 0;           // samples handed to the encoder
+  int64_t final_limit = -1;  // the sample count the track was flushed at
+  // Every packet the encoder returned, in order, with the samples it had been handed when
+  // the packet came out (INT64_MAX for the flush's packets): a writer whose video has reached
+  // sample L takes exactly the packets its own encoder would have returned by then.
+  struct Entry {
+    PacketPtr packet;
+    int64_t out_at;
+  };
+  std::vector<Entry> packets;
+
+  Status Drain(int64_t out_at) {
+    for (;;) {
+      const int err = avcodec_receive_packet(enc.get(), scratch.get());
+      if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return Status::Ok();
+      if (err < 0) return Internal(name + ": AAC encoding failed: " + AvError(err));
+      PacketPtr p = internal::MakePacket();
+      av_packet_move_ref(p.get(), scratch.get());
+      packets.push_back({std::move(p), out_at});
+    }
+  }
+
+  // Sends AAC frames of exactly 1024 samples up to sample `limit` (the native encoder
+  // zero-pads short frames silently, so only the final one may be shorter). Holds `mu`.
+  Status EncodeUpTo(int64_t limit, bool final) {
+    while (pos < limit) {
+      const int64_t n = std::min<int64_t>(kAacFrameSamples, limit - pos);
+      if (n < kAacFrameSamples && !final) break;
+      frame->nb_samples = static_cast<int>(n);
+      int err = av_frame_make_writable(frame.get());
+      if (err < 0) return Internal("av_frame_make_writable: " + AvError(err));
+      float* dst = reinterpret_cast<float*>(frame->data[0]);
+      const int64_t have = static_cast<int64_t>(audio.size());
+      for (int64_t i = 0; i < n; ++i) {
+        const int64_t k = pos + i;
+        dst[i] = k < have ? audio[static_cast<size_t>(k)] : 0.0f;  // pad past the end
+      }
+      frame->pts = pos;
+      pos += n;
+      err = avcodec_send_frame(enc.get(), frame.get());
+      if (err < 0) return Internal(name + ": AAC encoder: " + AvError(err));
+      HW_RETURN_IF_ERROR(Drain(pos));
+    }
+    if (final) {
+      const int err = avcodec_send_frame(enc.get(), nullptr);
+      if (err < 0) return Internal(name + ": AAC flush: " + AvError(err));
+      HW_RETURN_IF_ERROR(Drain(INT64_MAX));
+      final_limit = limit;
+    }
+    return Status::Ok();
+  }
+
+  // The packets from *next on that a writer whose video has reached sample `limit` needs
+  // (all of them when `final`); encodes them first where no writer has yet.
+  Result<std::vector<const AVPacket*>> Take(int64_t limit, bool final, size_t* next) {
+    std::lock_guard<std::mutex> lock(mu);
+    const bool too_far = final_limit >= 0 ? (final ? limit != final_limit : limit > final_limit)
+                                          : (final && pos > limit);
+    if (too_far) {
+      return InvalidInput(name,
+                          "the MP4s that share this audio track end at different samples (" +
+                              std::to_string(limit) + " and " +
+                              std::to_string(final_limit >= 0 ? final_limit : pos) + ")",
+                          "give every file of a shared track the same frame count and rate");
+    }
+    if (final_limit < 0) HW_RETURN_IF_ERROR(EncodeUpTo(limit, final));
+    // A writer of its own would have handed the encoder whole frames up to `limit`.
+    const int64_t reached = final ? INT64_MAX : limit / kAacFrameSamples * kAacFrameSamples;
+    std::vector<const AVPacket*> out;
+    for (; *next < packets.size() && packets[*next].out_at <= reached; ++*next)
+      out.push_back(packets[*next].packet.get());
+    return out;
+  }
+};
+
+Result<std::shared_ptr<AacTrack>> AacTrack::Create(const std::string& name, const Waveform& audio,
+                                                   const Mp4Options& o) {
+  internal::InitFfmpegLogging();
+  if (o.audio_bitrate <= 0) {
+    return InvalidInput(name, "audio bitrate must be positive", "use e.g. 192000");
+  }
+  for (size_t i = 0; i < audio.samples.size(); ++i) {
+    if (!std::isfinite(audio.samples[i])) {
+      std::ostringstream s;
+      s << "audio sample " << i << " (t = " << static_cast<double>(i) / audio.sample_rate_hz
+        << " s) is not finite (NaN or infinity)";
+      return InvalidInput(name, s.str(), "check the audio given to the writer");
+    }
+  }
+  const AVCodec* aac = avcodec_find_encoder(AV_CODEC_ID_AAC);
+  if (aac == nullptr) return Unsupported(name, "this FFmpeg build has no AAC encoder");
+  double rate = o.audio_rate_hz > 0 ? o.audio_rate_hz : audio.sample_rate_hz;
+  bool supported = false;
+  int next_above = 0;
+  for (const int* r = aac->supported_samplerates; r && *r; ++r) {
+    if (std::fabs(*r - rate) < 1e-6) supported = true;
+    if (*r > rate && (next_above == 0 || *r < next_above)) next_above = *r;
+  }
+  if (!supported) {
+    if (o.audio_rate_hz > 0 || next_above == 0) {
+      return InvalidInput(name, "AAC cannot encode audio at " + std::to_string(rate) + " Hz",
+                          "use 16000, 22050, 24000, 32000, 44100 or 48000 Hz");
+    }
+    std::ostringstream msg;
+    msg << name << ": AAC has no " << rate << " Hz mode; the audio is resampled to " << next_above
+        << " Hz";
+    LogInfo(msg.str());
+    rate = next_above;
+  }
+  std::shared_ptr<AacTrack> track(new AacTrack());
+  track->impl_ = std::make_unique<Impl>();
+  Impl& t = *track->impl_;
+  t.name = name;
+  t.rate = static_cast<int>(std::lround(rate));
+  if (std::fabs(audio.sample_rate_hz - t.rate) > 1e-6) {
+    HW_ASSIGN_OR_RETURN(Waveform resampled, ResampleAudio(audio, t.rate));
+    t.audio = std::move(resampled.samples);
+  } else {
+    t.audio = audio.samples;
+  }
+  // The native AAC encoder, mono, float planar, with the global header mp4 wants.
+  t.enc.reset(avcodec_alloc_context3(aac));
+  AVCodecContext* a = t.enc.get();
+  a->sample_fmt = AV_SAMPLE_FMT_FLTP;
+  a->sample_rate = t.rate;
+  AVChannelLayout mono = AV_CHANNEL_LAYOUT_MONO;
+  av_channel_layout_copy(&a->ch_layout, &mono);
+  a->bit_rate = o.audio_bitrate;
+  a->time_base = AVRational{1, t.rate};
+  a->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+  int err = avcodec_open2(a, aac, nullptr);
+  if (err < 0) return InvalidInput(name, "the AAC encoder refused the settings: " + AvError(err));
+  if (a->frame_size != kAacFrameSamples) {
+    return Internal("unexpected AAC frame size " + std::to_string(a->frame_size));
+  }
+  t.frame = internal::MakeFrame();
+  t.frame->format = AV_SAMPLE_FMT_FLTP;
+  t.frame->sample_rate = t.rate;
+  av_channel_layout_copy(&t.frame->ch_layout, &mono);
+  t.frame->nb_samples = kAacFrameSamples;
+  err = av_frame_get_buffer(t.frame.get(), 0);
+  if (err < 0) return Internal("av_frame_get_buffer: " + AvError(err));
+  t.scratch = internal::MakePacket();
+  return track;
+}
+
+AacTrack::~AacTrack() = default;
+
+int AacTrack::sample_rate_hz() const { return impl_->rate; }
+
 struct Mp4Writer::Impl {
   std::string name;  // the final path, for messages
   std::filesystem::path part_path;
@@ -39,16 +198,14 @@ struct Mp4Writer::Impl {
 
   OutputFormatPtr oc;
   CodecContextPtr venc;
-  CodecContextPtr aenc;
   AVStream* vst = nullptr;
   AVStream* ast = nullptr;
   SwsPtr sws;
   FramePtr vframe;
-  FramePtr aframe;
   PacketPtr packet;
-  std::vector<float> audio;  // mono, at aenc's rate
+  std::shared_ptr<AacTrack> track;  // the audio (null: none), perhaps shared with other files
+  size_t next_audio_packet = 0;     // the track's packets before this one are muxed
   int audio_rate = 0;
-  int64_t audio_pos = 0;      // samples handed to the AAC encoder
   int64_t video_encoded = 0;  // frames handed to libx264
   bool committed = false;
 
@@ -150,39 +307,29 @@ struct Mp4Writer::Impl {
     return f;
   }
 
-  // Sends AAC frames of exactly 1024 samples up to sample `limit` (the native encoder
-  // zero-pads short frames silently, so only the final one may be shorter).
-  Status EncodeAudioUpTo(int64_t limit, bool final) {
-    if (!aenc) return Status::Ok();
-    while (audio_pos < limit) {
-      const int64_t n = std::min<int64_t>(kAacFrameSamples, limit - audio_pos);
-      if (n < kAacFrameSamples && !final) break;
-      aframe->nb_samples = static_cast<int>(n);
-      int err = av_frame_make_writable(aframe.get());
-      if (err < 0) return Internal("av_frame_make_writable: " + AvError(err));
-      float* dst = reinterpret_cast<float*>(aframe->data[0]);
-      const int64_t have = static_cast<int64_t>(audio.size());
-      for (int64_t i = 0; i < n; ++i) {
-        const int64_t k = audio_pos + i;
-        dst[i] = k < have ? audio[static_cast<size_t>(k)] : 0.0f;  // pad past the end
+  // Muxes the track's AAC packets that belong to the audio up to sample `limit` (AacTrack
+  // encodes them if no other file of the track has yet).
+  Status WriteAudioUpTo(int64_t limit, bool final) {
+    if (!track) return Status::Ok();
+    HW_ASSIGN_OR_RETURN(std::vector<const AVPacket*> list,
+                        track->impl().Take(limit, final, &next_audio_packet));
+    for (const AVPacket* p : list) {
+      int err = av_packet_ref(packet.get(), p);
+      if (err < 0) return Internal("av_packet_ref: " + AvError(err));
+      av_packet_rescale_ts(packet.get(), AVRational{1, audio_rate}, ast->time_base);
+      packet->stream_index = ast->index;
+      err = av_interleaved_write_frame(oc.get(), packet.get());
+      if (err < 0) {
+        return IoError(name, "writing the audio failed (" + AvError(err) + ")",
+                       "check free disk space and permissions");
       }
-      aframe->pts = audio_pos;
-      audio_pos += n;
-      err = avcodec_send_frame(aenc.get(), aframe.get());
-      if (err < 0) return Internal("AAC encoder: " + AvError(err));
-      HW_RETURN_IF_ERROR(WritePackets(aenc.get(), ast));
-    }
-    if (final) {
-      const int err = avcodec_send_frame(aenc.get(), nullptr);
-      if (err < 0) return Internal("AAC flush: " + AvError(err));
-      HW_RETURN_IF_ERROR(WritePackets(aenc.get(), ast));
     }
     return Status::Ok();
   }
 
   Status EncodeFrame(Slot& slot) {
     HW_RETURN_IF_ERROR(EncodeVideo(&slot));
-    return EncodeAudioUpTo(AudioSamplesFor(video_encoded), /*final=*/false);
+    return WriteAudioUpTo(AudioSamplesFor(video_encoded), /*final=*/false);
   }
 
   // A free slot for the caller to fill, once the queue has room (or the encoder's error).
@@ -240,6 +387,17 @@ struct Mp4Writer::Impl {
 Result<std::unique_ptr<Mp4Writer>> Mp4Writer::Create(const std::filesystem::path& final_path,
                                                      const Mp4Options& options,
                                                      const Waveform* audio) {
+  std::shared_ptr<AacTrack> track;
+  if (audio != nullptr) {
+    // Bad samples must fail before any file exists.
+    HW_ASSIGN_OR_RETURN(track, AacTrack::Create(final_path.string(), *audio, options));
+  }
+  return CreateWithTrack(final_path, options, std::move(track));
+}
+
+Result<std::unique_ptr<Mp4Writer>> Mp4Writer::CreateWithTrack(
+    const std::filesystem::path& final_path, const Mp4Options& options,
+    std::shared_ptr<AacTrack> audio) {
   internal::InitFfmpegLogging();
   const std::string name = final_path.string();
   const Mp4Options& o = options;
@@ -264,9 +422,6 @@ Result<std::unique_ptr<Mp4Writer>> Mp4Writer::Create(const std::filesystem::path
   if (o.crf < 0 || o.crf > 51) return InvalidInput(name, "crf must be in 0..51", "use e.g. 20");
   if (o.threads < 0) return InvalidInput(name, "threads must be >= 0 (0 = auto)");
   if (o.queue_frames < 1) return InvalidInput(name, "queue_frames must be >= 1");
-  if (audio != nullptr && o.audio_bitrate <= 0) {
-    return InvalidInput(name, "audio bitrate must be positive", "use e.g. 192000");
-  }
 
   auto impl = std::make_unique<Impl>();
   impl->name = name;
@@ -276,44 +431,8 @@ Result<std::unique_ptr<Mp4Writer>> Mp4Writer::Create(const std::filesystem::path
     return InvalidInput(name, "frame rate cannot be represented", "use e.g. 25");
   }
 
-  // Audio first: bad samples must fail before any file exists.
-  if (audio != nullptr) {
-    for (size_t i = 0; i < audio->samples.size(); ++i) {
-      if (!std::isfinite(audio->samples[i])) {
-        std::ostringstream s;
-        s << "audio sample " << i << " (t = " << static_cast<double>(i) / audio->sample_rate_hz
-          << " s) is not finite (NaN or infinity)";
-        return InvalidInput(name, s.str(), "check the audio given to the writer");
-      }
-    }
-    const AVCodec* aac = avcodec_find_encoder(AV_CODEC_ID_AAC);
-    if (aac == nullptr) return Unsupported(name, "this FFmpeg build has no AAC encoder");
-    double rate = o.audio_rate_hz > 0 ? o.audio_rate_hz : audio->sample_rate_hz;
-    bool supported = false;
-    int next_above = 0;
-    for (const int* r = aac->supported_samplerates; r && *r; ++r) {
-      if (std::fabs(*r - rate) < 1e-6) supported = true;
-      if (*r > rate && (next_above == 0 || *r < next_above)) next_above = *r;
-    }
-    if (!supported) {
-      if (o.audio_rate_hz > 0 || next_above == 0) {
-        return InvalidInput(name, "AAC cannot encode audio at " + std::to_string(rate) + " Hz",
-                            "use 16000, 22050, 24000, 32000, 44100 or 48000 Hz");
-      }
-      std::ostringstream msg;
-      msg << name << ": AAC has no " << rate << " Hz mode; the audio is resampled to " << next_above
-          << " Hz";
-      LogInfo(msg.str());
-      rate = next_above;
-    }
-    impl->audio_rate = static_cast<int>(std::lround(rate));
-    if (std::fabs(audio->sample_rate_hz - impl->audio_rate) > 1e-6) {
-      HW_ASSIGN_OR_RETURN(Waveform resampled, ResampleAudio(*audio, impl->audio_rate));
-      impl->audio = std::move(resampled.samples);
-    } else {
-      impl->audio = audio->samples;
-    }
-  }
+  impl->track = std::move(audio);
+  if (impl->track) impl->audio_rate = impl->track->sample_rate_hz();
 
   std::error_code ec;
   if (final_path.has_parent_path()) {
@@ -380,35 +499,17 @@ Result<std::unique_ptr<Mp4Writer>> Mp4Writer::Create(const std::filesystem::path
   if (!impl->sws) return Internal("sws_getContext failed");
   HW_ASSIGN_OR_RETURN(impl->vframe, impl->NewYuvFrame());
 
-  // Audio: the native AAC encoder, mono, float planar.
-  if (audio != nullptr) {
-    const AVCodec* aac = avcodec_find_encoder(AV_CODEC_ID_AAC);
-    impl->aenc.reset(avcodec_alloc_context3(aac));
-    AVCodecContext* a = impl->aenc.get();
-    a->sample_fmt = AV_SAMPLE_FMT_FLTP;
-    a->sample_rate = impl->audio_rate;
-    AVChannelLayout mono = AV_CHANNEL_LAYOUT_MONO;
-    av_channel_layout_copy(&a->ch_layout, &mono);
-    a->bit_rate = o.audio_bitrate;
-    a->time_base = AVRational{1, impl->audio_rate};
-    if (global_header) a->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
-    err = avcodec_open2(a, aac, nullptr);
-    if (err < 0) return InvalidInput(name, "the AAC encoder refused the settings: " + AvError(err));
-    if (a->frame_size != kAacFrameSamples) {
-      return Internal("unexpected AAC frame size " + std::to_string(a->frame_size));
-    }
+  // Audio: the track's AAC stream.
+  if (impl->track) {
     impl->ast = avformat_new_stream(oc, nullptr);
     if (impl->ast == nullptr) return Internal("avformat_new_stream failed");
-    err = avcodec_parameters_from_context(impl->ast->codecpar, a);
+    AacTrack::Impl& t = impl->track->impl();
+    {
+      std::lock_guard<std::mutex> lock(t.mu);
+      err = avcodec_parameters_from_context(impl->ast->codecpar, t.enc.get());
+    }
     if (err < 0) return Internal("avcodec_parameters_from_context: " + AvError(err));
-    impl->ast->time_base = a->time_base;
-    impl->aframe = internal::MakeFrame();
-    impl->aframe->format = AV_SAMPLE_FMT_FLTP;
-    impl->aframe->sample_rate = impl->audio_rate;
-    av_channel_layout_copy(&impl->aframe->ch_layout, &mono);
-    impl->aframe->nb_samples = kAacFrameSamples;
-    err = av_frame_get_buffer(impl->aframe.get(), 0);
-    if (err < 0) return Internal("av_frame_get_buffer: " + AvError(err));
+    impl->ast->time_base = AVRational{1, impl->audio_rate};
   }
   impl->packet = internal::MakePacket();
 
@@ -518,7 +619,7 @@ Status Mp4Writer::Finish() {
     return InvalidInput(m.name, "no frames were added", "add at least one frame before Finish()");
   }
   HW_RETURN_IF_ERROR(m.EncodeVideo(nullptr));
-  HW_RETURN_IF_ERROR(m.EncodeAudioUpTo(m.AudioSamplesFor(m.video_encoded), /*final=*/true));
+  HW_RETURN_IF_ERROR(m.WriteAudioUpTo(m.AudioSamplesFor(m.video_encoded), /*final=*/true));
   int err = av_write_trailer(m.oc.get());
   if (err < 0) {
     return IoError(m.name, "finishing the mp4 failed (" + AvError(err) + ")",

@@ -13,7 +13,10 @@
 // side by side, each converted once for all the files that show it.
 // Audio is resampled to audio_rate_hz when that differs from the waveform's rate, and encoded
 // with FFmpeg's native AAC encoder in frames of exactly 1024 samples (only the last may be
-// shorter), interleaved with the video as frames arrive.
+// shorter), interleaved with the video as frames arrive. Files that carry the same audio can
+// share one AacTrack (CreateWithTrack): it is encoded once, by whichever writer first needs
+// each part, and every file gets the same packets, so the bytes equal those of separate
+// encodes.
 //
 // Duration rule: the video of N frames lasts N / fps seconds (frame i shown from i / fps).
 // The audio is cut or zero-padded to exactly round(N / fps * audio_rate_hz) samples, so the
@@ -52,6 +55,35 @@ struct Mp4Options {
   int queue_frames = 4;             // frames buffered between AddFrame and the encoder
 };
 
+// Mono audio encoded to AAC once for several MP4s (render-compare's files of one segment):
+//
+//   HW_ASSIGN_OR_RETURN(auto track, media::AacTrack::Create("story.wav", audio, opt));
+//   HW_ASSIGN_OR_RETURN(auto a, media::Mp4Writer::CreateWithTrack("a.mp4", opt, track));
+//   HW_ASSIGN_OR_RETURN(auto b, media::Mp4Writer::CreateWithTrack("b.mp4", opt, track));
+//
+// The writers (on any threads) take the packets up to the sample their video has reached;
+// the first to need a packet encodes it. All writers of a track must end at the same sample,
+// i.e. the same frame count and rate (Finish() says so otherwise). The packets stay in memory
+// with the track: about 1.4 MB a minute at 192 kbit/s.
+class AacTrack {
+ public:
+  // `name` is for messages (the audio's source). Uses options.audio_rate_hz (0 = the
+  // waveform's rate, or the next rate AAC has) and options.audio_bitrate, as Mp4Writer does.
+  static Result<std::shared_ptr<AacTrack>> Create(const std::string& name, const Waveform& audio,
+                                                  const Mp4Options& options);
+  ~AacTrack();
+  AacTrack(const AacTrack&) = delete;
+  AacTrack& operator=(const AacTrack&) = delete;
+  int sample_rate_hz() const;
+
+  struct Impl;  // the encoder and its packets (mp4_writer.cpp)
+  Impl& impl() const { return *impl_; }
+
+ private:
+  AacTrack() = default;
+  std::unique_ptr<Impl> impl_;
+};
+
 class Mp4Writer {
  public:
   // Opens `<final_path>.part` and writes the header. `audio` may be null (no audio stream);
@@ -59,6 +91,10 @@ class Mp4Writer {
   static Result<std::unique_ptr<Mp4Writer>> Create(const std::filesystem::path& final_path,
                                                    const Mp4Options& options,
                                                    const Waveform* audio);
+  // The same with the audio of a shared track (may be null: no audio stream).
+  static Result<std::unique_ptr<Mp4Writer>> CreateWithTrack(const std::filesystem::path& final_path,
+                                                            const Mp4Options& options,
+                                                            std::shared_ptr<AacTrack> audio);
   ~Mp4Writer();
   Mp4Writer(const Mp4Writer&) = delete;
   Mp4Writer& operator=(const Mp4Writer&) = delete;

@@ -425,6 +425,8 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Re
 
   std::set<System> needed;
   std::vector<std::pair<const PlannedFile*, std::unique_ptr<media::Mp4Writer>>> writers;
+  // The segment's audio is encoded to AAC once for all its files (the same packets in each).
+  std::shared_ptr<media::AacTrack> track;
   for (const PlannedFile& f : files) {
     if (!f.file.made) continue;
     media::Mp4Options mo;
@@ -438,8 +440,11 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Re
                            ? seg_audio.sample_rate_hz
                            : 48000.0;
     mo.audio_bitrate = 192000;
+    if (!track) {
+      HW_ASSIGN_OR_RETURN(track, media::AacTrack::Create(o.story.string(), seg_audio, mo));
+    }
     HW_ASSIGN_OR_RETURN(auto writer,
-                        media::Mp4Writer::Create(out_dir / f.file.path, mo, &seg_audio));
+                        media::Mp4Writer::CreateWithTrack(out_dir / f.file.path, mo, track));
     writers.emplace_back(&f, std::move(writer));
     for (System s : f.shows) needed.insert(s);
   }

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <numbers>
+#include <thread>
 
 #include "media/audio.h"
 #include "media/video_reader.h"
@@ -279,6 +280,77 @@ ImageU8 OtherFrame(int w, int h, int i) {
   ImageU8 f = TestFrame(w, h, i + 3);
   for (size_t k = 0; k < f.data.size(); k += 3) std::swap(f.data[k], f.data[k + 2]);
   return f;
+}
+
+// Frames i + shift, written to a writer sharing `track`.
+Status WriteWithTrack(const std::filesystem::path& path, const Mp4Options& opt,
+                      std::shared_ptr<AacTrack> track, int frames, int shift) {
+  HW_ASSIGN_OR_RETURN(auto writer, Mp4Writer::CreateWithTrack(path, opt, std::move(track)));
+  for (int i = 0; i < frames; ++i)
+    HW_RETURN_IF_ERROR(writer->AddFrame(TestFrame(opt.width, opt.height, i + shift)));
+  return writer->Finish();
+}
+
+// render-compare's files of a segment share one AAC encode: each file must come out byte for
+// byte as it would with its own encoder, whichever writer encodes which packet. (The same
+// frames in every file: libx264 gave different bytes for the same frames in about half the
+// runs with some other test frames, through this writer only; see docs/render_compare.md.)
+TEST(Mp4Writer, SharedAudioTrackWritesTheSameBytesAsSeparateEncodes) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 96;
+  opt.height = 64;
+  opt.threads = 1;
+  opt.audio_rate_hz = 48000;  // resampled from 22.05 kHz, as render-compare does
+  const Waveform audio = TestAudio(22050, 2.5);
+  const int frames = 53;  // 2.12 s: the audio ends inside an AAC frame and is cut
+  ASSERT_TRUE(WriteVideo(dir / "own.mp4", opt, &audio, frames).ok());
+
+  auto track = AacTrack::Create("test audio", audio, opt);
+  ASSERT_TRUE(track.ok()) << track.status().ToString();
+  EXPECT_EQ((*track)->sample_rate_hz(), 48000);
+  // Two files on other threads and one on this thread, all at once.
+  Status sa, sb;
+  std::thread ta([&] { sa = WriteWithTrack(dir / "a.mp4", opt, *track, frames, 0); });
+  std::thread tb([&] { sb = WriteWithTrack(dir / "b.mp4", opt, *track, frames, 0); });
+  const Status sc = WriteWithTrack(dir / "c.mp4", opt, *track, frames, 0);
+  ta.join();
+  tb.join();
+  ASSERT_TRUE(sa.ok() && sb.ok() && sc.ok()) << sa.ToString() << sb.ToString() << sc.ToString();
+
+  const std::string own = ReadBytes(dir / "own.mp4");
+  ASSERT_GT(own.size(), 10000u);
+  for (const char* f : {"a.mp4", "b.mp4", "c.mp4"}) EXPECT_TRUE(ReadBytes(dir / f) == own) << f;
+  auto info = ProbeMedia(dir / "b.mp4");
+  ASSERT_TRUE(info.ok());
+  EXPECT_NEAR(info->FirstOf(StreamType::kAudio)->duration_s, frames / 25.0, 1.0 / 25);
+  // And the audio is there: it decodes to the test signal's energy.
+  auto back = DecodeAudio(dir / "c.mp4", 0.0);
+  ASSERT_TRUE(back.ok());
+  double e = 0;
+  for (float v : back->wave.samples) e += v * v;
+  EXPECT_GT(e / back->wave.samples.size(), 0.01);
+}
+
+TEST(Mp4Writer, FilesSharingAnAudioTrackMustEndTogether) {
+  TempDir dir;
+  Mp4Options opt;
+  opt.width = 64;
+  opt.height = 64;
+  const Waveform audio = TestAudio(48000, 2.0);
+  auto track = AacTrack::Create("test audio", audio, opt);
+  ASSERT_TRUE(track.ok());
+  ASSERT_TRUE(WriteWithTrack(dir / "first.mp4", opt, *track, 25, 0).ok());
+  const Status s = WriteWithTrack(dir / "second.mp4", opt, *track, 30, 0);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << s.ToString();
+  EXPECT_NE(s.message().find("end at different samples"), std::string::npos) << s.ToString();
+  EXPECT_TRUE(Exists(dir / "first.mp4"));
+  EXPECT_FALSE(Exists(dir / "second.mp4"));
+  EXPECT_FALSE(Exists(dir / "second.mp4.part"));
+  // Bad audio fails before any file exists, as with a writer's own audio.
+  Waveform bad = audio;
+  bad.samples[100] = std::nanf("");
+  EXPECT_EQ(AacTrack::Create("bad audio", bad, opt).status().code(), StatusCode::kInvalidInput);
 }
 
 TEST(Mp4Writer, OneConvertedTileEncodesToTheSameBytesAsItsRgbFrame) {
