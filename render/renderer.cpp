@@ -385,8 +385,9 @@ struct Renderer::Impl {
   // After a head-only trace up to `far` (a little beyond: kTieTolerance): a lane that hit
   // the head within that tolerance of far[i] meets a static surface at the same distance
   // (surfaces that touch, as at the neck). Which of the two a full trace reports then depends
-  // on its traversal order and on how Embree rounds its distance test, so those lanes are
-  // traced again against the whole scene. Head hits are given `top`'s instance id.
+  // on its traversal order and on how Embree rounds its distance test, so a packet with such
+  // lanes is traced again, whole, as a full trace casts it, and they take that result. Head
+  // hits are given `top`'s instance id.
   void ResolveTies(int n, const float* far, RTCRayHit16* rh) const;
   // The checkerboard's odd pixels (when shadows are deferred), then the shadow filter's row
   // pass on the same rows: a row's filter reads only that row's visibility.
@@ -780,8 +781,6 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
   return acc;
 }
 
-// The packet's shading runs on 16-lane arrays (Eigen vectorises them with SSE): only the
-// lookups of each hit's mesh data are per lane.
 void Renderer::Impl::ResolveTies(int n, const float* far, RTCRayHit16* rh) const {
   alignas(64) int tie[16];
   int ties = 0;
@@ -820,6 +819,8 @@ void Renderer::Impl::ResolveTies(int n, const float* far, RTCRayHit16* rh) const
   }
 }
 
+// The packet's shading runs on 16-lane arrays (Eigen vectorises them with SSE): only the
+// lookups of each hit's mesh data are per lane.
 // Flattened: without it, GCC -O2 leaves many of the 16-lane Eigen expressions as calls
 // (4 % of a frame at default quality, measured).
 [[gnu::flatten]] void Renderer::Impl::TracePacket(int n, const float* px, const float* py,
