@@ -292,15 +292,16 @@ Status WriteWithTrack(const std::filesystem::path& path, const Mp4Options& opt,
 }
 
 // render-compare's files of a segment share one AAC encode: each file must come out byte for
-// byte as it would with its own encoder, whichever writer encodes which packet. (The same
-// frames in every file: libx264 gave different bytes for the same frames in about half the
-// runs with some other test frames, through this writer only; see docs/render_compare.md.)
+// byte as it would with its own encoder, whichever writer encodes which packet. Superfast,
+// as render-compare: at this size libx264's MB-tree (veryfast and slower) reads uninitialised
+// memory and its bytes can change from writer to writer (docs/render_compare.md).
 TEST(Mp4Writer, SharedAudioTrackWritesTheSameBytesAsSeparateEncodes) {
   TempDir dir;
   Mp4Options opt;
   opt.width = 96;
   opt.height = 64;
   opt.threads = 1;
+  opt.preset = "superfast";
   opt.audio_rate_hz = 48000;  // resampled from 22.05 kHz, as render-compare does
   const Waveform audio = TestAudio(22050, 2.5);
   const int frames = 53;  // 2.12 s: the audio ends inside an AAC frame and is cut
