@@ -254,19 +254,26 @@ struct Mp4Writer::Impl {
     return (2 * frames * audio_rate * den + num) / (2 * num);
   }
 
-  Status WritePackets(AVCodecContext* enc, AVStream* st) {
+  // Hands `packet` (timestamps in `from`) to the muxer as a packet of stream `st`.
+  Status Mux(AVRational from, AVStream* st) {
+    av_packet_rescale_ts(packet.get(), from, st->time_base);
+    packet->stream_index = st->index;
+    const int err = av_interleaved_write_frame(oc.get(), packet.get());
+    if (err < 0) {
+      return IoError(name, "writing the mp4 failed (" + AvError(err) + ")",
+                     "check free disk space and permissions");
+    }
+    return Status::Ok();
+  }
+
+  // Muxes what libx264 has finished.
+  Status WriteVideoPackets() {
     for (;;) {
-      int err = avcodec_receive_packet(enc, packet.get());
+      const int err = avcodec_receive_packet(venc.get(), packet.get());
       if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) return Status::Ok();
       if (err < 0) return Internal(std::string("encoding failed: ") + AvError(err));
-      if (enc == venc.get() && packet->duration == 0) packet->duration = 1;  // one frame
-      av_packet_rescale_ts(packet.get(), enc->time_base, st->time_base);
-      packet->stream_index = st->index;
-      err = av_interleaved_write_frame(oc.get(), packet.get());
-      if (err < 0) {
-        return IoError(name, "writing the video failed (" + AvError(err) + ")",
-                       "check free disk space and permissions");
-      }
+      if (packet->duration == 0) packet->duration = 1;  // one frame
+      HW_RETURN_IF_ERROR(Mux(venc->time_base, vst));
     }
   }
 
@@ -275,7 +282,7 @@ struct Mp4Writer::Impl {
     if (slot == nullptr) {
       const int err = avcodec_send_frame(venc.get(), nullptr);
       if (err < 0) return Internal("libx264 flush: " + AvError(err));
-      return WritePackets(venc.get(), vst);
+      return WriteVideoPackets();
     }
     AVFrame* frame = slot->yuv.get();
     if (!slot->is_yuv) {
@@ -289,7 +296,7 @@ struct Mp4Writer::Impl {
     frame->pts = video_encoded++;
     const int err = avcodec_send_frame(venc.get(), frame);
     if (err < 0) return Internal("libx264: " + AvError(err));
-    return WritePackets(venc.get(), vst);
+    return WriteVideoPackets();
   }
 
   // A yuv420p frame of the video's size and tags (the swscale target and each tile slot).
@@ -314,15 +321,9 @@ struct Mp4Writer::Impl {
     HW_ASSIGN_OR_RETURN(std::vector<const AVPacket*> list,
                         track->impl().Take(limit, final, &next_audio_packet));
     for (const AVPacket* p : list) {
-      int err = av_packet_ref(packet.get(), p);
+      const int err = av_packet_ref(packet.get(), p);
       if (err < 0) return Internal("av_packet_ref: " + AvError(err));
-      av_packet_rescale_ts(packet.get(), AVRational{1, audio_rate}, ast->time_base);
-      packet->stream_index = ast->index;
-      err = av_interleaved_write_frame(oc.get(), packet.get());
-      if (err < 0) {
-        return IoError(name, "writing the audio failed (" + AvError(err) + ")",
-                       "check free disk space and permissions");
-      }
+      HW_RETURN_IF_ERROR(Mux(AVRational{1, audio_rate}, ast));
     }
     return Status::Ok();
   }

@@ -241,6 +241,20 @@ void CopyPass1(const Layers& f, Layers* t, int width, int x0, int x1, int y0, in
   CopyRect(f.cast, &t->cast, 1, width, x0, x1, y0, y1);
 }
 
+// The same for one pixel p.
+void CopyPass1Pixel(const Layers& f, Layers* t, size_t p) {
+  for (size_t c = 0; c < 3; ++c) {
+    t->color1[p * 3 + c] = f.color1[p * 3 + c];
+    t->key_light[p * 3 + c] = f.key_light[p * 3 + c];
+    t->normal[p * 3 + c] = f.normal[p * 3 + c];
+  }
+  t->key[p] = f.key[p];
+  t->depth[p] = f.depth[p];
+  t->vis[p] = f.vis[p];
+  t->head_flag[p] = f.head_flag[p];
+  t->cast[p] = f.cast[p];
+}
+
 void CopyPost(const Layers& f, Layers* t, int width, int x0, int x1, int y0, int y1) {
   CopyRect(f.vis_tmp, &t->vis_tmp, 1, width, x0, x1, y0, y1);
   CopyRect(f.vis_blur, &t->vis_blur, 1, width, x0, x1, y0, y1);
@@ -1215,16 +1229,7 @@ void Renderer::Impl::TraceTile(int tile) {
 // scene leaves the pixel lit (as in a shadow-only block; with the checkerboard only for even
 // pixels, the odd ones are left to ResolveShadows).
 void Renderer::Impl::TakeCachedSample(int p, bool even, std::vector<int>* head_batch) {
-  for (int c = 0; c < 3; ++c) {
-    cur.color1[p * 3 + c] = cache.color1[p * 3 + c];
-    cur.key_light[p * 3 + c] = cache.key_light[p * 3 + c];
-    cur.normal[p * 3 + c] = cache.normal[p * 3 + c];
-  }
-  cur.key[p] = cache.key[p];
-  cur.depth[p] = cache.depth[p];
-  cur.vis[p] = cache.vis[p];
-  cur.head_flag[p] = cache.head_flag[p];
-  cur.cast[p] = cache.cast[p];
+  CopyPass1Pixel(cache, &cur, static_cast<size_t>(p));
   if (cache.cast[p] && cache_ray_vis[p] > 0 && (even || !defer_shadows)) head_batch->push_back(p);
 }
 

@@ -59,12 +59,17 @@ Waveform TestAudio(double rate_hz, double duration_s) {
   return w;
 }
 
+// Test frames 0 .. frames - 1, then Finish().
+Status WriteFrames(Mp4Writer& writer, const Mp4Options& opt, int frames) {
+  for (int i = 0; i < frames; ++i)
+    HW_RETURN_IF_ERROR(writer.AddFrame(TestFrame(opt.width, opt.height, i)));
+  return writer.Finish();
+}
+
 Status WriteVideo(const std::filesystem::path& path, const Mp4Options& opt, const Waveform* audio,
                   int frames) {
   HW_ASSIGN_OR_RETURN(auto writer, Mp4Writer::Create(path, opt, audio));
-  for (int i = 0; i < frames; ++i)
-    HW_RETURN_IF_ERROR(writer->AddFrame(TestFrame(opt.width, opt.height, i)));
-  return writer->Finish();
+  return WriteFrames(*writer, opt, frames);
 }
 
 bool Exists(const std::filesystem::path& p) { return std::filesystem::exists(p); }
@@ -282,13 +287,11 @@ ImageU8 OtherFrame(int w, int h, int i) {
   return f;
 }
 
-// Frames i + shift, written to a writer sharing `track`.
+// WriteVideo with the audio of a shared track.
 Status WriteWithTrack(const std::filesystem::path& path, const Mp4Options& opt,
-                      std::shared_ptr<AacTrack> track, int frames, int shift) {
+                      std::shared_ptr<AacTrack> track, int frames) {
   HW_ASSIGN_OR_RETURN(auto writer, Mp4Writer::CreateWithTrack(path, opt, std::move(track)));
-  for (int i = 0; i < frames; ++i)
-    HW_RETURN_IF_ERROR(writer->AddFrame(TestFrame(opt.width, opt.height, i + shift)));
-  return writer->Finish();
+  return WriteFrames(*writer, opt, frames);
 }
 
 // render-compare's files of a segment share one AAC encode: each file must come out byte for
@@ -312,9 +315,9 @@ TEST(Mp4Writer, SharedAudioTrackWritesTheSameBytesAsSeparateEncodes) {
   EXPECT_EQ((*track)->sample_rate_hz(), 48000);
   // Two files on other threads and one on this thread, all at once.
   Status sa, sb;
-  std::thread ta([&] { sa = WriteWithTrack(dir / "a.mp4", opt, *track, frames, 0); });
-  std::thread tb([&] { sb = WriteWithTrack(dir / "b.mp4", opt, *track, frames, 0); });
-  const Status sc = WriteWithTrack(dir / "c.mp4", opt, *track, frames, 0);
+  std::thread ta([&] { sa = WriteWithTrack(dir / "a.mp4", opt, *track, frames); });
+  std::thread tb([&] { sb = WriteWithTrack(dir / "b.mp4", opt, *track, frames); });
+  const Status sc = WriteWithTrack(dir / "c.mp4", opt, *track, frames);
   ta.join();
   tb.join();
   ASSERT_TRUE(sa.ok() && sb.ok() && sc.ok()) << sa.ToString() << sb.ToString() << sc.ToString();
@@ -341,8 +344,8 @@ TEST(Mp4Writer, FilesSharingAnAudioTrackMustEndTogether) {
   const Waveform audio = TestAudio(48000, 2.0);
   auto track = AacTrack::Create("test audio", audio, opt);
   ASSERT_TRUE(track.ok());
-  ASSERT_TRUE(WriteWithTrack(dir / "first.mp4", opt, *track, 25, 0).ok());
-  const Status s = WriteWithTrack(dir / "second.mp4", opt, *track, 30, 0);
+  ASSERT_TRUE(WriteWithTrack(dir / "first.mp4", opt, *track, 25).ok());
+  const Status s = WriteWithTrack(dir / "second.mp4", opt, *track, 30);
   EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << s.ToString();
   EXPECT_NE(s.message().find("end at different samples"), std::string::npos) << s.ToString();
   EXPECT_TRUE(Exists(dir / "first.mp4"));
