@@ -1,8 +1,9 @@
 // The Embree tracer. Layout of the work per frame (see renderer.h for the stages):
 //   - two instanced scenes: the static parts (identity) and the head (rigid transform per
 //     frame); each mesh's BVH is built once in Create(), a frame only re-commits the top scene;
-//   - fixed 32x32 tiles over TBB in a task arena of `threads`; 4x4 pixel blocks are traced as
-//     16-wide packets (rtcIntersect16) and their shadow rays as 16-wide occlusion packets;
+//   - fixed 32x32 tiles over TBB, in a task arena of `threads` (the caller's when 0); 4x4
+//     pixel blocks are traced as 16-wide packets (rtcIntersect16) and their shadow rays as
+//     16-wide occlusion packets;
 //   - every per-pixel value depends only on that pixel's fixed samples, so the image is the
 //     same for any thread count.
 #include "render/renderer.h"
@@ -340,7 +341,17 @@ struct Renderer::Impl {
   BlockMask primary_mask, trace_mask, post_mask, prev_trace, prev_post;
   BlockMask primary_half;  // the second half of the head's triangles, marked at once
   ImageU8 cache_srgb;
+  // threads > 0: an arena of that many; 0: none, the caller's own (so that renderers called
+  // from parallel tasks share one pool and steal each other's work).
   std::unique_ptr<tbb::task_arena> arena;
+  template <class F>
+  void InArena(const F& f) {
+    if (arena) {
+      arena->execute(f);
+    } else {
+      f();
+    }
+  }
   SrgbEncoder encoder;
   RenderStats stats;
   std::atomic<int64_t> shadow_rays{0}, refined_pixels{0}, refine_samples{0}, traced_pixels{0};
@@ -461,7 +472,10 @@ void Renderer::Impl::ForEachSpan(const BlockMask& mask, int y_begin, int y_end, 
 }
 
 Status Renderer::Impl::Build() {
-  device = rtcNewDevice(("threads=" + std::to_string(threads)).c_str());
+  // No "threads=" for Embree: with TBB it turns that into a process-wide cap
+  // (tbb::global_control), which would also bind every other renderer and the caller's own
+  // parallel work. The BVH builds run inside this renderer's arena instead.
+  device = rtcNewDevice(nullptr);
   if (!device)
     return Internal("embree: rtcNewDevice failed (error " +
                     std::to_string(rtcGetDeviceError(nullptr)) + ")");
@@ -582,8 +596,11 @@ Status Renderer::Impl::Build() {
         "head.node '" + config.head_node + "' has no triangles under it in " + scene.path.string(),
         "name the node that holds the head mesh (or its parent)");
   }
-  rtcCommitScene(static_scene);
-  rtcCommitScene(head_scene);
+  if (threads > 0) arena = std::make_unique<tbb::task_arena>(threads);
+  InArena([&] {
+    rtcCommitScene(static_scene);
+    rtcCommitScene(head_scene);
+  });
   top = rtcNewScene(device);
   {
     RTCGeometry s = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
@@ -604,9 +621,9 @@ Status Renderer::Impl::Build() {
     rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, id3x4);
     rtcCommitGeometry(head_instance2);
     rtcAttachGeometry(head_top, head_instance2);
-    rtcCommitScene(head_top);
+    InArena([&] { rtcCommitScene(head_top); });
   }
-  rtcCommitScene(top);
+  InArena([&] { rtcCommitScene(top); });
   if (rtcGetDeviceError(device) != RTC_ERROR_NONE)
     return Internal("embree: building the scene failed");
 
@@ -705,7 +722,6 @@ Status Renderer::Impl::Build() {
   post_margin_blocks = (reach_px + kBlock - 1) / kBlock;
   primary_mask = trace_mask = post_mask = prev_trace = prev_post = primary_half =
       BlockMask(blocks_x, blocks_y);
-  arena = std::make_unique<tbb::task_arena>(threads);
   if (incremental) BuildCache();
   return Status::Ok();
 }
@@ -720,11 +736,11 @@ void Renderer::Impl::SetPose(const Vec3& r) {
   for (int k = 0; k < 3; ++k) xfm[9 + k] = static_cast<float>(t[k]);
   rtcSetGeometryTransform(head_instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
   rtcCommitGeometry(head_instance);
-  rtcCommitScene(top);
+  InArena([&] { rtcCommitScene(top); });
   if (incremental) {  // the head alone, for shadow-only blocks
     rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
     rtcCommitGeometry(head_instance2);
-    rtcCommitScene(head_top);
+    InArena([&] { rtcCommitScene(head_top); });
   }
   head_rot = rot.cast<float>();
   head_t = t.cast<float>();
@@ -1402,7 +1418,7 @@ void Renderer::Impl::TraceShadowBatch(const std::vector<int>& list, bool head_on
 void Renderer::Impl::ResolveShadows() {
   if (!defer_shadows && !Blurs()) return;
   Layers& L = cur;
-  arena->execute([&] {
+  InArena([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
       ScopedFtzDaz ftz;
       auto blur_rows = [&] {
@@ -1529,7 +1545,7 @@ void Renderer::Impl::BlurLine(const float* src, float* dst, int line, std::vecto
 
 void Renderer::Impl::BlurVisibility() {
   Layers& L = cur;
-  arena->execute([&] {
+  InArena([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, width, 4), [&](const tbb::blocked_range<int>& r) {
       std::vector<double> sum(height + 1), frac(height + 1);
       for (int x = r.begin(); x < r.end(); ++x)
@@ -1543,7 +1559,7 @@ void Renderer::Impl::BlurVisibility() {
 void Renderer::Impl::Combine() {
   Layers& L = cur;
   const bool blur = Blurs();
-  arena->execute([&] {
+  InArena([&] {
     tbb::parallel_for(
         tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
           // Raw pointers: the byte stores below could alias the vectors' own fields.
@@ -1577,7 +1593,7 @@ void Renderer::Impl::Combine() {
 void Renderer::Impl::MarkEdges() {
   Layers& L = cur;
   const float thr = qs.edge_threshold;
-  arena->execute([&] {
+  InArena([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
       const uint32_t* key = L.key.data();  // locals: the flag stores could alias the vectors
       const float* luma = L.luma.data();
@@ -1695,7 +1711,7 @@ void Renderer::Impl::ComputeMasks() {
   head_light.resize(nv);
   std::atomic<bool> behind{false};
   const Light* l = soft_light >= 0 ? &lights[soft_light] : nullptr;
-  arena->execute([&] {
+  InArena([&] {
     tbb::parallel_for(
         tbb::blocked_range<size_t>(0, nv, 2048), [&](const tbb::blocked_range<size_t>& r) {
           for (size_t i = r.begin(); i < r.end(); ++i) {
@@ -1724,7 +1740,7 @@ void Renderer::Impl::ComputeMasks() {
     const std::span<const uint32_t> tris(head_tris);
     const size_t half = 3 * (tris.size() / 6);
     primary_half.Clear();
-    arena->execute([&] {
+    InArena([&] {
       tbb::parallel_invoke(
           [&] { MarkTriangleBoxes(head_px, tris.first(half), kBlock, 1.0f, &primary_mask); },
           [&] { MarkTriangleBoxes(head_px, tris.subspan(half), kBlock, 1.0f, &primary_half); },
@@ -1735,7 +1751,7 @@ void Renderer::Impl::ComputeMasks() {
     primary_mask.Add(primary_half);
     trace_mask = primary_mask;
     if (l) {
-      arena->execute([&] {
+      InArena([&] {
         tbb::parallel_for(tbb::blocked_range<int>(0, blocks_y, 8),
                           [&](const tbb::blocked_range<int>& r) {
                             for (int by = r.begin(); by < r.end(); ++by)
@@ -1756,7 +1772,7 @@ void Renderer::Impl::ComputeMasks() {
 // Blocks the previous frame computed that this one does not get their cached values back.
 void Renderer::Impl::RestoreFromCache() {
   const BlockMask pass1 = prev_trace.Minus(trace_mask), post = prev_post.Minus(post_mask);
-  arena->execute([&] {
+  InArena([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, blocks_y, 4),
                       [&](const tbb::blocked_range<int>& r) {
                         for (int by = r.begin(); by < r.end(); ++by) {
@@ -1804,7 +1820,7 @@ void Renderer::Impl::RenderFrame() {
   // of tiles does not change any pixel.
   auto for_tiles = [&](const BlockMask& mask, auto fn) {
     const std::vector<int> list = TilesWith(mask);
-    arena->execute([&] {
+    InArena([&] {
       tbb::parallel_for(tbb::blocked_range<size_t>(0, list.size(), 1),
                         [&](const tbb::blocked_range<size_t>& r) {
                           for (size_t k = r.begin(); k < r.end(); ++k) fn(list[k]);
@@ -1833,7 +1849,7 @@ void Renderer::Impl::Encode(ImageU8* out) {
   uint8_t* dst = out->data.data();
   const std::vector<float>& color = cur.color;
   if (!cache_ready) {
-    arena->execute([&] {
+    InArena([&] {
       tbb::parallel_for(
           tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
             for (size_t i = size_t(r.begin()) * width * 3; i < size_t(r.end()) * width * 3; ++i)
@@ -1842,7 +1858,7 @@ void Renderer::Impl::Encode(ImageU8* out) {
     });
     return;
   }
-  arena->execute([&] {
+  InArena([&] {
     tbb::parallel_for(
         tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
           const size_t row = size_t(width) * 3;  // the cache's image under everything
@@ -1872,8 +1888,7 @@ Result<std::unique_ptr<Renderer>> Renderer::Create(const SceneConfig& config,
                                                          "x" + std::to_string(impl->height) +
                                                          " is out of range");
   }
-  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  impl->threads = options.threads > 0 ? options.threads : hw;
+  impl->threads = std::max(0, options.threads);
   impl->quality = options.quality.value_or(config.quality);
   impl->qs = SettingsFor(impl->quality);
   impl->incremental = options.incremental;
@@ -1916,7 +1931,7 @@ Status Renderer::TracePrimaryOnly(const Vec3& r, int64_t* hits) {
   const int tiles_x = (m.width + kTile - 1) / kTile;
   const int tiles = tiles_x * ((m.height + kTile - 1) / kTile);
   std::atomic<int64_t> count{0};
-  m.arena->execute([&] {
+  m.InArena([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& rg) {
       ScopedFtzDaz ftz;
       int64_t local = 0;

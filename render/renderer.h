@@ -40,9 +40,12 @@
 namespace headwarp::render {
 
 struct RenderOptions {
-  int width_px = 0;                // 0: the scene config's width
-  int height_px = 0;               // 0: the scene config's height
-  int threads = 0;                 // 0: all hardware threads
+  int width_px = 0;   // 0: the scene config's width
+  int height_px = 0;  // 0: the scene config's height
+  // > 0: the renderer's own TBB arena of that many threads. 0: none, it runs in the caller's
+  // (all hardware threads unless the caller chose fewer), so renderers called from parallel
+  // tasks share the caller's threads.
+  int threads = 0;
   std::optional<Quality> quality;  // unset: the scene config's quality
   // Incremental frames (renderer.cpp): trace only the blocks the head can change and take the
   // rest from a render of the scene without the head. The images are the same as with

@@ -1,7 +1,7 @@
 # Tests of headwarp::render: unit (hand-made scenes, analytic expectations), golden (fixed poses
 # of the default head against committed PNGs), data (../shared/data glTF samples and the
 # scanned head), e2e (`headwarp render`).
-headwarp_add_test(render_test SOURCES render_test.cpp DEPS headwarp::render LABELS unit)
+headwarp_add_test(render_test SOURCES render_test.cpp DEPS headwarp::render TBB::tbb LABELS unit)
 headwarp_add_test(region_test SOURCES region_test.cpp DEPS headwarp::render LABELS unit)
 headwarp_add_test(render_golden_test SOURCES golden_test.cpp DEPS headwarp::render PkgConfig::OIIO LABELS golden)
 headwarp_add_test(render_data_test SOURCES render_data_test.cpp DEPS headwarp::render LABELS data)

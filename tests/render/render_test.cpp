@@ -4,6 +4,10 @@
 
 #include <cmath>
 #include <fstream>
+#include <thread>
+
+#include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include "core/log.h"
 #include "render/compose.h"
@@ -384,6 +388,39 @@ TEST(Tracer, SameImageOnOneAndTwoThreads) {
   }
   EXPECT_GT(two->last_stats().refined_pixels, 0);
   EXPECT_GT(two->last_stats().shadow_rays, 0);
+}
+
+// A renderer's thread count is its own: Embree, asked for N threads, would cap the whole
+// process's TBB at N (tbb::global_control), so a threads=1 renderer used to serialise every
+// other renderer and the caller. Renderers of one thread each, run at the same time on two
+// threads, and one of the caller's arena (threads = 0) give the same image.
+TEST(Tracer, ThreadCountBindsOnlyItsRenderer) {
+  const auto cfg = SourceDir() / "scenes" / "default.json";
+  const size_t before =
+      tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+  RenderOptions o;
+  o.width_px = 160;
+  o.height_px = 180;
+  o.threads = 1;
+  auto a = MakeRenderer(cfg, o);
+  auto b = MakeRenderer(cfg, o);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism),
+            before);
+  o.threads = 0;
+  auto c = MakeRenderer(cfg, o);
+  ASSERT_TRUE(c);
+  const Vec3 pose(0.1, 0.3, -0.05);
+  ImageU8 ia, ib, ic;
+  std::thread ta([&] { EXPECT_TRUE(a->Render(pose, &ia).ok()); });
+  std::thread tb([&] { EXPECT_TRUE(b->Render(pose, &ib).ok()); });
+  ta.join();
+  tb.join();
+  tbb::task_arena one(1);
+  one.execute([&] { EXPECT_TRUE(c->Render(pose, &ic).ok()); });
+  EXPECT_TRUE(ia.data == ib.data);
+  EXPECT_TRUE(ia.data == ic.data);
+  EXPECT_GT(a->last_stats().shadow_rays, 0);
 }
 
 // Incremental frames take most pixels from a render without the head; every frame must
