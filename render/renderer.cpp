@@ -342,7 +342,9 @@ struct Renderer::Impl {
   BlockMask primary_half;  // the second half of the head's triangles, marked at once
   ImageU8 cache_srgb;
   // threads > 0: an arena of that many; 0: none, the caller's own (so that renderers called
-  // from parallel tasks share one pool and steal each other's work).
+  // from parallel tasks share one pool and steal each other's work). Each public entry point
+  // runs its whole call in it (InArena), so everything below, Embree's builds included, uses
+  // its threads.
   std::unique_ptr<tbb::task_arena> arena;
   template <class F>
   void InArena(const F& f) {
@@ -474,7 +476,7 @@ void Renderer::Impl::ForEachSpan(const BlockMask& mask, int y_begin, int y_end, 
 Status Renderer::Impl::Build() {
   // No "threads=" for Embree: with TBB it turns that into a process-wide cap
   // (tbb::global_control), which would also bind every other renderer and the caller's own
-  // parallel work. The BVH builds run inside this renderer's arena instead.
+  // parallel work. The BVH builds run inside this renderer's arena instead (Create).
   device = rtcNewDevice(nullptr);
   if (!device)
     return Internal("embree: rtcNewDevice failed (error " +
@@ -596,11 +598,8 @@ Status Renderer::Impl::Build() {
         "head.node '" + config.head_node + "' has no triangles under it in " + scene.path.string(),
         "name the node that holds the head mesh (or its parent)");
   }
-  if (threads > 0) arena = std::make_unique<tbb::task_arena>(threads);
-  InArena([&] {
-    rtcCommitScene(static_scene);
-    rtcCommitScene(head_scene);
-  });
+  rtcCommitScene(static_scene);
+  rtcCommitScene(head_scene);
   top = rtcNewScene(device);
   {
     RTCGeometry s = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
@@ -621,9 +620,9 @@ Status Renderer::Impl::Build() {
     rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, id3x4);
     rtcCommitGeometry(head_instance2);
     rtcAttachGeometry(head_top, head_instance2);
-    InArena([&] { rtcCommitScene(head_top); });
+    rtcCommitScene(head_top);
   }
-  InArena([&] { rtcCommitScene(top); });
+  rtcCommitScene(top);
   if (rtcGetDeviceError(device) != RTC_ERROR_NONE)
     return Internal("embree: building the scene failed");
 
@@ -736,11 +735,11 @@ void Renderer::Impl::SetPose(const Vec3& r) {
   for (int k = 0; k < 3; ++k) xfm[9 + k] = static_cast<float>(t[k]);
   rtcSetGeometryTransform(head_instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
   rtcCommitGeometry(head_instance);
-  InArena([&] { rtcCommitScene(top); });
+  rtcCommitScene(top);
   if (incremental) {  // the head alone, for shadow-only blocks
     rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
     rtcCommitGeometry(head_instance2);
-    InArena([&] { rtcCommitScene(head_top); });
+    rtcCommitScene(head_top);
   }
   head_rot = rot.cast<float>();
   head_t = t.cast<float>();
@@ -1418,63 +1417,61 @@ void Renderer::Impl::TraceShadowBatch(const std::vector<int>& list, bool head_on
 void Renderer::Impl::ResolveShadows() {
   if (!defer_shadows && !Blurs()) return;
   Layers& L = cur;
-  InArena([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
-      ScopedFtzDaz ftz;
-      auto blur_rows = [&] {
-        if (!Blurs()) return;
-        std::vector<double> sum(width + 1), frac(width + 1);
-        for (int y = r.begin(); y < r.end(); ++y)
-          BlurLine<true>(L.vis.data(), L.vis_tmp.data(), y, sum, frac);
-      };
-      if (!defer_shadows) {
-        blur_rows();
-        return;
-      }
-      std::vector<int> pending[2];  // against the whole scene, against the head alone
-      const uint8_t* cast = L.cast.data();
-      const uint8_t* head_flag = L.head_flag.data();
-      const uint32_t* key = L.key.data();
-      const float* vis = L.vis.data();
-      auto visit = [&](int x0, int x1, int y) {
-        for (int x = x0 + ((x0 + y + 1) & 1); x < x1; x += 2) {  // odd x + y
-          const int p = y * width + x;
-          if (!cast[p]) continue;
-          const int bx = x / kBlock, by = y / kBlock;
-          // Traced this frame against the whole scene: only the head's pixels (the others'
-          // pass-1 values are the cache's, even in primary blocks).
-          const bool fresh = !cache_ready || head_flag[p];
-          const float* base = fresh ? &L.color1[p * 3] : &cache_shadowed[p * 3];
-          if (x > 0 && y > 0 && x + 1 < width && y + 1 < height) {
-            const float v = vis[p - 1];
-            const uint32_t k = key[p];
-            if (cast[p - 1] && cast[p + 1] && cast[p - width] && cast[p + width] &&
-                key[p - 1] == k && key[p + 1] == k && key[p - width] == k && key[p + width] == k &&
-                vis[p + 1] == v && vis[p - width] == v && vis[p + width] == v) {
-              SetShadowVis(p, v, base);
-              continue;
-            }
-          }
-          if (building_cache) {
-            SetShadowVis(p, cache_ray_vis[p], base);
-          } else if (fresh) {
-            pending[0].push_back(p);
-          } else if (trace_mask.Get(bx, by) && cache_ray_vis[p] > 0) {
-            pending[1].push_back(p);
-          } else {
-            SetShadowVis(p, std::max(0.0f, cache_ray_vis[p]), base);
+  tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
+    ScopedFtzDaz ftz;
+    auto blur_rows = [&] {
+      if (!Blurs()) return;
+      std::vector<double> sum(width + 1), frac(width + 1);
+      for (int y = r.begin(); y < r.end(); ++y)
+        BlurLine<true>(L.vis.data(), L.vis_tmp.data(), y, sum, frac);
+    };
+    if (!defer_shadows) {
+      blur_rows();
+      return;
+    }
+    std::vector<int> pending[2];  // against the whole scene, against the head alone
+    const uint8_t* cast = L.cast.data();
+    const uint8_t* head_flag = L.head_flag.data();
+    const uint32_t* key = L.key.data();
+    const float* vis = L.vis.data();
+    auto visit = [&](int x0, int x1, int y) {
+      for (int x = x0 + ((x0 + y + 1) & 1); x < x1; x += 2) {  // odd x + y
+        const int p = y * width + x;
+        if (!cast[p]) continue;
+        const int bx = x / kBlock, by = y / kBlock;
+        // Traced this frame against the whole scene: only the head's pixels (the others'
+        // pass-1 values are the cache's, even in primary blocks).
+        const bool fresh = !cache_ready || head_flag[p];
+        const float* base = fresh ? &L.color1[p * 3] : &cache_shadowed[p * 3];
+        if (x > 0 && y > 0 && x + 1 < width && y + 1 < height) {
+          const float v = vis[p - 1];
+          const uint32_t k = key[p];
+          if (cast[p - 1] && cast[p + 1] && cast[p - width] && cast[p + width] && key[p - 1] == k &&
+              key[p + 1] == k && key[p - width] == k && key[p + width] == k && vis[p + 1] == v &&
+              vis[p - width] == v && vis[p + width] == v) {
+            SetShadowVis(p, v, base);
+            continue;
           }
         }
-      };
-      if (cache_ready) {
-        ForEachSpan(post_mask, r.begin(), r.end(), visit);
-      } else {
-        for (int y = r.begin(); y < r.end(); ++y) visit(0, width, y);
+        if (building_cache) {
+          SetShadowVis(p, cache_ray_vis[p], base);
+        } else if (fresh) {
+          pending[0].push_back(p);
+        } else if (trace_mask.Get(bx, by) && cache_ray_vis[p] > 0) {
+          pending[1].push_back(p);
+        } else {
+          SetShadowVis(p, std::max(0.0f, cache_ray_vis[p]), base);
+        }
       }
-      TraceShadowBatch(pending[0], false);
-      TraceShadowBatch(pending[1], true);
-      blur_rows();
-    });
+    };
+    if (cache_ready) {
+      ForEachSpan(post_mask, r.begin(), r.end(), visit);
+    } else {
+      for (int y = r.begin(); y < r.end(); ++y) visit(0, width, y);
+    }
+    TraceShadowBatch(pending[0], false);
+    TraceShadowBatch(pending[1], true);
+    blur_rows();
   });
 }
 
@@ -1545,12 +1542,10 @@ void Renderer::Impl::BlurLine(const float* src, float* dst, int line, std::vecto
 
 void Renderer::Impl::BlurVisibility() {
   Layers& L = cur;
-  InArena([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, width, 4), [&](const tbb::blocked_range<int>& r) {
-      std::vector<double> sum(height + 1), frac(height + 1);
-      for (int x = r.begin(); x < r.end(); ++x)
-        BlurLine<false>(L.vis_tmp.data(), L.vis_blur.data(), x, sum, frac);
-    });
+  tbb::parallel_for(tbb::blocked_range<int>(0, width, 4), [&](const tbb::blocked_range<int>& r) {
+    std::vector<double> sum(height + 1), frac(height + 1);
+    for (int x = r.begin(); x < r.end(); ++x)
+      BlurLine<false>(L.vis_tmp.data(), L.vis_blur.data(), x, sum, frac);
   });
 }
 
@@ -1559,31 +1554,28 @@ void Renderer::Impl::BlurVisibility() {
 void Renderer::Impl::Combine() {
   Layers& L = cur;
   const bool blur = Blurs();
-  InArena([&] {
-    tbb::parallel_for(
-        tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
-          // Raw pointers: the byte stores below could alias the vectors' own fields.
-          const float *vis_blur = L.vis_blur.data(), *vis = L.vis.data();
-          const float *color1 = L.color1.data(), *key_light = L.key_light.data();
-          const uint32_t* key = L.key.data();
-          float *color = L.color.data(), *luma = L.luma.data(), *coverage = L.coverage.data();
-          uint8_t *refined = L.refined.data(), *flags = L.flags.data();
-          ForEachSpan(post_mask, r.begin(), r.end(), [&](int x0, int x1, int y) {
-            for (int p = y * width + x0; p < y * width + x1; ++p) {
-              const float dv = blur ? vis_blur[p] - vis[p] : 0.0f;
-              for (int c = 0; c < 3; ++c) {
-                float v = color1[p * 3 + c];
-                if (dv != 0) v += dv * key_light[p * 3 + c];
-                color[p * 3 + c] = v;
-              }
-              const float* c = &color[p * 3];
-              luma[p] = std::sqrt(std::max(0.0f, c[0] * 0.3f + c[1] * 0.59f + c[2] * 0.11f));
-              coverage[p] = key[p] == kMissKey ? 0.0f : 1.0f;
-              refined[p] = 0;
-              flags[p] = 0;
-            }
-          });
-        });
+  tbb::parallel_for(tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
+    // Raw pointers: the byte stores below could alias the vectors' own fields.
+    const float *vis_blur = L.vis_blur.data(), *vis = L.vis.data();
+    const float *color1 = L.color1.data(), *key_light = L.key_light.data();
+    const uint32_t* key = L.key.data();
+    float *color = L.color.data(), *luma = L.luma.data(), *coverage = L.coverage.data();
+    uint8_t *refined = L.refined.data(), *flags = L.flags.data();
+    ForEachSpan(post_mask, r.begin(), r.end(), [&](int x0, int x1, int y) {
+      for (int p = y * width + x0; p < y * width + x1; ++p) {
+        const float dv = blur ? vis_blur[p] - vis[p] : 0.0f;
+        for (int c = 0; c < 3; ++c) {
+          float v = color1[p * 3 + c];
+          if (dv != 0) v += dv * key_light[p * 3 + c];
+          color[p * 3 + c] = v;
+        }
+        const float* c = &color[p * 3];
+        luma[p] = std::sqrt(std::max(0.0f, c[0] * 0.3f + c[1] * 0.59f + c[2] * 0.11f));
+        coverage[p] = key[p] == kMissKey ? 0.0f : 1.0f;
+        refined[p] = 0;
+        flags[p] = 0;
+      }
+    });
   });
 }
 
@@ -1593,62 +1585,60 @@ void Renderer::Impl::Combine() {
 void Renderer::Impl::MarkEdges() {
   Layers& L = cur;
   const float thr = qs.edge_threshold;
-  InArena([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
-      const uint32_t* key = L.key.data();  // locals: the flag stores could alias the vectors
-      const float* luma = L.luma.data();
-      uint8_t* flags = L.flags.data();
-      // One pixel, its neighbourhood clipped at the image's border.
-      auto mark = [&](int x, int y) {
-        const int p = y * width + x;
-        const int x0 = std::max(0, x - 1), x1 = std::min(width - 1, x + 1);
-        const int y0 = std::max(0, y - 1), y1 = std::min(height - 1, y + 1);
-        const uint32_t k0 = key[p];
-        const float l0 = luma[p];
-        uint8_t f = 0;
-        for (int yy = y0; yy <= y1 && !f; ++yy) {
-          for (int xx = x0; xx <= x1; ++xx) {
-            const int q = yy * width + xx;
-            // Background pixels only test keys: the gradient never crosses the threshold.
-            if (key[q] != k0 || (k0 != kMissKey && std::abs(luma[q] - l0) > thr)) {
-              f = 1;
-              break;
-            }
+  tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
+    const uint32_t* key = L.key.data();  // locals: the flag stores could alias the vectors
+    const float* luma = L.luma.data();
+    uint8_t* flags = L.flags.data();
+    // One pixel, its neighbourhood clipped at the image's border.
+    auto mark = [&](int x, int y) {
+      const int p = y * width + x;
+      const int x0 = std::max(0, x - 1), x1 = std::min(width - 1, x + 1);
+      const int y0 = std::max(0, y - 1), y1 = std::min(height - 1, y + 1);
+      const uint32_t k0 = key[p];
+      const float l0 = luma[p];
+      uint8_t f = 0;
+      for (int yy = y0; yy <= y1 && !f; ++yy) {
+        for (int xx = x0; xx <= x1; ++xx) {
+          const int q = yy * width + xx;
+          // Background pixels only test keys: the gradient never crosses the threshold.
+          if (key[q] != k0 || (k0 != kMissKey && std::abs(luma[q] - l0) > thr)) {
+            f = 1;
+            break;
           }
         }
-        flags[p] = f;
-      };
-      // Four pixels away from the border at once (SSE2), the same test.
-      const __m128i miss = _mm_set1_epi32(static_cast<int>(kMissKey));
-      const __m128 vthr = _mm_set1_ps(thr);
-      const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7FFFFFFF));
-      const __m128i all = _mm_set1_epi32(-1);  // x ^ all = ~x
-      const int offsets[8] = {-width - 1, -width, -width + 1, -1, 1, width - 1, width, width + 1};
-      auto mark4 = [&](int p) {
-        const __m128i k0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(key + p));
-        const __m128 l0 = _mm_loadu_ps(luma + p);
-        const __m128i hit = _mm_xor_si128(_mm_cmpeq_epi32(k0, miss), all);
-        __m128i any = _mm_setzero_si128();
-        for (const int o : offsets) {
-          const __m128i kq = _mm_loadu_si128(reinterpret_cast<const __m128i*>(key + p + o));
-          const __m128 d = _mm_and_ps(_mm_sub_ps(_mm_loadu_ps(luma + p + o), l0), abs_mask);
-          const __m128i step = _mm_and_si128(_mm_castps_si128(_mm_cmpgt_ps(d, vthr)), hit);
-          const __m128i other = _mm_xor_si128(_mm_cmpeq_epi32(kq, k0), all);
-          any = _mm_or_si128(any, _mm_or_si128(step, other));
-        }
-        const int bits = _mm_movemask_ps(_mm_castsi128_ps(any));
-        for (int i = 0; i < 4; ++i) flags[p + i] = (bits >> i) & 1;
-      };
-      ForEachSpan(post_mask, r.begin(), r.end(), [&](int sx0, int sx1, int y) {
-        if (y == 0 || y == height - 1) {
-          for (int x = sx0; x < sx1; ++x) mark(x, y);
-          return;
-        }
-        int x = sx0;
-        if (x == 0) mark(x++, y);
-        for (; x + 4 <= std::min(sx1, width - 1); x += 4) mark4(y * width + x);
-        for (; x < sx1; ++x) mark(x, y);
-      });
+      }
+      flags[p] = f;
+    };
+    // Four pixels away from the border at once (SSE2), the same test.
+    const __m128i miss = _mm_set1_epi32(static_cast<int>(kMissKey));
+    const __m128 vthr = _mm_set1_ps(thr);
+    const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7FFFFFFF));
+    const __m128i all = _mm_set1_epi32(-1);  // x ^ all = ~x
+    const int offsets[8] = {-width - 1, -width, -width + 1, -1, 1, width - 1, width, width + 1};
+    auto mark4 = [&](int p) {
+      const __m128i k0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(key + p));
+      const __m128 l0 = _mm_loadu_ps(luma + p);
+      const __m128i hit = _mm_xor_si128(_mm_cmpeq_epi32(k0, miss), all);
+      __m128i any = _mm_setzero_si128();
+      for (const int o : offsets) {
+        const __m128i kq = _mm_loadu_si128(reinterpret_cast<const __m128i*>(key + p + o));
+        const __m128 d = _mm_and_ps(_mm_sub_ps(_mm_loadu_ps(luma + p + o), l0), abs_mask);
+        const __m128i step = _mm_and_si128(_mm_castps_si128(_mm_cmpgt_ps(d, vthr)), hit);
+        const __m128i other = _mm_xor_si128(_mm_cmpeq_epi32(kq, k0), all);
+        any = _mm_or_si128(any, _mm_or_si128(step, other));
+      }
+      const int bits = _mm_movemask_ps(_mm_castsi128_ps(any));
+      for (int i = 0; i < 4; ++i) flags[p + i] = (bits >> i) & 1;
+    };
+    ForEachSpan(post_mask, r.begin(), r.end(), [&](int sx0, int sx1, int y) {
+      if (y == 0 || y == height - 1) {
+        for (int x = sx0; x < sx1; ++x) mark(x, y);
+        return;
+      }
+      int x = sx0;
+      if (x == 0) mark(x++, y);
+      for (; x + 4 <= std::min(sx1, width - 1); x += 4) mark4(y * width + x);
+      for (; x < sx1; ++x) mark(x, y);
     });
   });
 }
@@ -1711,25 +1701,22 @@ void Renderer::Impl::ComputeMasks() {
   head_light.resize(nv);
   std::atomic<bool> behind{false};
   const Light* l = soft_light >= 0 ? &lights[soft_light] : nullptr;
-  InArena([&] {
-    tbb::parallel_for(
-        tbb::blocked_range<size_t>(0, nv, 2048), [&](const tbb::blocked_range<size_t>& r) {
-          for (size_t i = r.begin(); i < r.end(); ++i) {
-            const V3 w = head_rot * head_rest[i] + head_t;
-            const V3 d = w - cam_pos;
-            const float z = d.dot(cam_fwd);
-            if (z <= 1e-6f) {
-              behind = true;
-              head_px[i] = Eigen::Vector2f::Zero();
-            } else {
-              head_px[i] =
-                  Eigen::Vector2f((d.dot(cam_right) / z / tan_half_h + 1.0f) * 0.5f * width,
-                                  (1.0f - d.dot(cam_up) / z / tan_half_v) * 0.5f * height);
-            }
-            if (l) head_light[i] = Eigen::Vector2f(w.dot(l->t1), w.dot(l->t2));
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, nv, 2048), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) {
+          const V3 w = head_rot * head_rest[i] + head_t;
+          const V3 d = w - cam_pos;
+          const float z = d.dot(cam_fwd);
+          if (z <= 1e-6f) {
+            behind = true;
+            head_px[i] = Eigen::Vector2f::Zero();
+          } else {
+            head_px[i] = Eigen::Vector2f((d.dot(cam_right) / z / tan_half_h + 1.0f) * 0.5f * width,
+                                         (1.0f - d.dot(cam_up) / z / tan_half_v) * 0.5f * height);
           }
-        });
-  });
+          if (l) head_light[i] = Eigen::Vector2f(w.dot(l->t1), w.dot(l->t2));
+        }
+      });
   if (behind) {
     primary_mask.SetAll();
     trace_mask = primary_mask;
@@ -1740,29 +1727,25 @@ void Renderer::Impl::ComputeMasks() {
     const std::span<const uint32_t> tris(head_tris);
     const size_t half = 3 * (tris.size() / 6);
     primary_half.Clear();
-    InArena([&] {
-      tbb::parallel_invoke(
-          [&] { MarkTriangleBoxes(head_px, tris.first(half), kBlock, 1.0f, &primary_mask); },
-          [&] { MarkTriangleBoxes(head_px, tris.subspan(half), kBlock, 1.0f, &primary_half); },
-          [&] {
-            if (l) shadow_grid.Build(head_light, head_tris, 128, 1e-4f * scene_scale, 2);
-          });
-    });
+    tbb::parallel_invoke(
+        [&] { MarkTriangleBoxes(head_px, tris.first(half), kBlock, 1.0f, &primary_mask); },
+        [&] { MarkTriangleBoxes(head_px, tris.subspan(half), kBlock, 1.0f, &primary_half); },
+        [&] {
+          if (l) shadow_grid.Build(head_light, head_tris, 128, 1e-4f * scene_scale, 2);
+        });
     primary_mask.Add(primary_half);
     trace_mask = primary_mask;
     if (l) {
-      InArena([&] {
-        tbb::parallel_for(tbb::blocked_range<int>(0, blocks_y, 8),
-                          [&](const tbb::blocked_range<int>& r) {
-                            for (int by = r.begin(); by < r.end(); ++by)
-                              for (int bx = 0; bx < blocks_x; ++bx) {
-                                const int b = by * blocks_x + bx;
-                                if (primary_mask.bits()[b] || hit_light[b].isEmpty()) continue;
-                                if (shadow_grid.AnyInBox(hit_light[b].min(), hit_light[b].max()))
-                                  trace_mask.Set(bx, by);
-                              }
-                          });
-      });
+      tbb::parallel_for(tbb::blocked_range<int>(0, blocks_y, 8),
+                        [&](const tbb::blocked_range<int>& r) {
+                          for (int by = r.begin(); by < r.end(); ++by)
+                            for (int bx = 0; bx < blocks_x; ++bx) {
+                              const int b = by * blocks_x + bx;
+                              if (primary_mask.bits()[b] || hit_light[b].isEmpty()) continue;
+                              if (shadow_grid.AnyInBox(hit_light[b].min(), hit_light[b].max()))
+                                trace_mask.Set(bx, by);
+                            }
+                        });
     }
   }
   post_mask = trace_mask;
@@ -1772,20 +1755,17 @@ void Renderer::Impl::ComputeMasks() {
 // Blocks the previous frame computed that this one does not get their cached values back.
 void Renderer::Impl::RestoreFromCache() {
   const BlockMask pass1 = prev_trace.Minus(trace_mask), post = prev_post.Minus(post_mask);
-  InArena([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, blocks_y, 4),
-                      [&](const tbb::blocked_range<int>& r) {
-                        for (int by = r.begin(); by < r.end(); ++by) {
-                          for (int bx = 0; bx < blocks_x; ++bx) {
-                            const bool a = pass1.Get(bx, by), b = post.Get(bx, by);
-                            if (!a && !b) continue;
-                            const int x0 = bx * kBlock, x1 = std::min(width, x0 + kBlock);
-                            const int y0 = by * kBlock, y1 = std::min(height, y0 + kBlock);
-                            if (a) CopyPass1(cache, &cur, width, x0, x1, y0, y1);
-                            if (b) CopyPost(cache, &cur, width, x0, x1, y0, y1);
-                          }
-                        }
-                      });
+  tbb::parallel_for(tbb::blocked_range<int>(0, blocks_y, 4), [&](const tbb::blocked_range<int>& r) {
+    for (int by = r.begin(); by < r.end(); ++by) {
+      for (int bx = 0; bx < blocks_x; ++bx) {
+        const bool a = pass1.Get(bx, by), b = post.Get(bx, by);
+        if (!a && !b) continue;
+        const int x0 = bx * kBlock, x1 = std::min(width, x0 + kBlock);
+        const int y0 = by * kBlock, y1 = std::min(height, y0 + kBlock);
+        if (a) CopyPass1(cache, &cur, width, x0, x1, y0, y1);
+        if (b) CopyPost(cache, &cur, width, x0, x1, y0, y1);
+      }
+    }
   });
 }
 
@@ -1820,12 +1800,10 @@ void Renderer::Impl::RenderFrame() {
   // of tiles does not change any pixel.
   auto for_tiles = [&](const BlockMask& mask, auto fn) {
     const std::vector<int> list = TilesWith(mask);
-    InArena([&] {
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, list.size(), 1),
-                        [&](const tbb::blocked_range<size_t>& r) {
-                          for (size_t k = r.begin(); k < r.end(); ++k) fn(list[k]);
-                        });
-    });
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, list.size(), 1),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t k = r.begin(); k < r.end(); ++k) fn(list[k]);
+                      });
   };
   for_tiles(trace_mask, [&](int t) { TraceTile(t); });
   ResolveShadows();
@@ -1849,28 +1827,23 @@ void Renderer::Impl::Encode(ImageU8* out) {
   uint8_t* dst = out->data.data();
   const std::vector<float>& color = cur.color;
   if (!cache_ready) {
-    InArena([&] {
-      tbb::parallel_for(
-          tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
-            for (size_t i = size_t(r.begin()) * width * 3; i < size_t(r.end()) * width * 3; ++i)
-              dst[i] = encoder(color[i]);
-          });
-    });
-    return;
-  }
-  InArena([&] {
     tbb::parallel_for(
         tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
-          const size_t row = size_t(width) * 3;  // the cache's image under everything
-          std::copy(cache_srgb.data.begin() + r.begin() * row,
-                    cache_srgb.data.begin() + r.end() * row, dst + r.begin() * row);
-          const SrgbEncoder::Table lut = encoder.table();  // locals: dst's bytes alias the rest
-          const float* src = color.data();
-          ForEachSpan(post_mask, r.begin(), r.end(), [&](int x0, int x1, int y) {
-            for (size_t i = (size_t(y) * width + x0) * 3; i < (size_t(y) * width + x1) * 3; ++i)
-              dst[i] = lut(src[i]);
-          });
+          for (size_t i = size_t(r.begin()) * width * 3; i < size_t(r.end()) * width * 3; ++i)
+            dst[i] = encoder(color[i]);
         });
+    return;
+  }
+  tbb::parallel_for(tbb::blocked_range<int>(0, height, 16), [&](const tbb::blocked_range<int>& r) {
+    const size_t row = size_t(width) * 3;  // the cache's image under everything
+    std::copy(cache_srgb.data.begin() + r.begin() * row, cache_srgb.data.begin() + r.end() * row,
+              dst + r.begin() * row);
+    const SrgbEncoder::Table lut = encoder.table();  // locals: dst's bytes alias the rest
+    const float* src = color.data();
+    ForEachSpan(post_mask, r.begin(), r.end(), [&](int x0, int x1, int y) {
+      for (size_t i = (size_t(y) * width + x0) * 3; i < (size_t(y) * width + x1) * 3; ++i)
+        dst[i] = lut(src[i]);
+    });
   });
 }
 
@@ -1894,16 +1867,21 @@ Result<std::unique_ptr<Renderer>> Renderer::Create(const SceneConfig& config,
   impl->incremental = options.incremental;
   impl->checkerboard_shadows = options.checkerboard_shadows;
   HW_ASSIGN_OR_RETURN(impl->scene, LoadGltf(config.gltf));
-  HW_RETURN_IF_ERROR(impl->Build());
+  if (impl->threads > 0) impl->arena = std::make_unique<tbb::task_arena>(impl->threads);
+  Status built;
+  impl->InArena([&] { built = impl->Build(); });
+  HW_RETURN_IF_ERROR(built);
   return std::unique_ptr<Renderer>(new Renderer(std::move(impl)));
 }
 
 Status Renderer::Render(const Vec3& r, ImageU8* out) {
   if (!r.allFinite())
     return InvalidInput("", "the head pose is not finite", "check the rotation curve");
-  impl_->SetPose(r);
-  impl_->RenderFrame();
-  impl_->Encode(out);
+  impl_->InArena([&] {
+    impl_->SetPose(r);
+    impl_->RenderFrame();
+    impl_->Encode(out);
+  });
   return Status::Ok();
 }
 
@@ -1911,8 +1889,10 @@ Status Renderer::RenderWithLayers(const Vec3& r, RenderLayers* layers) {
   if (!r.allFinite())
     return InvalidInput("", "the head pose is not finite", "check the rotation curve");
   Impl& m = *impl_;
-  m.SetPose(r);
-  m.RenderFrame();
+  m.InArena([&] {
+    m.SetPose(r);
+    m.RenderFrame();
+  });
   layers->color = ImageF(m.width, m.height);
   layers->color.data = m.cur.color;
   layers->coverage = m.cur.coverage;
@@ -1927,11 +1907,11 @@ Status Renderer::TracePrimaryOnly(const Vec3& r, int64_t* hits) {
   if (!r.allFinite())
     return InvalidInput("", "the head pose is not finite", "check the rotation curve");
   Impl& m = *impl_;
-  m.SetPose(r);
-  const int tiles_x = (m.width + kTile - 1) / kTile;
-  const int tiles = tiles_x * ((m.height + kTile - 1) / kTile);
   std::atomic<int64_t> count{0};
   m.InArena([&] {
+    m.SetPose(r);
+    const int tiles_x = (m.width + kTile - 1) / kTile;
+    const int tiles = tiles_x * ((m.height + kTile - 1) / kTile);
     tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& rg) {
       ScopedFtzDaz ftz;
       int64_t local = 0;
