@@ -24,11 +24,24 @@ peak_kb() { awk -F: '/Maximum resident set size/ {gsub(/ /, "", $2); print $2}' 
 wall_s() { awk -F': ' '/Elapsed \(wall clock\)/ {n = split($2, p, ":"); s = 0;
   for (i = 1; i <= n; i++) s = s * 60 + p[i]; print s}' "$1"; }
 
+# This machine's parallel capacity: one CPU loop alone, then two at once. The host's two
+# cores are shared: the same work took from 1.0 to 1.9 cores' worth on different days, and
+# it changes within minutes, so it is measured before and after the one-minute story.
+capacity() {
+  loop() { awk 'BEGIN { for (i = 0; i < 1.2e8; i++) s += i; print s > "/dev/null" }'; }
+  local t1 t2
+  t1=$( { /usr/bin/time -f %e bash -c "$(declare -f loop); loop"; } 2>&1 )
+  t2=$( { /usr/bin/time -f %e bash -c "$(declare -f loop); loop & loop; wait"; } 2>&1 )
+  echo "capacity $1: one loop $t1 s, two at once $t2 s: $(awk "BEGIN {printf \"%.2f\", 2 * $t1 / $t2}") cores' worth"
+}
+
 echo "== one-minute story, default settings"
+capacity before
 rm -rf out60
 /usr/bin/time -v "$rc" story60.wav --out out60 --force 2> time60.txt || { cat time60.txt; exit 1; }
 grep "render-compare:" time60.txt || true
-echo "wall $(wall_s time60.txt) s for 60 s of audio; peak RSS $(( $(peak_kb time60.txt) / 1024 )) MiB"
+echo "wall $(wall_s time60.txt) s for 60 s of audio; CPU $(awk -F': ' '/User time/ {u=$2} /System time/ {s=$2} END {print u + s}' time60.txt) s; peak RSS $(( $(peak_kb time60.txt) / 1024 )) MiB"
+capacity after
 
 echo "== encoding floor: the ffmpeg CLI on the same frames, same settings, four files at once"
 files="template framewise template_vs_framewise framewise_vs_template"
@@ -46,13 +59,8 @@ encode_all() {
 }
 /usr/bin/time -v bash -c "files='$files'; $(declare -f encode_all); encode_all" 2> floor.txt
 echo "encoding floor: wall $(wall_s floor.txt) s, CPU $(awk -F': ' '/User time/ {u=$2} /System time/ {s=$2} END {print u + s}' floor.txt) s"
+echo "render-compare over the floor: $(awk "BEGIN {printf \"%.2f\", $(wall_s time60.txt) / $(wall_s floor.txt)}")x the wall time"
 rm -f ./*.yuv
-
-echo "== this machine's parallel capacity: one CPU loop alone, then two at once"
-loop() { awk 'BEGIN { for (i = 0; i < 4e7; i++) s += i; print s > "/dev/null" }'; }
-t1=$( { /usr/bin/time -f %e bash -c "$(declare -f loop); loop"; } 2>&1 )
-t2=$( { /usr/bin/time -f %e bash -c "$(declare -f loop); loop & loop; wait"; } 2>&1 )
-echo "one loop $t1 s, two at once $t2 s: $(awk "BEGIN {printf \"%.2f\", 2 * $t1 / $t2}") cores' worth"
 
 echo "== ten-minute story (peak memory), 320x360 to keep the run short"
 sox story60.wav story60.wav story60.wav story60.wav story60.wav story60.wav story60.wav \
