@@ -416,9 +416,16 @@ struct Renderer::Impl {
   // lanes is traced again, whole, as a full trace casts it, and they take that result. Head
   // hits are given `top`'s instance id.
   void ResolveTies(int n, const float* far, RTCRayHit16* rh) const;
-  // The checkerboard's odd pixels (when shadows are deferred), then the shadow filter's row
-  // pass on the same rows: a row's filter reads only that row's visibility.
+  // The checkerboard's head pixels with odd x and odd y (when shadows are deferred): their
+  // four diagonal neighbours (even x, even y) are traced first (ResolveShadows).
+  bool SecondLevel(int p) const { return ((p % width) & 1) && ((p / width) & 1); }
+  // The checkerboard's second-level pixels, then its odd pixels (when shadows are deferred),
+  // then the shadow filter's row pass on the same rows: a row's filter reads only that row's
+  // visibility.
   void ResolveShadows();
+  // The second-level pixels of rows [y0, y1): the diagonal neighbours' visibility where all
+  // four need a ray, hit the same object and agree, else a ray against the whole scene.
+  void ResolveSecondLevel(int y0, int y1);
   // The soft light's visibility v of centre sample p: colour = base + term * v.
   void SetShadowVis(int p, float v, const float* base);
   // Traces the shadow rays of the centre samples `list` (against the head alone from the
@@ -1218,7 +1225,7 @@ void Renderer::Impl::TraceTile(int tile) {
         if (out[i].cast && defer_shadows && even_lane[i]) {
           if (building_cache) {
             SetShadowVis(p, out[i].ray_vis, &L.color1[p * 3]);
-          } else {
+          } else if (!(out[i].head && SecondLevel(p))) {
             even[0].push_back(p);
           }
         }
@@ -1414,9 +1421,50 @@ void Renderer::Impl::TraceShadowBatch(const std::vector<int>& list, bool head_on
 // against the whole scene in the blocks where the camera may see the head, against the head
 // alone in the blocks only its shadow may reach (the static part is known from the cache),
 // and taken from the cache in the rest, which the head cannot change.
+void Renderer::Impl::ResolveSecondLevel(int y0, int y1) {
+  Layers& L = cur;
+  std::vector<int> pending;
+  const uint8_t* cast = L.cast.data();
+  const uint8_t* head_flag = L.head_flag.data();
+  const uint32_t* key = L.key.data();
+  const float* vis = L.vis.data();
+  auto visit = [&](int x0, int x1, int y) {
+    if (!(y & 1)) return;
+    for (int x = x0 | 1; x < x1; x += 2) {  // odd x, odd y
+      const int p = y * width + x;
+      if (!cast[p] || !head_flag[p]) continue;
+      if (x + 1 < width && y + 1 < height) {
+        const int a = p - width - 1, b = p - width + 1, c = p + width - 1, d = p + width + 1;
+        const float v = vis[a];
+        const uint32_t k = key[p];
+        if (cast[a] && cast[b] && cast[c] && cast[d] && key[a] == k && key[b] == k && key[c] == k &&
+            key[d] == k && vis[b] == v && vis[c] == v && vis[d] == v) {
+          SetShadowVis(p, v, &L.color1[p * 3]);
+          continue;
+        }
+      }
+      pending.push_back(p);
+    }
+  };
+  if (cache_ready) {
+    ForEachSpan(post_mask, y0, y1, visit);
+  } else {
+    for (int y = y0; y < y1; ++y) visit(0, width, y);
+  }
+  TraceShadowBatch(pending, false);
+}
+
 void Renderer::Impl::ResolveShadows() {
   if (!defer_shadows && !Blurs()) return;
   Layers& L = cur;
+  // The second level first: the odd pixels below read it. Each band reads the rows around
+  // it, whose even-even pixels no band writes.
+  if (defer_shadows && !building_cache) {
+    tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
+      ScopedFtzDaz ftz;
+      ResolveSecondLevel(r.begin(), r.end());
+    });
+  }
   tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
     ScopedFtzDaz ftz;
     auto blur_rows = [&] {

@@ -52,9 +52,10 @@ struct RenderOptions {
   // false (tests/render check it bit for bit); false traces every pixel of every frame.
   bool incremental = true;
   // Shadow rays on a checkerboard where the shadow is filtered (default and high quality):
-  // pixels with odd x + y take their four neighbours' visibility when those agree
-  // (renderer.cpp, ResolveShadows). false traces every pixel's ray; the images differ in a
-  // few pixels by a level or so (tests/render check it).
+  // pixels with odd x + y take their four neighbours' visibility when those agree, and the
+  // head's pixels with odd x and odd y their four diagonal neighbours' (renderer.cpp,
+  // ResolveShadows). false traces every pixel's ray; the images differ in a few pixels by a
+  // level or so (tests/render check it).
   bool checkerboard_shadows = true;
 };
 

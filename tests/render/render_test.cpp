@@ -509,8 +509,10 @@ TEST(Tracer, IncrementalFramesEqualFullFramesWhereSurfacesTouch) {
 }
 
 // The checkerboard of shadow rays (odd pixels take their four agreeing neighbours'
-// visibility) is an approximation: against tracing every pixel's ray it must save about half
-// the rays and change almost nothing, incremental or not.
+// visibility, and the head's pixels with odd x and odd y their four agreeing diagonal
+// neighbours') is an approximation: against tracing every pixel's ray it must save more
+// than half the rays (not three quarters: where neighbours disagree the ray is traced) and
+// change almost nothing, incremental or not.
 TEST(Tracer, CheckerboardShadowsMatchEveryRayTraced) {
   const auto cfg = SourceDir() / "scenes" / "default.json";
   RenderOptions o;
@@ -528,8 +530,8 @@ TEST(Tracer, CheckerboardShadowsMatchEveryRayTraced) {
     const int64_t rays_board = board->last_stats().shadow_rays;
     ASSERT_TRUE(every->RenderWithLayers(pose, &b).ok());
     const int64_t rays_every = every->last_stats().shadow_rays;
-    EXPECT_LT(rays_board, rays_every * 6 / 10) << pose.transpose();
-    EXPECT_GT(rays_board, rays_every * 4 / 10) << pose.transpose();
+    EXPECT_LT(rays_board, rays_every / 2) << pose.transpose();
+    EXPECT_GT(rays_board, rays_every / 4) << pose.transpose();
     ImageU8 ia, ib;
     ASSERT_TRUE(board->Render(pose, &ia).ok());
     ASSERT_TRUE(every->Render(pose, &ib).ok());
