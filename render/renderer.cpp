@@ -1414,13 +1414,10 @@ void Renderer::Impl::TraceShadowBatch(const std::vector<int>& list, bool head_on
   }
 }
 
-// The soft light's shadow rays of the centre samples run on a checkerboard (when the shadow
-// is filtered): those with even x + y are traced at the end of each tile of pass 1, in full
-// packets; those with odd x + y take the visibility of their four neighbours here when all
-// of them need a ray too, hit the same object and agree. Elsewhere the ray decides: traced
-// against the whole scene in the blocks where the camera may see the head, against the head
-// alone in the blocks only its shadow may reach (the static part is known from the cache),
-// and taken from the cache in the rest, which the head cannot change.
+// The checkerboard's second level: the head's pixels with odd x and odd y, whose four
+// diagonal neighbours (even x, even y) pass 1 traced. They are the dearest shadow rays (they
+// start on the head's surface and walk its BVH), so they are inferred where the neighbours
+// agree; the static pixels keep one level, as the cache was made.
 void Renderer::Impl::ResolveSecondLevel(int y0, int y1) {
   Layers& L = cur;
   std::vector<int> pending;
@@ -1454,6 +1451,14 @@ void Renderer::Impl::ResolveSecondLevel(int y0, int y1) {
   TraceShadowBatch(pending, false);
 }
 
+// The soft light's shadow rays of the centre samples run on a checkerboard (when the shadow
+// is filtered): those with even x + y are traced at the end of each tile of pass 1, in full
+// packets, except the head's pixels with odd x and odd y (ResolveSecondLevel, first); those
+// with odd x + y take the visibility of their four neighbours here when all of them need a
+// ray too, hit the same object and agree. Elsewhere the ray decides: traced against the whole
+// scene in the blocks where the camera may see the head, against the head alone in the
+// blocks only its shadow may reach (the static part is known from the cache), and taken from
+// the cache in the rest, which the head cannot change.
 void Renderer::Impl::ResolveShadows() {
   if (!defer_shadows && !Blurs()) return;
   Layers& L = cur;
