@@ -426,6 +426,18 @@ struct Renderer::Impl {
   // The second-level pixels of rows [y0, y1): the diagonal neighbours' visibility where all
   // four need a ray, hit the same object and agree, else a ray against the whole scene.
   void ResolveSecondLevel(int y0, int y1);
+  // Whether the four centre samples p + offsets[i] all need the soft light's ray, hit the
+  // object p hit and have the same visibility, which goes to *v: the checkerboard's test.
+  bool NeighboursAgree(int p, const std::array<int, 4>& offsets, float* v) const {
+    const Layers& L = cur;
+    const uint32_t k = L.key[p];
+    const float v0 = L.vis[p + offsets[0]];
+    for (const int o : offsets) {
+      if (!L.cast[p + o] || L.key[p + o] != k || L.vis[p + o] != v0) return false;
+    }
+    *v = v0;
+    return true;
+  }
   // The soft light's visibility v of centre sample p: colour = base + term * v.
   void SetShadowVis(int p, float v, const float* base);
   // Traces the shadow rays of the centre samples `list` (against the head alone from the
@@ -1423,22 +1435,16 @@ void Renderer::Impl::ResolveSecondLevel(int y0, int y1) {
   std::vector<int> pending;
   const uint8_t* cast = L.cast.data();
   const uint8_t* head_flag = L.head_flag.data();
-  const uint32_t* key = L.key.data();
-  const float* vis = L.vis.data();
+  const std::array<int, 4> diagonal = {-width - 1, -width + 1, width - 1, width + 1};
   auto visit = [&](int x0, int x1, int y) {
     if (!(y & 1)) return;
     for (int x = x0 | 1; x < x1; x += 2) {  // odd x, odd y
       const int p = y * width + x;
       if (!cast[p] || !head_flag[p]) continue;
-      if (x + 1 < width && y + 1 < height) {
-        const int a = p - width - 1, b = p - width + 1, c = p + width - 1, d = p + width + 1;
-        const float v = vis[a];
-        const uint32_t k = key[p];
-        if (cast[a] && cast[b] && cast[c] && cast[d] && key[a] == k && key[b] == k && key[c] == k &&
-            key[d] == k && vis[b] == v && vis[c] == v && vis[d] == v) {
-          SetShadowVis(p, v, &L.color1[p * 3]);
-          continue;
-        }
+      float v;
+      if (x + 1 < width && y + 1 < height && NeighboursAgree(p, diagonal, &v)) {
+        SetShadowVis(p, v, &L.color1[p * 3]);
+        continue;
       }
       pending.push_back(p);
     }
@@ -1485,8 +1491,7 @@ void Renderer::Impl::ResolveShadows() {
     std::vector<int> pending[2];  // against the whole scene, against the head alone
     const uint8_t* cast = L.cast.data();
     const uint8_t* head_flag = L.head_flag.data();
-    const uint32_t* key = L.key.data();
-    const float* vis = L.vis.data();
+    const std::array<int, 4> beside = {-1, 1, -width, width};
     auto visit = [&](int x0, int x1, int y) {
       for (int x = x0 + ((x0 + y + 1) & 1); x < x1; x += 2) {  // odd x + y
         const int p = y * width + x;
@@ -1496,15 +1501,10 @@ void Renderer::Impl::ResolveShadows() {
         // pass-1 values are the cache's, even in primary blocks).
         const bool fresh = !cache_ready || head_flag[p];
         const float* base = fresh ? &L.color1[p * 3] : &cache_shadowed[p * 3];
-        if (x > 0 && y > 0 && x + 1 < width && y + 1 < height) {
-          const float v = vis[p - 1];
-          const uint32_t k = key[p];
-          if (cast[p - 1] && cast[p + 1] && cast[p - width] && cast[p + width] && key[p - 1] == k &&
-              key[p + 1] == k && key[p - width] == k && key[p + width] == k && vis[p + 1] == v &&
-              vis[p - width] == v && vis[p + width] == v) {
-            SetShadowVis(p, v, base);
-            continue;
-          }
+        float v;
+        if (x > 0 && y > 0 && x + 1 < width && y + 1 < height && NeighboursAgree(p, beside, &v)) {
+          SetShadowVis(p, v, base);
+          continue;
         }
         if (building_cache) {
           SetShadowVis(p, cache_ray_vis[p], base);
