@@ -8,7 +8,7 @@
 #     settings (libx264 superfast, CRF 18, 1 thread per file, the four files at once);
 #  3. peak RSS for a ten-minute story (flat memory: frames stream from curve to encoder).
 #
-#   bench/render_compare_timing.sh BUILD_DIR [WORK_DIR]
+#   bench/render_compare_timing.sh BUILD_DIR [WORK_DIR]      (RUNS=N: the minute N times, default 3)
 set -euo pipefail
 build=$(cd "${1:?usage: render_compare_timing.sh BUILD_DIR [WORK_DIR]}" && pwd)
 work=${2:-$(mktemp -d)}
@@ -35,13 +35,23 @@ capacity() {
   echo "capacity $1: one loop $t1 s, two at once $t2 s: $(awk "BEGIN {printf \"%.2f\", 2 * $t1 / $t2}") cores' worth"
 }
 
-echo "== one-minute story, default settings"
-capacity before
-rm -rf out60
-/usr/bin/time -v "$rc" story60.wav --out out60 --force 2> time60.txt || { cat time60.txt; exit 1; }
-grep "render-compare:" time60.txt || true
-echo "wall $(wall_s time60.txt) s for 60 s of audio; CPU $(awk -F': ' '/User time/ {u=$2} /System time/ {s=$2} END {print u + s}' time60.txt) s; peak RSS $(( $(peak_kb time60.txt) / 1024 )) MiB"
+# The minute runs RUNS times (default 3), each bracketed by the capacity probe: one run alone
+# says little on a host whose speed drifts by a quarter between runs.
+runs=${RUNS:-3}
+echo "== one-minute story, default settings, $runs runs"
+walls=()
+for r in $(seq "$runs"); do
+  capacity "before run $r"
+  rm -rf out60
+  /usr/bin/time -v "$rc" story60.wav --out out60 --force 2> time60.txt || { cat time60.txt; exit 1; }
+  grep "render-compare:" time60.txt || true
+  w=$(wall_s time60.txt)
+  walls+=("$w")
+  echo "run $r: wall $w s for 60 s of audio = $(awk "BEGIN {printf \"%.2f\", $w / 60}")x real time; CPU $(awk -F': ' '/User time/ {u=$2} /System time/ {s=$2} END {print u + s}' time60.txt) s; peak RSS $(( $(peak_kb time60.txt) / 1024 )) MiB"
+done
 capacity after
+median=$(printf '%s\n' "${walls[@]}" | sort -n | awk '{a[NR] = $1} END {print a[int((NR + 1) / 2)]}')
+echo "one minute, $runs runs: wall $(printf '%s\n' "${walls[@]}" | sort -n | awk '{a[NR] = $1} END {printf "min %s s, max %s s", a[1], a[NR]}'), median $median s = $(awk "BEGIN {printf \"%.2f\", $median / 60}")x real time"
 
 echo "== encoding floor: the ffmpeg CLI on the same frames, same settings, four files at once"
 files="template framewise template_vs_framewise framewise_vs_template"
@@ -59,7 +69,7 @@ encode_all() {
 }
 /usr/bin/time -v bash -c "files='$files'; $(declare -f encode_all); encode_all" 2> floor.txt
 echo "encoding floor: wall $(wall_s floor.txt) s, CPU $(awk -F': ' '/User time/ {u=$2} /System time/ {s=$2} END {print u + s}' floor.txt) s"
-echo "render-compare over the floor: $(awk "BEGIN {printf \"%.2f\", $(wall_s time60.txt) / $(wall_s floor.txt)}")x the wall time"
+echo "render-compare (median run) over the floor: $(awk "BEGIN {printf \"%.2f\", $median / $(wall_s floor.txt)}")x the wall time"
 rm -f ./*.yuv
 
 echo "== ten-minute story (peak memory), 320x360 to keep the run short"
