@@ -8,7 +8,7 @@
 #     settings (libx264 superfast, CRF 18, 1 thread per file, the four files at once);
 #  3. peak RSS for a ten-minute story (flat memory: frames stream from curve to encoder).
 #
-#   bench/render_compare_timing.sh BUILD_DIR [WORK_DIR]      (RUNS=N: the minute N times, default 3)
+#   RUNS=N bench/render_compare_timing.sh BUILD_DIR [WORK_DIR]   (the minute N times; default 3)
 set -euo pipefail
 build=$(cd "${1:?usage: render_compare_timing.sh BUILD_DIR [WORK_DIR]}" && pwd)
 work=${2:-$(mktemp -d)}
@@ -23,6 +23,7 @@ sox story_full.wav story60.wav trim 0 60
 peak_kb() { awk -F: '/Maximum resident set size/ {gsub(/ /, "", $2); print $2}' "$1"; }
 wall_s() { awk -F': ' '/Elapsed \(wall clock\)/ {n = split($2, p, ":"); s = 0;
   for (i = 1; i <= n; i++) s = s * 60 + p[i]; print s}' "$1"; }
+cpu_s() { awk -F': ' '/User time/ {u = $2} /System time/ {s = $2} END {print u + s}' "$1"; }
 
 # This machine's parallel capacity: one CPU loop alone, then two at once. The host's two
 # cores are shared: the same work took from 1.0 to 1.9 cores' worth on different days, and
@@ -35,8 +36,8 @@ capacity() {
   echo "capacity $1: one loop $t1 s, two at once $t2 s: $(awk "BEGIN {printf \"%.2f\", 2 * $t1 / $t2}") cores' worth"
 }
 
-# The minute runs RUNS times (default 3), each bracketed by the capacity probe: one run alone
-# says little on a host whose speed drifts by a quarter between runs.
+# The minute runs RUNS times (default 3), the capacity probe before each and after the last:
+# one run alone says little on a host whose speed drifts by a quarter between runs.
 runs=${RUNS:-3}
 echo "== one-minute story, default settings, $runs runs"
 walls=()
@@ -47,11 +48,12 @@ for r in $(seq "$runs"); do
   grep "render-compare:" time60.txt || true
   w=$(wall_s time60.txt)
   walls+=("$w")
-  echo "run $r: wall $w s for 60 s of audio = $(awk "BEGIN {printf \"%.2f\", $w / 60}")x real time; CPU $(awk -F': ' '/User time/ {u=$2} /System time/ {s=$2} END {print u + s}' time60.txt) s; peak RSS $(( $(peak_kb time60.txt) / 1024 )) MiB"
+  echo "run $r: wall $w s for 60 s of audio = $(awk "BEGIN {printf \"%.2f\", $w / 60}")x real time; CPU $(cpu_s time60.txt) s; peak RSS $(( $(peak_kb time60.txt) / 1024 )) MiB"
 done
 capacity after
-median=$(printf '%s\n' "${walls[@]}" | sort -n | awk '{a[NR] = $1} END {print a[int((NR + 1) / 2)]}')
-echo "one minute, $runs runs: wall $(printf '%s\n' "${walls[@]}" | sort -n | awk '{a[NR] = $1} END {printf "min %s s, max %s s", a[1], a[NR]}'), median $median s = $(awk "BEGIN {printf \"%.2f\", $median / 60}")x real time"
+read -r wmin median wmax < <(printf '%s\n' "${walls[@]}" | sort -n |
+  awk '{a[NR] = $1} END {print a[1], a[int((NR + 1) / 2)], a[NR]}')
+echo "one minute, $runs runs: wall min $wmin s, max $wmax s, median $median s = $(awk "BEGIN {printf \"%.2f\", $median / 60}")x real time"
 
 echo "== encoding floor: the ffmpeg CLI on the same frames, same settings, four files at once"
 files="template framewise template_vs_framewise framewise_vs_template"
@@ -68,7 +70,7 @@ encode_all() {
   wait
 }
 /usr/bin/time -v bash -c "files='$files'; $(declare -f encode_all); encode_all" 2> floor.txt
-echo "encoding floor: wall $(wall_s floor.txt) s, CPU $(awk -F': ' '/User time/ {u=$2} /System time/ {s=$2} END {print u + s}' floor.txt) s"
+echo "encoding floor: wall $(wall_s floor.txt) s, CPU $(cpu_s floor.txt) s"
 echo "render-compare (median run) over the floor: $(awk "BEGIN {printf \"%.2f\", $median / $(wall_s floor.txt)}")x the wall time"
 rm -f ./*.yuv
 
