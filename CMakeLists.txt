@@ -26,7 +26,7 @@ list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 include(HeadwarpHelpers)
 include(HeadwarpDependencies)
 
-# Modules, lowest layer first; dependencies point downward only (docs/ARCHITECTURE.md).
+# Modules, lowest layer first; dependencies point downward only (docs/architecture.md).
 add_subdirectory(core)
 add_subdirectory(media)
 add_subdirectory(synth/features)

@@ -1,4 +1,4 @@
-// Frame-wise baseline (issue 6): synthesis of one hour of 100 Hz features on one thread.
+// Frame-wise baseline: synthesis of one hour of 100 Hz features on one thread.
 // Target: >= 100x real time, i.e. <= 36 s per hour. The counter `x_real_time` is the audio
 // duration over the wall time. Reference in the same run: one plain joint-GMM log-density +
 // gradient evaluation per frame (gmm::Gmm::LogDensity), i.e. the floor any per-frame GMM

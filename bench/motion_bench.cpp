@@ -1,4 +1,4 @@
-// motion (issue 4): import + resample + segmentation of one hour of motion, per format, against
+// motion: import + resample + segmentation of one hour of motion, per format, against
 // a reference measured in the same run: parsing the same CSV's numbers with std::from_chars
 // and nothing else (the least any CSV importer must do). Target: < 1 s per hour.
 //   motion_bench --benchmark_counters_tabular=true

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# render-compare peak memory against story length (issue 8: "an hour-long story works with
-# peak RSS < 1 GB"). One run, three 48 kHz stories made from the example story (espeak-ng,
+# render-compare peak memory against story length (target: an hour-long story works with a
+# peak RSS below 1 GB). One run, three 48 kHz stories made from the example story (espeak-ng,
 # resampled with sox and repeated): one minute, ten minutes rendering the last minute
 # (--start-s 540) and an hour rendering the last minute (--start-s 3540). Decoding,
 # features and synthesis run over the whole story every time; only the rendered minute is

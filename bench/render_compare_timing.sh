@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# render-compare speed and memory (issue 8), whole-process with /usr/bin/time -v:
+# render-compare speed and memory, whole-process with /usr/bin/time -v:
 #  1. a one-minute story, default settings (template vs framewise: two single videos and both
 #     side-by-side orders): wall time over the audio duration (target <= 1.0x real time), the
 #     share of each stage (from the command's own report), peak RSS;

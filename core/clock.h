@@ -1,4 +1,4 @@
-// The one clock convention (docs/ARCHITECTURE.md): frame i of any track is at t = i / rate_hz,
+// The one clock convention (docs/architecture.md): frame i of any track is at t = i / rate_hz,
 // the centre of its analysis window. A track of N frames covers N / rate_hz seconds. Every
 // module converts between times and frame indices through these functions only.
 #pragma once

@@ -1,6 +1,6 @@
 // Files: whole-file reads, atomic writes and content hashes.
 //
-// Outputs are atomic (docs/ARCHITECTURE.md): AtomicFile writes `name.part` and renames it to
+// Outputs are atomic (docs/architecture.md): AtomicFile writes `name.part` and renames it to
 // `name` on Commit(); destroyed without Commit() it removes the part file, so an interrupted
 // run never leaves a truncated file under a final name and never touches an existing one.
 #pragma once

@@ -2,7 +2,7 @@
 // Euler angles in any of the 12 axis orders, intrinsic or extrinsic; composition and slerp.
 //
 // A rotation vector r = theta * axis (radians, theta in [0, pi]) is the project's head-pose
-// representation (docs/ARCHITECTURE.md). Conversions are exact to rounding near theta = 0
+// representation (docs/architecture.md). Conversions are exact to rounding near theta = 0
 // (series expansions, no 0/0) and correct near theta = pi (atan2, Shepperd's method).
 // Matrices act on column vectors: v' = R v. Composition R(a) * R(b) applies b first.
 #pragma once

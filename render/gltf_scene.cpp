@@ -1,5 +1,6 @@
 // The glTF reader: tinygltf parses, this file validates everything tinygltf does not
-// (REFERENCE.md §4: out-of-range indices, node cycles and infinite positions load silently).
+// (docs/references.md §4.5: out-of-range indices, node cycles and infinite positions load
+// silently).
 #include "render/gltf_scene.h"
 
 #include <tiny_gltf.h>

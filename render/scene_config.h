@@ -7,7 +7,7 @@
 // base-colour texture to attach when the file references none, and the output resolution
 // and quality. Relative paths are relative to the config file's folder.
 //
-// Rotation convention (docs/ARCHITECTURE.md): r = theta * axis, radians, head relative to
+// Rotation convention (docs/architecture.md): r = theta * axis, radians, head relative to
 // torso, glTF axes (+X subject's left, +Y up, +Z out of the face). The model-space rotation
 // vector is `gain * axes * r`; `axes` is identity for a model that follows glTF axes.
 //

@@ -1,7 +1,7 @@
 // Placeholder stimuli: a test pattern with the story's real audio segment, made by the ffmpeg
 // CLI, so that a plan, its test page, a browser run and the analysis can be tried end to end
 // before (or without) the real renderer. `headwarp stimuli render --preview` uses it; the
-// real videos come from RenderStimulus (study/render_compare.h).
+// real videos come from RenderStimulus (pipeline/render_compare.h).
 //
 // The video is `testsrc2` at the job's fps, 320×240 (640×240 for a side-by-side job), H.264
 // yuv420p + AAC, faststart, exactly job.duration_s long (audio padded with silence past the

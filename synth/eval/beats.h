@@ -1,4 +1,4 @@
-// Beat consistency between head motion and speech (EMAGE / BEAT "BC", REFERENCE.md section 6).
+// Beat consistency between head motion and speech (EMAGE / BEAT "BC", docs/references.md §6.1).
 //
 // Stages, in order:
 //   1. motion beats: local minima of the head's angular speed (ComputeKinematics on SO(3), at
@@ -30,7 +30,8 @@ enum class BeatRule {
   // fraction x mean(s), the peaks being the speed maxima between k and the neighbouring
   // local minima. Drops the jitter minima of a still or noisily tracked head. Default.
   kProminence,
-  // REFERENCE.md's wording read literally: a local minimum with s[k] > fraction x mean(s).
+  // The wording of docs/references.md §6.1 read literally: a local minimum with
+  // s[k] > fraction x mean(s).
   kMinimumAboveFraction,
 };
 

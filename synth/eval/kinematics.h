@@ -38,7 +38,7 @@ struct Kinematics {
 // An empty or one-frame curve gives empty vectors. The curve must be valid (ValidateCurve).
 Kinematics ComputeKinematics(const RotationCurve& curve, const KinematicsOptions& options = {});
 
-// L1 diversity (EMAGE/BEAT "L1div", REFERENCE.md section 6): the mean over frames of
+// L1 diversity (EMAGE/BEAT "L1div", docs/references.md §6.2): the mean over frames of
 // sum_i |x_t,i - mean(x_i)| over the three rotation-vector components, radians. Computed on
 // the curve's own samples (no resampling). 0 for an empty curve.
 double L1Diversity(const RotationCurve& curve);

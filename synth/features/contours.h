@@ -1,5 +1,5 @@
 // Contour operations on per-frame feature channels (100 Hz): the openSMILE definitions the
-// paper's features rest on (../shared/docs/REFERENCE.md §2), written from their descriptions.
+// paper's features rest on (docs/references.md §2), written from their descriptions.
 //
 //   LogEnergy      E = ln(sum x^2 / N) on the unwindowed frame, floored at 8.674676e-19
 //   Loudness       L = (I / 1e-6)^0.3, I = sum w x^2 / sum w with a Hamming window w

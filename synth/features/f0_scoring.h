@@ -1,5 +1,5 @@
 // Scoring an F0 track against a reference (e.g. laryngograph F0 of FDA-UE): the measures of
-// the F0-tracking literature, as issue 3 defines them.
+// the F0-tracking literature (docs/references.md §2.5; definitions in docs/features.md).
 //
 //   reference: one value per reference frame (frame i at i * reference_step_s), 0 = unvoiced;
 //   estimate : a FeatureTrack-style F0 channel at estimate_rate_hz (frame j at j / rate),

@@ -2,7 +2,7 @@
 // (frame i centred at t = i / rate_hz; core/clock.h). Produced by features::Extract
 // (synth/features/extract.h); consumed by the template model and the frame-wise baseline.
 //
-// Raw channels follow openSMILE's definitions (docs in ../shared/docs/REFERENCE.md §2);
+// Raw channels follow openSMILE's definitions (docs/references.md §2);
 // the *_smooth channels are the paper's 13-frame moving averages (§3.1.2); log_f0_interp and
 // voiced are the modelling-ready F0 channel (log F0 interpolated through unvoiced frames).
 #pragma once

@@ -1,5 +1,5 @@
 // ACF/cepstrum pitch: openSMILE's cPitchACF re-implemented from its description
-// (../shared/docs/REFERENCE.md §2); the paper's F0 and the voicing_prob channel of every track.
+// (docs/references.md §2.3); the paper's F0 and the voicing_prob channel of every track.
 //
 // Per 25 ms frame (16 kHz, 400 samples, Hamming window, zero-padded to a 512-point FFT):
 //   1. power spectrum -> inverse FFT = autocorrelation r[k];

@@ -2,7 +2,7 @@
 //
 // ReadMotion(path, options) -> RotationCurve: rotation vectors (radians) of the head relative
 // to the torso, in the project head frame (glTF axes: +X the subject's left, +Y up, +Z out of
-// the face; r.x ~ pitch, r.y ~ yaw, r.z ~ roll; docs/ARCHITECTURE.md), at options.rate_hz.
+// the face; r.x ~ pitch, r.y ~ yaw, r.z ~ roll; docs/architecture.md), at options.rate_hz.
 // Stages, in order:
 //   1. format: by extension (.csv, .bvh, .npz) or options.format; a .csv is a marker capture
 //      when it is a Motive export or options.head_markers is set, a rotation table otherwise;

@@ -11,7 +11,7 @@
 //     kQuantiles, one run from the 1/6, 1/2, 5/6 quantiles (a local optimum that moves
 //     continuously with the data: the stable choice for leave-one-out comparisons);
 //   - HadarThresholds: Hadar et al. 1983 bands, slow 0.2-1.8 Hz, ordinary 1.9-3.6 Hz, rapid
-//     3.7-7.0 Hz (REFERENCE.md §1), split at the midpoints of the gaps: 1.85 and 3.65 Hz.
+//     3.7-7.0 Hz (docs/references.md §1.4), split at the midpoints of the gaps: 1.85 and 3.65 Hz.
 // The frequency is TemplateFrequencyHz of the shape in use (1/(4d) for Eq. 18, 1/(2d) for the
 // half-cycle shapes): thresholds only make sense together with that shape.
 #pragma once

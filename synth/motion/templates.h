@@ -66,7 +66,8 @@ struct Template {
 double ShapeProfile(TemplateShape shape, double u);
 // g(t) of the template at t seconds after its start (clamped to [0, d]).
 double TemplateValue(const Template& tmpl, TemplateShape shape, double t_in_template_s);
-// 1 / (4d) for kQuarterCosine (Eq. 18), 1 / (2d) for the half-cycle shapes (REFERENCE.md §1).
+// 1 / (4d) for kQuarterCosine (Eq. 18), 1 / (2d) for the half-cycle shapes
+// (docs/references.md §1.2).
 double TemplateFrequencyHz(const Template& tmpl, TemplateShape shape);
 double FrequencyHzForDuration(double duration_s, TemplateShape shape);
 double DurationForFrequencyHz(double frequency_hz, TemplateShape shape);

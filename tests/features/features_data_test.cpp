@@ -1,5 +1,5 @@
 // The default tracker on real speech: FDA-UE (laryngograph reference, ../shared/data), scored
-// as issue 3 defines it (f0_scoring.h). Guards GPE <= 2 % and VDE <= 7 % with one F0 range
+// as the published anchor is (f0_scoring.h). Guards GPE <= 2 % and VDE <= 7 % with one F0 range
 // for both speakers (measured: docs/features.md).
 #include <gtest/gtest.h>
 

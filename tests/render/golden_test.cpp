@@ -3,7 +3,7 @@
 // roll +10 deg) at 160x180, default quality, compared through OpenImageIO with explicit
 // tolerances:
 //   - a pixel fails when some channel differs by more than kPixelThreshold (8.5/255: the
-//     half-LSB offset avoids the k/255 ambiguity of 1-LSB differences, REFERENCE.md §4);
+//     half-LSB offset avoids the k/255 ambiguity of 1-LSB differences, docs/references.md §4.6);
 //   - the image fails when more than kFailFraction of its pixels fail, or when ANY pixel
 //     differs by more than kHardBound (a real change, not rounding across CPUs).
 // On failure the actual image and an amplified difference image are written next to the

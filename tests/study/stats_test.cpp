@@ -22,7 +22,7 @@ TEST(BinomialTest, TwoSidedPValuesMatchExactRationals) {
   EXPECT_NEAR(BinomialTwoSidedP(120, 200), 0.005685155996750305121, 1e-15);
   EXPECT_EQ(BinomialTwoSidedP(5, 10), 1.0);
   EXPECT_EQ(BinomialTwoSidedP(0, 0), 1.0);
-  // REFERENCE.md §5: with 100 judgements, 61 wins are needed for significance at .05.
+  // docs/references.md §5.3: with 100 judgements, 61 wins are needed for significance at .05.
   EXPECT_LT(BinomialTwoSidedP(61, 100), 0.05);
   EXPECT_GT(BinomialTwoSidedP(60, 100), 0.05);
 }
