@@ -7,6 +7,8 @@ headwarp_add_library(render
     region.cpp
     renderer.cpp
     scene_config.cpp
+    skin.cpp
+    skinned_scene.cpp
   PUBLIC_DEPS headwarp::core
   PRIVATE_DEPS embree headwarp_tinygltf PkgConfig::OIIO TBB::tbb nlohmann_json::nlohmann_json)
 

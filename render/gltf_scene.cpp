@@ -17,6 +17,7 @@
 #include "core/file_util.h"
 #include "core/image.h"
 #include "core/log.h"
+#include "render/skin.h"
 
 namespace headwarp::render {
 namespace {
@@ -224,6 +225,8 @@ WrapMode ToWrap(int mode) {
   }
 }
 
+}  // namespace
+
 // Smooth (area-weighted) vertex normals; vertices of degenerate-only triangles get +Y.
 void ComputeNormals(Primitive& p) {
   const size_t nv = p.num_vertices();
@@ -246,6 +249,8 @@ void ComputeNormals(Primitive& p) {
     for (int c = 0; c < 3; ++c) p.normals[i * 3 + c] = static_cast<float>(n[c]);
   }
 }
+
+namespace {
 
 Result<Texture> TextureFromPixels(const unsigned char* pixels, int w, int h, int channels, int bits,
                                   const std::string& source, const std::string& file) {
@@ -430,6 +435,234 @@ Status CheckFileJsonTypes(const fs::path& path, bool binary) {
   return CheckJsonTypes(j, "", file);
 }
 
+std::string SkinName(const tinygltf::Model& model, int s) {
+  const std::string& name = model.skins[s].name;
+  return "skin " + std::to_string(s) + (name.empty() ? "" : " ('" + name + "')");
+}
+
+// The skins of the scene's skinned nodes (glTF 2.0 §3.7.3): every joint a node of the
+// rendered scene, listed once; one finite, invertible inverse bind matrix per joint. Without
+// inverseBindMatrices each is the identity, which puts the mesh where it was modelled only
+// when the joints rest at the origin; otherwise the file is an error (the mesh would be
+// drawn displaced by its joints).
+Status ReadSkins(const Reader& rd, LoadedScene* scene) {
+  const tinygltf::Model& model = rd.model;
+  scene->skins.resize(model.skins.size());
+  std::vector<bool> used(model.skins.size(), false);
+  for (size_t n = 0; n < scene->nodes.size(); ++n) {
+    const int s = model.nodes[n].skin;
+    if (s < 0 || !scene->nodes[n].in_scene) continue;
+    if (s >= static_cast<int>(model.skins.size())) {
+      return rd.Error("node " + std::to_string(n) + " refers to skin " + std::to_string(s) +
+                      ", which does not exist");
+    }
+    if (model.nodes[n].mesh < 0) {
+      return rd.Error("node " + std::to_string(n) + " has a skin but no mesh",
+                      "glTF requires a mesh on every node with a skin");
+    }
+    used[s] = true;
+  }
+  for (size_t s = 0; s < model.skins.size(); ++s) {
+    if (!used[s]) continue;
+    const tinygltf::Skin& gs = model.skins[s];
+    const std::string what = SkinName(model, static_cast<int>(s));
+    Skin& skin = scene->skins[s];
+    skin.name = gs.name;
+    if (gs.joints.empty()) return rd.Error(what + " has no joints");
+    std::set<int> seen;
+    for (const int j : gs.joints) {
+      if (j < 0 || j >= static_cast<int>(scene->nodes.size())) {
+        return rd.Error(what + " lists joint node " + std::to_string(j) + ", which does not exist");
+      }
+      if (!scene->nodes[j].in_scene) {
+        return rd.Error(what + " lists joint node " + std::to_string(j) +
+                            ", which is not in the rendered scene",
+                        "a skin's joints must be nodes of the scene that uses it");
+      }
+      if (!seen.insert(j).second) {
+        return rd.Error(what + " lists joint node " + std::to_string(j) + " twice");
+      }
+    }
+    skin.joints = gs.joints;
+    const size_t nj = gs.joints.size();
+    if (gs.inverseBindMatrices >= 0) {
+      const int acc = gs.inverseBindMatrices;
+      if (acc >= static_cast<int>(model.accessors.size()) ||
+          model.accessors[acc].componentType != TINYGLTF_COMPONENT_TYPE_FLOAT) {
+        return rd.Error(what + ": inverseBindMatrices must be an accessor of float MAT4");
+      }
+      HW_ASSIGN_OR_RETURN(std::vector<double> m,
+                          rd.ReadAccessor(acc, TINYGLTF_TYPE_MAT4, what + " inverseBindMatrices"));
+      if (m.size() != nj * 16) {
+        return rd.Error(what + ": inverseBindMatrices holds " + std::to_string(m.size() / 16) +
+                            " matrices for " + std::to_string(nj) + " joints",
+                        "glTF requires one inverse bind matrix per joint; re-export the skin");
+      }
+      skin.inverse_bind.resize(nj);
+      for (size_t j = 0; j < nj; ++j) {
+        Eigen::Matrix4d& ib = skin.inverse_bind[j];
+        for (int c = 0; c < 4; ++c)
+          for (int r = 0; r < 4; ++r) ib(r, c) = m[j * 16 + c * 4 + r];  // column-major
+        const double det = ib.block<3, 3>(0, 0).determinant();
+        if (!ib.allFinite() || !(std::abs(det) > 1e-18)) {
+          return rd.Error(what + ": the inverse bind matrix of joint " + std::to_string(j) +
+                              " is not finite or not invertible",
+                          "re-export the skin");
+        }
+      }
+    } else {
+      for (size_t j = 0; j < nj; ++j) {
+        const Node& joint = scene->nodes[gs.joints[j]];
+        if (!joint.world.isApprox(Eigen::Matrix4d::Identity(), 1e-6)) {
+          return rd.Error(
+              what + " has no inverseBindMatrices, so each is the identity, but joint '" +
+                  joint.name + "' (node " + std::to_string(gs.joints[j]) +
+                  ") does not rest at the origin: the mesh would be drawn moved by its joints",
+              "export the skin with its inverse bind matrices (Blender's glTF exporter writes "
+              "them)");
+        }
+      }
+      skin.inverse_bind.assign(nj, Eigen::Matrix4d::Identity());
+    }
+  }
+  return Status::Ok();
+}
+
+// JOINTS_n / WEIGHTS_n of every set n of a skinned primitive: unsigned byte or short joint
+// indices within the skin's joints, float or normalised unsigned weights, non-negative and
+// summing to 1 within 1 % (then normalised exactly).
+Status ReadSkinAttributes(const Reader& rd, const tinygltf::Primitive& gp, int skin_index,
+                          const Skin& skin, const std::string& what, Primitive* prim) {
+  const tinygltf::Model& model = rd.model;
+  const size_t nv = prim->num_vertices();
+  int sets = 0;
+  while (gp.attributes.count("JOINTS_" + std::to_string(sets)) ||
+         gp.attributes.count("WEIGHTS_" + std::to_string(sets))) {
+    ++sets;
+  }
+  for (const auto& [name, acc] : gp.attributes) {
+    const bool j = name.rfind("JOINTS_", 0) == 0, w = name.rfind("WEIGHTS_", 0) == 0;
+    if ((j || w) && std::atoi(name.c_str() + (j ? 7 : 8)) >= sets) {
+      return rd.Error(what + " has " + name + " but not every set below it",
+                      "glTF numbers JOINTS_n / WEIGHTS_n sets from 0 without gaps");
+    }
+  }
+  if (sets == 0) {
+    return rd.Error(what + " belongs to a node with " + SkinName(model, skin_index) +
+                        " but has no JOINTS_0 / WEIGHTS_0",
+                    "export the mesh with its vertex weights, or remove the node's skin");
+  }
+  prim->skin = skin_index;
+  prim->influences = 4 * sets;
+  prim->joints.assign(nv * prim->influences, 0);
+  prim->weights.assign(nv * prim->influences, 0.0f);
+  for (int k = 0; k < sets; ++k) {
+    const std::string jn = "JOINTS_" + std::to_string(k), wn = "WEIGHTS_" + std::to_string(k);
+    const auto j_it = gp.attributes.find(jn), w_it = gp.attributes.find(wn);
+    if (j_it == gp.attributes.end() || w_it == gp.attributes.end()) {
+      return rd.Error(what + " has " + (j_it == gp.attributes.end() ? wn : jn) + " without " +
+                      (j_it == gp.attributes.end() ? jn : wn));
+    }
+    for (const int acc : {j_it->second, w_it->second}) {
+      if (acc < 0 || acc >= static_cast<int>(model.accessors.size()))
+        return rd.Error(what + ": skin attribute accessor " + std::to_string(acc) +
+                        " does not exist");
+    }
+    const tinygltf::Accessor& ja = model.accessors[j_it->second];
+    const tinygltf::Accessor& wa = model.accessors[w_it->second];
+    if (ja.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+        ja.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) {
+      return rd.Error(what + ": " + jn + " must be unsigned bytes or shorts");
+    }
+    if (wa.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT &&
+        !((wa.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+           wa.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) &&
+          wa.normalized)) {
+      return rd.Error(what + ": " + wn + " must be floats or normalised unsigned bytes or shorts");
+    }
+    HW_ASSIGN_OR_RETURN(std::vector<double> jv,
+                        rd.ReadAccessor(j_it->second, TINYGLTF_TYPE_VEC4, what + " " + jn));
+    HW_ASSIGN_OR_RETURN(std::vector<double> wv,
+                        rd.ReadAccessor(w_it->second, TINYGLTF_TYPE_VEC4, what + " " + wn));
+    if (jv.size() != nv * 4 || wv.size() != nv * 4)
+      return rd.Error(what + ": " + jn + ", " + wn + " and POSITION have different counts");
+    for (size_t v = 0; v < nv; ++v) {
+      for (int c = 0; c < 4; ++c) {
+        const double joint = jv[v * 4 + c], weight = wv[v * 4 + c];
+        if (!std::isfinite(weight) || weight < 0) {
+          return rd.Error(what + ": vertex " + std::to_string(v) + " has a negative or " +
+                          "non-finite weight in " + wn);
+        }
+        if (joint >= static_cast<double>(skin.joints.size())) {
+          return rd.Error(what + ": vertex " + std::to_string(v) + " has joint index " +
+                              std::to_string(static_cast<int64_t>(joint)) + " in " + jn +
+                              ", out of range: " + SkinName(model, skin_index) + " has " +
+                              std::to_string(skin.joints.size()) + " joints",
+                          "re-export the skin with the mesh");
+        }
+        prim->joints[v * prim->influences + k * 4 + c] = static_cast<uint16_t>(joint);
+        prim->weights[v * prim->influences + k * 4 + c] = static_cast<float>(weight);
+      }
+    }
+  }
+  for (size_t v = 0; v < nv; ++v) {
+    float* w = &prim->weights[v * prim->influences];
+    double sum = 0;
+    for (int c = 0; c < prim->influences; ++c) sum += w[c];
+    if (!(std::abs(sum - 1.0) <= 0.01)) {
+      return rd.Error(what + ": the weights of vertex " + std::to_string(v) + " sum to " +
+                          std::to_string(sum) + ", not 1",
+                      "normalise the weights in the modelling tool (Blender: Weights > "
+                      "Normalize All) and re-export");
+    }
+    for (int c = 0; c < prim->influences; ++c) w[c] = static_cast<float>(w[c] / sum);
+  }
+  return Status::Ok();
+}
+
+// A primitive's morph targets (POSITION and NORMAL displacements; other attributes are not
+// morphed, with a warning) and the file's default weights: the node's, else the mesh's,
+// else 0 (glTF 2.0 §3.7.2.2), applied.
+Status ReadMorphTargets(const Reader& rd, const tinygltf::Node& node, const tinygltf::Mesh& mesh,
+                        const tinygltf::Primitive& gp, const std::string& what, Primitive* prim) {
+  if (gp.targets.empty()) return Status::Ok();
+  const size_t nv = prim->num_vertices();
+  for (size_t t = 0; t < gp.targets.size(); ++t) {
+    MorphTarget target;
+    for (const auto& [name, acc] : gp.targets[t]) {
+      const std::string tw = what + " morph target " + std::to_string(t) + " " + name;
+      if (name != "POSITION" && name != "NORMAL") {
+        if (name != "TANGENT")
+          LogWarning(rd.file + ": " + tw + " is not morphed (only POSITION and NORMAL are)");
+        continue;
+      }
+      HW_ASSIGN_OR_RETURN(std::vector<double> d, rd.ReadAccessor(acc, TINYGLTF_TYPE_VEC3, tw));
+      if (d.size() != nv * 3) return rd.Error(tw + " and POSITION have different counts");
+      std::vector<float>& out = name == "POSITION" ? target.positions : target.normals;
+      out.resize(d.size());
+      for (size_t i = 0; i < d.size(); ++i) {
+        if (!std::isfinite(d[i])) return rd.Error(tw + " has a non-finite value");
+        out[i] = static_cast<float>(d[i]);
+      }
+    }
+    prim->targets.push_back(std::move(target));
+  }
+  const std::vector<double>& defaults = !node.weights.empty() ? node.weights : mesh.weights;
+  std::vector<double> weights(gp.targets.size(), 0.0);
+  if (!defaults.empty()) {
+    if (defaults.size() != gp.targets.size()) {
+      return rd.Error(what + " has " + std::to_string(gp.targets.size()) +
+                      " morph targets but its " + (node.weights.empty() ? "mesh" : "node") +
+                      " gives " + std::to_string(defaults.size()) + " weights");
+    }
+    weights = defaults;
+  }
+  prim->base_positions = prim->positions;
+  prim->base_normals = prim->normals;
+  ApplyMorphWeights(weights, prim);
+  return Status::Ok();
+}
+
 }  // namespace
 
 int LoadedScene::FindNode(const std::string& name) const {
@@ -588,6 +821,7 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
     state[root] = 1;
     scene.nodes[root].parent = -1;
     world[root] = NodeLocalMatrix(model.nodes[root]);
+    scene.nodes[root].local = world[root];
     dfs.push_back({root, 0});
     while (!dfs.empty()) {
       auto& [n, next] = dfs.back();
@@ -610,7 +844,8 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
         }
         state[c] = 1;
         scene.nodes[c].parent = n;
-        world[c] = world[n] * NodeLocalMatrix(model.nodes[c]);
+        scene.nodes[c].local = NodeLocalMatrix(model.nodes[c]);
+        world[c] = world[n] * scene.nodes[c].local;
         dfs.push_back({c, 0});
       } else {
         state[n] = 2;
@@ -618,6 +853,16 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
       }
     }
   }
+
+  for (int n : order) {
+    Node& node = scene.nodes[n];
+    node.in_scene = true;
+    node.world = world[n];
+    node.mesh = model.nodes[n].mesh;
+    node.skin = model.nodes[n].skin;
+  }
+  for (const auto& mesh : model.meshes) scene.mesh_names.push_back(mesh.name);
+  HW_RETURN_IF_ERROR(ReadSkins(rd, &scene));
 
   // Primitives of every reached node with a mesh.
   for (int n : order) {
@@ -644,9 +889,6 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
           gp.mode != TINYGLTF_MODE_TRIANGLE_FAN) {
         return rd.Error(what + ": unknown primitive mode " + std::to_string(gp.mode));
       }
-      if (!gp.targets.empty()) {
-        LogWarning(file + ": " + what + " has morph targets; the base shape is rendered");
-      }
       auto pos_it = gp.attributes.find("POSITION");
       if (pos_it == gp.attributes.end()) return rd.Error(what + " has no POSITION attribute");
       if (pos_it->second < 0 || pos_it->second >= static_cast<int>(model.accessors.size())) {
@@ -661,6 +903,8 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
       const size_t nv = pos.size() / 3;
       Primitive prim;
       prim.node = n;
+      prim.mesh = gn.mesh;
+      prim.mesh_primitive = static_cast<int>(pi);
       prim.world = world[n];
       prim.positions.resize(pos.size());
       for (size_t i = 0; i < pos.size(); ++i) {
@@ -749,6 +993,14 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
         }
       }
       if (need_normals) ComputeNormals(prim);
+      prim.normals_computed = need_normals;
+      HW_RETURN_IF_ERROR(ReadMorphTargets(rd, gn, mesh, gp, what, &prim));
+      if (gn.skin >= 0) {
+        HW_RETURN_IF_ERROR(ReadSkinAttributes(rd, gp, gn.skin, scene.skins[gn.skin], what, &prim));
+      } else if (gp.attributes.count("JOINTS_0")) {
+        LogWarning(file + ": " + what + " has JOINTS_0 but node " + std::to_string(n) +
+                   " has no skin; it is drawn unskinned");
+      }
       // Texture coordinates 0.
       auto uv_it = gp.attributes.find("TEXCOORD_0");
       if (uv_it != gp.attributes.end()) {

@@ -6,10 +6,13 @@
 //   primitive: read accessors (byteStride, normalised integers, sparse accessors densified,
 //   every range checked against its buffer), convert strips and fans to triangle lists, skip
 //   points and lines with a warning, check indices and finite positions, compute smooth
-//   normals when missing (or unusable, with a warning) -> materials (base colour factor,
-//   base colour texture in sRGB with its sampler's wrap modes, texcoord 0) -> textures
-//   decoded to linear RGB.
-// Positions stay in the primitive's local frame; `world` places them (column vectors).
+//   normals when missing (or unusable, with a warning) -> morph targets (deltas kept, the
+//   file's default weights applied: node.weights, else mesh.weights, else 0) -> skins
+//   (JOINTS_n / WEIGHTS_n of every set, weights normalised; inverse bind matrices; checked:
+//   render/skin.h) -> materials (base colour factor, base colour texture in sRGB with its
+//   sampler's wrap modes, texcoord 0) -> textures decoded to linear RGB.
+// Positions stay in the primitive's local frame; `world` places them (column vectors). A
+// skinned primitive ignores `world` (glTF 2.0 §3.7.3.3): its joints place it (render/skin.h).
 // Files must not require extensions this reader does not implement (an error says which).
 #pragma once
 
@@ -41,27 +44,63 @@ struct Material {
   float roughness = 1.0f;
 };
 
+// One morph target of a primitive (glTF 2.0 §3.7.2.2): per-vertex displacements.
+struct MorphTarget {
+  std::vector<float> positions;  // xyz per vertex
+  std::vector<float> normals;    // xyz per vertex, or empty
+};
+
 struct Primitive {
-  int node = -1;      // index into LoadedScene::nodes
+  int node = -1;  // index into LoadedScene::nodes
+  int mesh = -1;  // index of the file's mesh, and of the primitive in it (for messages)
+  int mesh_primitive = -1;
   int material = -1;  // index into LoadedScene::materials, or -1 (default white)
   Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
   std::vector<float> positions;   // xyz per vertex, local frame
   std::vector<float> normals;     // xyz per vertex (always filled)
   std::vector<float> uvs;         // uv per vertex (TEXCOORD_0), empty when absent
   std::vector<uint32_t> indices;  // 3 per triangle, all < vertex count
+  // Skinning (skin >= 0): `influences` (4 per JOINTS_n / WEIGHTS_n set) joint slots per vertex,
+  // indices into LoadedScene::skins[skin].joints, weights normalised to sum 1.
+  int skin = -1;
+  int influences = 0;
+  std::vector<uint16_t> joints;
+  std::vector<float> weights;
+  // Morph targets: `positions` and `normals` hold the base shape plus the weighted targets;
+  // the base shape is kept here to apply other weights (render/skin.h, SetMorphWeights).
+  std::vector<MorphTarget> targets;
+  std::vector<double> morph_weights;  // the weights applied
+  std::vector<float> base_positions, base_normals;
+  bool normals_computed = false;  // the file gave none: recomputed after morphing
   size_t num_vertices() const { return positions.size() / 3; }
   size_t num_triangles() const { return indices.size() / 3; }
 };
 
 struct Node {
   std::string name;
-  int parent = -1;  // -1 for a root of the rendered scene
+  int parent = -1;                                      // -1 for a root of the rendered scene
+  bool in_scene = false;                                // reached from the default scene's roots
+  Eigen::Matrix4d local = Eigen::Matrix4d::Identity();  // rest transform relative to parent
+  Eigen::Matrix4d world = Eigen::Matrix4d::Identity();  // rest transform in the scene
+  int mesh = -1;
+  int skin = -1;
+};
+
+// A glTF skin (§3.7.3): the joints (node indices) and one inverse bind matrix per joint
+// (identity where the file gives none, which is accepted only when that is what the rest
+// pose needs: render/skin.h).
+struct Skin {
+  std::string name;
+  std::vector<int> joints;
+  std::vector<Eigen::Matrix4d> inverse_bind;
 };
 
 struct LoadedScene {
   std::filesystem::path path;
   std::vector<Node> nodes;  // every node of the file (parent set for the rendered ones)
   std::vector<Primitive> primitives;
+  std::vector<Skin> skins;
+  std::vector<std::string> mesh_names;  // per mesh of the file
   std::vector<Material> materials;
   std::vector<Texture> textures;
 
@@ -72,6 +111,9 @@ struct LoadedScene {
 };
 
 Result<LoadedScene> LoadGltf(const std::filesystem::path& path);
+
+// Smooth (area-weighted) vertex normals of `p`'s positions; +Y where no triangle gives one.
+void ComputeNormals(Primitive& p);
 
 // Decodes an image file (PNG, JPEG, ...) into a linear-light texture (sRGB decoded).
 Result<Texture> LoadTextureFile(const std::filesystem::path& path);

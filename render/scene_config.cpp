@@ -122,6 +122,67 @@ Status RequireObject(const json& j, const std::string& key, const std::string& f
   return Status::Ok();
 }
 
+// "rig": {"head_joints": {"neck_01": 0.4, "Head": 0.6}, "pose_deg": {"upperarm_l": [0, 0, -75]}}
+Result<RigConfig> ParseRig(const json& j, const std::string& file) {
+  HW_RETURN_IF_ERROR(RequireObject(j, "rig", file));
+  KeyReader rr(j, "rig", file);
+  RigConfig rig;
+  if (!rr.Has("head_joints") || !rr.Get("head_joints").is_object() ||
+      rr.Get("head_joints").empty()) {
+    return rr.Error("head_joints",
+                    "must be an object of joint names and shares of the head rotation, e.g. "
+                    "{\"neck_01\": 0.4, \"Head\": 0.6}");
+  }
+  double sum = 0;
+  for (const auto& [name, share] : rr.Get("head_joints").items()) {
+    if (!share.is_number() || !(share.get<double>() > 0) || share.get<double>() > 1) {
+      return rr.Error("head_joints." + name, "must be a share in (0, 1]");
+    }
+    rig.head_joints.emplace_back(name, share.get<double>());
+    sum += share.get<double>();
+  }
+  if (std::abs(sum - 1) > 1e-6) {
+    return rr.Error("head_joints", "shares sum to " + std::to_string(sum) +
+                                       "; they must sum to 1 so that the head turns as far as "
+                                       "the curve says");
+  }
+  if (rr.Has("pose_deg")) {
+    const json& pj = rr.Get("pose_deg");
+    if (!pj.is_object()) return rr.Error("pose_deg", "must be an object of joint names");
+    KeyReader pr(pj, "rig.pose_deg", file);
+    for (const auto& item : pj.items()) {
+      Vec3 v = Vec3::Zero();
+      HW_RETURN_IF_ERROR(pr.Vector(item.key(), &v));
+      if (v.norm() > 360) return pr.Error(item.key(), "turns more than 360 degrees");
+      rig.pose_deg.emplace_back(item.key(), v);
+    }
+  }
+  HW_RETURN_IF_ERROR(rr.Finish());
+  return rig;
+}
+
+// "morph_weights": {"Face": [0.0, 0.5]}
+Result<std::vector<MorphWeightsConfig>> ParseMorphWeights(const json& j, const std::string& file) {
+  HW_RETURN_IF_ERROR(RequireObject(j, "morph_weights", file));
+  std::vector<MorphWeightsConfig> out;
+  for (const auto& [mesh, w] : j.items()) {
+    MorphWeightsConfig mw;
+    mw.mesh = mesh;
+    if (!w.is_array() || w.empty()) {
+      return InvalidInput(file, "key 'morph_weights." + mesh + "' must be an array of weights");
+    }
+    for (const json& x : w) {
+      if (!x.is_number() || !std::isfinite(x.get<double>()) || std::abs(x.get<double>()) > 10) {
+        return InvalidInput(file,
+                            "key 'morph_weights." + mesh + "' must hold numbers in [-10, 10]");
+      }
+      mw.weights.push_back(x.get<double>());
+    }
+    out.push_back(std::move(mw));
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string_view QualityName(Quality q) {
@@ -164,15 +225,26 @@ Result<SceneConfig> ParseSceneConfig(std::string_view json_text, const fs::path&
                         "add \"gltf\": \"head.glb\"");
   c.gltf = fs::path(gltf).is_absolute() ? fs::path(gltf) : base_dir / gltf;
 
-  if (!r.Has("head"))
+  if (r.Has("rig")) {
+    HW_ASSIGN_OR_RETURN(RigConfig rig, ParseRig(r.Get("rig"), file));
+    c.rig = std::move(rig);
+  }
+  if (r.Has("morph_weights")) {
+    HW_ASSIGN_OR_RETURN(c.morph_weights, ParseMorphWeights(r.Get("morph_weights"), file));
+  }
+  if (!r.Has("head") && !c.rig)
     return InvalidInput(file, "key 'head' is missing",
                         "add \"head\": {\"node\": ..., \"pivot\": [x, y, z]}");
-  {
+  if (r.Has("head")) {
     const json& h = r.Get("head");
     HW_RETURN_IF_ERROR(RequireObject(h, "head", file));
     KeyReader hr(h, "head", file);
+    if (c.rig && (h.contains("node") || h.contains("pivot"))) {
+      return InvalidInput(file, "key 'head' has 'node' or 'pivot', but 'rig' turns the head",
+                          "keep only head.gain and head.axes with a rig");
+    }
     HW_RETURN_IF_ERROR(hr.String("node", &c.head_node));
-    if (c.head_node.empty())
+    if (c.head_node.empty() && !c.rig)
       return hr.Error("node", "is missing or empty (the name of the node that moves)");
     HW_RETURN_IF_ERROR(hr.Vector("pivot", &c.pivot));
     HW_RETURN_IF_ERROR(hr.Number("gain", &c.gain, -10, 10));

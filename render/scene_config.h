@@ -5,7 +5,9 @@
 // model's world coordinates, metres for the default head), how the project's rotation
 // convention maps onto the model, the camera, the lights, the background, an optional
 // base-colour texture to attach when the file references none, and the output resolution
-// and quality. Relative paths are relative to the config file's folder.
+// and quality. Relative paths are relative to the config file's folder. A rigged model has a
+// `rig` section instead of a head node and pivot (the joints that turn the head and a static
+// pose of the others); `morph_weights` sets blend-shape weights of any model.
 //
 // Rotation convention (docs/architecture.md): r = theta * axis, radians, head relative to
 // torso, glTF axes (+X subject's left, +Y up, +Z out of the face). The model-space rotation
@@ -22,6 +24,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/rotation.h"
@@ -63,13 +66,33 @@ struct LightConfig {
   bool shadows = false;
 };
 
+// A rigged (skinned) model: the joints that carry the head's rotation and a static pose of
+// others (render/skin.h). Joint names are the skin's node names.
+struct RigConfig {
+  // Joint name and its share of the head rotation; shares in (0, 1] summing to 1, the joints
+  // on one chain (e.g. {"neck_01", 0.4}, {"Head", 0.6}).
+  std::vector<std::pair<std::string, double>> head_joints;
+  // Joint name and a rotation vector in degrees, world (glTF) axes, about the joint's origin
+  // (e.g. {"upperarm_l", {0, 0, -75}} lowers the left arm of a T-pose).
+  std::vector<std::pair<std::string, Vec3>> pose_deg;
+};
+
+// Static morph-target weights of one mesh (by the file's mesh name), one per target.
+struct MorphWeightsConfig {
+  std::string mesh;
+  std::vector<double> weights;
+};
+
 struct SceneConfig {
   std::filesystem::path config_path;  // for messages
   std::filesystem::path gltf;         // resolved against the config's folder
   std::string head_node;              // node name; it and its descendants move ("*": all)
   Vec3 pivot{0, 0, 0};                // world coordinates of the neck pivot
-  Mat3 axes = Mat3::Identity();       // project axes -> model axes
-  double gain = 1.0;                  // scales the rotation angle
+  // Set for a skinned model: its joints turn the head, `head_node` and `pivot` are unused.
+  std::optional<RigConfig> rig;
+  std::vector<MorphWeightsConfig> morph_weights;  // overrides of the file's default weights
+  Mat3 axes = Mat3::Identity();                   // project axes -> model axes
+  double gain = 1.0;                              // scales the rotation angle
   CameraConfig camera;
   std::vector<LightConfig> lights;
   Rgb ambient_sky{0.18, 0.18, 0.2};         // linear radiance from above (hemisphere light)
