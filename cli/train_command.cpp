@@ -12,12 +12,22 @@
 #include "synth/model/template_model.h"
 
 namespace headwarp::cli {
+
+// The training choices as typed on the command line; ApplyModelChoices parses them into the
+// typed TrainingOptions (bad names are bad input, exit 2, naming the allowed values).
+struct ModelChoiceArgs {
+  explicit ModelChoiceArgs(const model::TrainingOptions& defaults);
+  std::string thresholds, threshold_scope, input_model, transition, state_selector;
+};
+Status ApplyModelChoices(const ModelChoiceArgs& choices, model::TrainingOptions* options);
+
 namespace {
 
 struct TrainArgs {
   std::string corpus;
   std::string output;
   model::TrainingOptions options;
+  ModelChoiceArgs choices{model::TrainingOptions()};
   std::string shape;
   int threads = 2;
   std::string command_line;
@@ -29,6 +39,7 @@ Status RunTrain(TrainArgs args) {
     HW_ASSIGN_OR_RETURN(args.options.shape, motion::ParseTemplateShape(args.shape));
   }
   args.options.threads = args.threads;
+  HW_RETURN_IF_ERROR(ApplyModelChoices(args.choices, &args.options));
   HW_RETURN_IF_ERROR(model::ValidateTrainingOptions(args.options));
   features::FeatureOptions fo;
   HW_ASSIGN_OR_RETURN(fo.tracker, features::ParsePitchTracker(args.options.feature_tracker));
@@ -55,26 +66,31 @@ Status RunTrain(TrainArgs args) {
                "trained on %zu clips (%.1f s of motion): thresholds %.3f / %.3f Hz (%s, %s), "
                "transition weight %g (%s); loading %.2f s, fitting %.2f s -> %s\n",
                clips.size(), seconds, m.thresholds().slow_medium_hz, m.thresholds().medium_fast_hz,
-               m.options().thresholds.c_str(),
+               std::string(model::Name(m.options().thresholds)).c_str(),
                std::string(motion::TemplateShapeName(m.shape())).c_str(), m.transition_weight(),
-               m.options().transition.c_str(), std::chrono::duration<double>(t1 - t0).count(),
+               std::string(model::ChoiceName(m.options().transition)).c_str(),
+               std::chrono::duration<double>(t1 - t0).count(),
                std::chrono::duration<double>(t2 - t1).count(), args.output.c_str());
   // ", held-out balanced accuracy: a 51.8 % b 49.9 %", or nothing without scores.
   const auto scores = [](const auto& by_name) {
     std::string text;
     for (const auto& [name, ba] : by_name) {
-      text += " " + name + " " + std::to_string(100.0 * ba).substr(0, 4) + " %";
+      text += " " + std::string(model::Name(name)) + " " + std::to_string(100.0 * ba).substr(0, 4) +
+              " %";
     }
     return text.empty() ? text : ", held-out balanced accuracy:" + text;
   };
-  std::fprintf(stderr, "  threshold scope %s (%s)%s\n", m.selected_threshold_scope().c_str(),
-               m.options().threshold_scope.c_str(), scores(m.threshold_scope_scores()).c_str());
-  std::fprintf(stderr, "  state selector %s (%s)%s\n", m.selected_state_selector().c_str(),
-               m.options().state_selector.c_str(),
+  std::fprintf(stderr, "  threshold scope %s (%s)%s\n",
+               std::string(model::Name(m.selected_threshold_scope())).c_str(),
+               std::string(model::ChoiceName(m.options().threshold_scope)).c_str(),
+               scores(m.threshold_scope_scores()).c_str());
+  std::fprintf(stderr, "  state selector %s (%s)%s\n",
+               std::string(model::Name(m.selected_state_selector())).c_str(),
+               std::string(model::ChoiceName(m.options().state_selector)).c_str(),
                scores(m.state_selector_selection().heldout_balanced_accuracy).c_str());
   for (int a = 0; a < model::kNumAngles; ++a) {
     const char* names[] = {"pitch", "yaw", "roll"};
-    if (m.selected_threshold_scope() == "angle") {
+    if (m.selected_threshold_scope() == model::ThresholdScope::kAngle) {
       std::fprintf(stderr, "  %-5s thresholds %.3f / %.3f Hz\n", names[a],
                    m.angle_thresholds()[a].slow_medium_hz, m.angle_thresholds()[a].medium_fast_hz);
     }
@@ -88,7 +104,26 @@ Status RunTrain(TrainArgs args) {
 
 }  // namespace
 
-void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::string& shape) {
+ModelChoiceArgs::ModelChoiceArgs(const model::TrainingOptions& o)
+    : thresholds(model::Name(o.thresholds)),
+      threshold_scope(model::ChoiceName(o.threshold_scope)),
+      input_model(model::ChoiceName(o.input_model)),
+      transition(model::ChoiceName(o.transition)),
+      state_selector(model::ChoiceName(o.state_selector)) {}
+
+Status ApplyModelChoices(const ModelChoiceArgs& c, model::TrainingOptions* o) {
+  HW_ASSIGN_OR_RETURN(o->thresholds, model::ParseEnum<model::ThresholdMethod>(c.thresholds));
+  HW_ASSIGN_OR_RETURN(o->threshold_scope,
+                      model::ParseChoice<model::ThresholdScope>(c.threshold_scope));
+  HW_ASSIGN_OR_RETURN(o->input_model, model::ParseChoice<model::InputPooling>(c.input_model));
+  HW_ASSIGN_OR_RETURN(o->transition, model::ParseChoice<model::Transition>(c.transition));
+  HW_ASSIGN_OR_RETURN(o->state_selector,
+                      model::ParseChoice<model::StateSelectorKind>(c.state_selector));
+  return Status::Ok();
+}
+
+void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, ModelChoiceArgs& c,
+                             std::string& shape) {
   cmd.add_option("--seed", o.seed, "Seed of the EM initialisations")->capture_default_str();
   cmd.add_option(
          "--inputs", o.inputs,
@@ -97,7 +132,7 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::stri
          "log_energy, d_log_energy, loudness, log_f0, voicing, log_energy_ahead, voicing_ahead")
       ->delimiter(',')
       ->capture_default_str();
-  cmd.add_option("--thresholds", o.thresholds,
+  cmd.add_option("--thresholds", c.thresholds,
                  "State thresholds: 'stable_fit' (3-component mixture on log frequency, one EM "
                  "run from fixed quantiles), 'fit' (the same, best of many starts) or 'hadar'")
       ->capture_default_str();
@@ -110,7 +145,7 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::stri
   cmd.add_option("--duration-components", o.duration_components,
                  "Mixture components of the duration model")
       ->capture_default_str();
-  cmd.add_option("--input-model", o.input_model,
+  cmd.add_option("--input-model", c.input_model,
                  "State-selection model p(inputs | state): 'angle' (one per angle), 'pooled' "
                  "(over the three angles) or 'select' (the better one by held-out likelihood "
                  "over the training clips)")
@@ -119,17 +154,17 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, std::stri
                  "Mixture components of the state-selection model p(inputs | state) (with "
                  "--input-model select: the most tried)")
       ->capture_default_str();
-  cmd.add_option("--threshold-scope", o.threshold_scope,
+  cmd.add_option("--threshold-scope", c.threshold_scope,
                  "State thresholds from all angles' templates ('pooled'), per angle ('angle') or "
                  "'select' (the one with the higher held-out balanced accuracy over the "
                  "training clips)")
       ->capture_default_str();
-  cmd.add_option("--transition", o.transition,
+  cmd.add_option("--transition", c.transition,
                  "Transition term P(state | previous state) of the state choice: 'none', "
                  "'markov' (weight 1) or 'select' (weight 0, 0.5, 1 or 2 by held-out balanced "
                  "accuracy over the training clips)")
       ->capture_default_str();
-  cmd.add_option("--state-selector", o.state_selector,
+  cmd.add_option("--state-selector", c.state_selector,
                  "State choice at each template change: 'gmm' (generative, p(inputs | state) "
                  "with the transition term), 'logistic' (class-weighted multinomial logistic "
                  "regression on the inputs, the angle and the previous state) or 'select' (the "
@@ -154,7 +189,7 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("-o,--output", args.output, "Model file to write (JSON, atomic)")->required();
   cmd->add_option("--threads", args.threads, "Worker threads (results do not depend on it)")
       ->capture_default_str();
-  AddModelTrainingOptions(*cmd, args.options, shape);
+  AddModelTrainingOptions(*cmd, args.options, args.choices, shape);
   cmd->callback([cmd] {
     args.shape = shape;
     // The command line as a user would retype it (recorded in the model's provenance).

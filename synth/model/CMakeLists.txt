@@ -1,7 +1,9 @@
 # headwarp::model: the template-warping IOMM (train, synthesise, save/load, evaluate) and
 # corpus files. nlohmann-json is private to this module.
 headwarp_add_library(model
-  SOURCES template_model.cpp logistic.cpp model_io.cpp corpus.cpp evaluate.cpp
+  SOURCES training_options.cpp events.cpp fitting.cpp heldout.cpp training.cpp
+          state_selector.cpp gmm_selector.cpp logistic_selector.cpp synthesis.cpp logistic.cpp
+          model_io.cpp corpus.cpp evaluate.cpp
   PUBLIC_DEPS headwarp::core headwarp::gmm headwarp::motion headwarp::features
   PRIVATE_DEPS headwarp::eval nlohmann_json::nlohmann_json)
 target_compile_definitions(headwarp_model PRIVATE

@@ -167,7 +167,7 @@ Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>
     fold.thresholds = model->thresholds();
     fold.angle_thresholds = model->angle_thresholds();
     fold.transition_weight = model->transition_weight();
-    fold.state_selector = model->selected_state_selector();
+    fold.state_selector = std::string(Name(model->selected_state_selector()));
     fold.shape = model->shape();
     const ClipEvents ce = ExtractEvents(clips[f], model->inputs(), model->shape(),
                                         model->options().segmentation, model->angle_thresholds());

@@ -8,6 +8,8 @@
 
 #include "core/file_util.h"
 #include "core/version.h"
+#include "synth/model/model_json.h"
+#include "synth/model/state_selector.h"
 #include "synth/model/template_model.h"
 
 namespace headwarp::model {
@@ -26,118 +28,32 @@ std::string FormatTransitionWeight(double w) {
   return t;
 }
 
-json VecJson(const Eigen::VectorXd& v) {
-  json a = json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
+// An enum field by name; the error names the field and the allowed names.
+template <typename E>
+Result<E> ReadEnum(ModelJsonReader& r, const json& obj, const std::string& key,
+                   const std::string& path) {
+  HW_ASSIGN_OR_RETURN(const std::string text, r.String(obj, key, path));
+  auto value = ParseEnum<E>(text);
+  if (!value.ok()) {
+    return r.Bad(path + "." + key, "is '" + text + "', not a known " +
+                                       std::string(EnumTraits<E>::kWhat) + " (" + UseOneOf<E>() +
+                                       ")");
+  }
+  return *value;
 }
 
-json GmmJson(const gmm::Gmm& g) {
-  json j;
-  j["dims"] = g.dims();
-  json comps = json::array();
-  for (int k = 0; k < g.num_components(); ++k) {
-    json c;
-    c["weight"] = g.weights()[k];
-    c["mean"] = VecJson(g.means()[k]);
-    json cov = json::array();
-    for (int r = 0; r < g.dims(); ++r) cov.push_back(VecJson(g.covariances()[k].row(r)));
-    c["covariance"] = cov;
-    comps.push_back(c);
+template <typename E>
+Result<Choice<E>> ReadChoice(ModelJsonReader& r, const json& obj, const std::string& key,
+                             const std::string& path) {
+  HW_ASSIGN_OR_RETURN(const std::string text, r.String(obj, key, path));
+  auto value = ParseChoice<E>(text);
+  if (!value.ok()) {
+    return r.Bad(path + "." + key, "is '" + text + "', not a known " +
+                                       std::string(EnumTraits<E>::kWhat) + " (" +
+                                       UseOneOf<E>(kSelectName) + ")");
   }
-  j["components"] = comps;
-  return j;
+  return *value;
 }
-
-// A reader that names the path of every missing or malformed field.
-class Reader {
- public:
-  explicit Reader(std::string what) : what_(std::move(what)) {}
-
-  Result<const json*> Field(const json& obj, const std::string& key, const std::string& path) {
-    if (!obj.is_object()) return Bad(path, "is not an object");
-    auto it = obj.find(key);
-    if (it == obj.end()) return Bad(path + "." + key, "is missing");
-    return &*it;
-  }
-  Result<double> Number(const json& obj, const std::string& key, const std::string& path) {
-    HW_ASSIGN_OR_RETURN(const json* v, Field(obj, key, path));
-    return ToNumber(*v, path + "." + key);
-  }
-  Result<double> ToNumber(const json& v, const std::string& path) {
-    if (!v.is_number()) return Bad(path, "is not a number (non-finite numbers are invalid)");
-    const double d = v.get<double>();
-    if (!std::isfinite(d)) return Bad(path, "is not finite");
-    return d;
-  }
-  Result<std::string> String(const json& obj, const std::string& key, const std::string& path) {
-    HW_ASSIGN_OR_RETURN(const json* v, Field(obj, key, path));
-    if (!v->is_string()) return Bad(path + "." + key, "is not a string");
-    return v->get<std::string>();
-  }
-  Result<Eigen::VectorXd> Vector(const json& v, const std::string& path, int size) {
-    if (!v.is_array()) return Bad(path, "is not an array");
-    if (size >= 0 && static_cast<int>(v.size()) != size) {
-      return Bad(path,
-                 "has " + std::to_string(v.size()) + " values, expected " + std::to_string(size));
-    }
-    Eigen::VectorXd out(static_cast<int>(v.size()));
-    for (size_t i = 0; i < v.size(); ++i) {
-      HW_ASSIGN_OR_RETURN(out[static_cast<int>(i)],
-                          ToNumber(v[i], path + "[" + std::to_string(i) + "]"));
-    }
-    return out;
-  }
-  Result<gmm::Gmm> Gmm(const json& obj, const std::string& key, const std::string& path,
-                       int expected_dims) {
-    HW_ASSIGN_OR_RETURN(const json* g, Field(obj, key, path));
-    const std::string p = path + "." + key;
-    HW_ASSIGN_OR_RETURN(double dims_d, Number(*g, "dims", p));
-    const int dims = static_cast<int>(dims_d);
-    if (dims != expected_dims) {
-      return Bad(p + ".dims",
-                 "is " + std::to_string(dims) + ", expected " + std::to_string(expected_dims));
-    }
-    HW_ASSIGN_OR_RETURN(const json* comps, Field(*g, "components", p));
-    if (!comps->is_array() || comps->empty()) return Bad(p + ".components", "is empty");
-    std::vector<double> w;
-    std::vector<Eigen::VectorXd> mu;
-    std::vector<Eigen::MatrixXd> cov;
-    for (size_t k = 0; k < comps->size(); ++k) {
-      const std::string cp = p + ".components[" + std::to_string(k) + "]";
-      const json& c = (*comps)[k];
-      HW_ASSIGN_OR_RETURN(double wk, Number(c, "weight", cp));
-      HW_ASSIGN_OR_RETURN(const json* m, Field(c, "mean", cp));
-      HW_ASSIGN_OR_RETURN(Eigen::VectorXd mk, Vector(*m, cp + ".mean", dims));
-      HW_ASSIGN_OR_RETURN(const json* s, Field(c, "covariance", cp));
-      if (!s->is_array() || static_cast<int>(s->size()) != dims) {
-        return Bad(cp + ".covariance",
-                   "is not a " + std::to_string(dims) + "x" + std::to_string(dims) + " matrix");
-      }
-      Eigen::MatrixXd sk(dims, dims);
-      for (int r = 0; r < dims; ++r) {
-        HW_ASSIGN_OR_RETURN(Eigen::VectorXd row,
-                            Vector((*s)[r], cp + ".covariance[" + std::to_string(r) + "]", dims));
-        sk.row(r) = row.transpose();
-      }
-      w.push_back(wk);
-      mu.push_back(mk);
-      cov.push_back(sk);
-    }
-    auto gm = gmm::Gmm::Create(std::move(w), std::move(mu), std::move(cov), what_ + ": " + p);
-    if (!gm.ok()) {
-      return InvalidInput(what_, gm.status().message(), "retrain the model (headwarp train)");
-    }
-    return gm;
-  }
-  Status Bad(const std::string& path, const std::string& problem) {
-    return InvalidInput(what_, path + " " + problem,
-                        "the model file is damaged or not a headwarp model; retrain it");
-  }
-
- private:
-  std::string what_;
-};
 
 }  // namespace
 
@@ -147,13 +63,15 @@ std::string TemplateModel::ToJson() const {
   j["version"] = kModelFormatVersion;
   j["template_shape"] = std::string(motion::TemplateShapeName(shape_));
   j["template_frequency"] = shape_ == motion::TemplateShape::kQuarterCosine ? "1/(4d)" : "1/(2d)";
-  j["thresholds"] = {{"method", options_.thresholds},
-                     {"scope", options_.threshold_scope},
-                     {"selected_scope", selected_threshold_scope_},
+  j["thresholds"] = {{"method", std::string(Name(options_.thresholds))},
+                     {"scope", std::string(ChoiceName(options_.threshold_scope))},
+                     {"selected_scope", std::string(Name(selected_threshold_scope_))},
                      {"scope_heldout_balanced_accuracy",
                       [&] {
                         json o = json::object();
-                        for (const auto& [scope, ba] : threshold_scope_scores_) o[scope] = ba;
+                        for (const auto& [scope, ba] : threshold_scope_scores_) {
+                          o[std::string(Name(scope))] = ba;
+                        }
                         return o;
                       }()},
                      {"slow_medium_hz", thresholds_.slow_medium_hz},
@@ -164,10 +82,10 @@ std::string TemplateModel::ToJson() const {
   j["motion_normalisation"] = "per-clip mean pose removed (component-wise)";
   j["options"] = {{"duration_components", options_.duration_components},
                   {"amplitude_components", options_.amplitude_components},
-                  {"input_model", options_.input_model},
+                  {"input_model", std::string(ChoiceName(options_.input_model))},
                   {"input_components", options_.input_components},
-                  {"transition", options_.transition},
-                  {"state_selector", options_.state_selector},
+                  {"transition", std::string(ChoiceName(options_.transition))},
+                  {"state_selector", std::string(ChoiceName(options_.state_selector))},
                   {"logistic_l2", options_.logistic_l2},
                   {"shrinkage_samples", options_.shrinkage_samples},
                   {"min_samples_per_component", options_.min_samples_per_component},
@@ -205,7 +123,7 @@ std::string TemplateModel::ToJson() const {
     }
     selection.push_back(
         {{"state", std::string(motion::MotionStateName(static_cast<motion::MotionState>(s)))},
-         {"pooling", sel.pooling},
+         {"pooling", std::string(Name(sel.pooling))},
          {"components", sel.components},
          {"heldout_mean_log_likelihood", scores}});
   }
@@ -221,24 +139,18 @@ std::string TemplateModel::ToJson() const {
   {
     json scores = json::object();
     for (const auto& [candidate, score] : selector_selection_.heldout_balanced_accuracy) {
-      scores[candidate] = score;
+      scores[std::string(Name(candidate))] = score;
     }
-    json logistic = nullptr;
-    if (logistic_.has_value()) {
-      json coefficients = json::array();
-      for (int k = 0; k < logistic_->num_classes(); ++k) {
-        coefficients.push_back(VecJson(logistic_->coefficients().row(k)));
-      }
-      logistic = {{"features",
-                   "inputs, angle one-hot (pitch, yaw, roll), previous-state "
-                   "one-hot (slow, medium, fast; all 0 when unknown)"},
-                  {"feature_mean", VecJson(logistic_->feature_mean())},
-                  {"feature_sd", VecJson(logistic_->feature_sd())},
-                  {"coefficients", coefficients}};  // [state][intercept, slopes...]
+    json sj = {{"selected", std::string(Name(selector_selection_.selected))},
+               {"heldout_balanced_accuracy", scores}};
+    // Each selector with parameters of its own has its key: the parameters for the selector
+    // in use, null for the others.
+    for (StateSelectorKind kind : AllValues<StateSelectorKind>()) {
+      if (!MakeStateSelector(kind)->has_own_parameters()) continue;
+      sj[std::string(Name(kind))] =
+          kind == selector_selection_.selected ? selector_->ParametersJson() : json(nullptr);
     }
-    j["state_selector"] = {{"selected", selector_selection_.selected},
-                           {"heldout_balanced_accuracy", scores},
-                           {"logistic", logistic}};
+    j["state_selector"] = sj;
   }
   json angles = json::array();
   for (int a = 0; a < kNumAngles; ++a) {
@@ -290,7 +202,7 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   if (j.is_discarded()) {
     return InvalidInput(what, "is not valid JSON", "give a model file written by headwarp train");
   }
-  Reader r(what);
+  ModelJsonReader r(what);
   HW_ASSIGN_OR_RETURN(std::string format, r.String(j, "format", "model"));
   if (format != kFormatName) {
     return InvalidInput(what, "format is '" + format + "', not '" + kFormatName + "'");
@@ -315,7 +227,8 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   m.shape_ = *shape;
   m.options_.shape = m.shape_;
   HW_ASSIGN_OR_RETURN(const json* th, r.Field(j, "thresholds", "model"));
-  HW_ASSIGN_OR_RETURN(m.options_.thresholds, r.String(*th, "method", "model.thresholds"));
+  HW_ASSIGN_OR_RETURN(m.options_.thresholds,
+                      ReadEnum<ThresholdMethod>(r, *th, "method", "model.thresholds"));
   HW_ASSIGN_OR_RETURN(m.thresholds_.slow_medium_hz,
                       r.Number(*th, "slow_medium_hz", "model.thresholds"));
   HW_ASSIGN_OR_RETURN(m.thresholds_.medium_fast_hz,
@@ -324,21 +237,21 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
         m.thresholds_.medium_fast_hz > m.thresholds_.slow_medium_hz)) {
     return r.Bad("model.thresholds", "are not 0 < slow_medium_hz < medium_fast_hz");
   }
-  m.options_.threshold_scope = "pooled";
+  m.options_.threshold_scope = ThresholdScope::kPooled;
   if (has_transitions) {
-    HW_ASSIGN_OR_RETURN(m.options_.threshold_scope, r.String(*th, "scope", "model.thresholds"));
+    HW_ASSIGN_OR_RETURN(m.options_.threshold_scope,
+                        ReadChoice<ThresholdScope>(r, *th, "scope", "model.thresholds"));
     HW_ASSIGN_OR_RETURN(m.selected_threshold_scope_,
-                        r.String(*th, "selected_scope", "model.thresholds"));
-    if (m.selected_threshold_scope_ != "pooled" && m.selected_threshold_scope_ != "angle") {
-      return r.Bad("model.thresholds.selected_scope", "is neither 'pooled' nor 'angle'");
-    }
+                        ReadEnum<ThresholdScope>(r, *th, "selected_scope", "model.thresholds"));
     HW_ASSIGN_OR_RETURN(const json* ss,
                         r.Field(*th, "scope_heldout_balanced_accuracy", "model.thresholds"));
     if (!ss->is_object())
       return r.Bad("model.thresholds.scope_heldout_balanced_accuracy", "is not an object");
     for (const auto& [scope, ba] : ss->items()) {
       if (!ba.is_number()) return r.Bad("model.thresholds." + scope, "is not a number");
-      m.threshold_scope_scores_.emplace_back(scope, ba.get<double>());
+      const auto sc = ParseEnum<ThresholdScope>(scope);
+      if (!sc.ok()) return r.Bad("model.thresholds." + scope, "is not a threshold scope");
+      m.threshold_scope_scores_.emplace_back(*sc, ba.get<double>());
     }
   }
   m.angle_thresholds_.fill(m.thresholds_);
@@ -353,16 +266,17 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   const std::string op = "model.options";
   HW_ASSIGN_OR_RETURN(double dc, r.Number(*opt, "duration_components", op));
   HW_ASSIGN_OR_RETURN(double ac, r.Number(*opt, "amplitude_components", op));
-  HW_ASSIGN_OR_RETURN(m.options_.input_model, r.String(*opt, "input_model", op));
+  HW_ASSIGN_OR_RETURN(m.options_.input_model, ReadChoice<InputPooling>(r, *opt, "input_model", op));
   HW_ASSIGN_OR_RETURN(double ic, r.Number(*opt, "input_components", op));
   if (has_transitions) {
-    HW_ASSIGN_OR_RETURN(m.options_.transition, r.String(*opt, "transition", op));
+    HW_ASSIGN_OR_RETURN(m.options_.transition, ReadChoice<Transition>(r, *opt, "transition", op));
   } else {
-    m.options_.transition = "none";
+    m.options_.transition = Transition::kNone;
   }
-  m.options_.state_selector = "gmm";
+  m.options_.state_selector = StateSelectorKind::kGmm;
   if (has_selector) {
-    HW_ASSIGN_OR_RETURN(m.options_.state_selector, r.String(*opt, "state_selector", op));
+    HW_ASSIGN_OR_RETURN(m.options_.state_selector,
+                        ReadChoice<StateSelectorKind>(r, *opt, "state_selector", op));
     HW_ASSIGN_OR_RETURN(m.options_.logistic_l2, r.Number(*opt, "logistic_l2", op));
   }
   HW_ASSIGN_OR_RETURN(m.options_.shrinkage_samples, r.Number(*opt, "shrinkage_samples", op));
@@ -385,13 +299,7 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
     Status s = ValidateTrainingOptions(m.options_);
     if (!s.ok()) return InvalidInput(what, s.message());
   }
-  int u_dims = 0;
-  for (const auto& name : m.options_.inputs) {
-    u_dims +=
-        (name == "other_log_duration" || name == "other_log_amplitude" || name == "other_phase")
-            ? kNumAngles - 1
-            : 1;
-  }
+  const int u_dims = InputDims(m.options_.inputs);
   HW_ASSIGN_OR_RETURN(const json* prov, r.Field(j, "provenance", "model"));
   HW_ASSIGN_OR_RETURN(m.provenance_.corpus, r.String(*prov, "corpus", "model.provenance"));
   HW_ASSIGN_OR_RETURN(m.provenance_.software_version,
@@ -426,10 +334,7 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   for (int s = 0; s < kNumStates; ++s) {
     const std::string sp = "model.input_selection[" + std::to_string(s) + "]";
     InputModelSelection& sel = m.input_selection_[s];
-    HW_ASSIGN_OR_RETURN(sel.pooling, r.String((*selection)[s], "pooling", sp));
-    if (sel.pooling != "angle" && sel.pooling != "pooled") {
-      return r.Bad(sp + ".pooling", "is neither 'angle' nor 'pooled'");
-    }
+    HW_ASSIGN_OR_RETURN(sel.pooling, ReadEnum<InputPooling>(r, (*selection)[s], "pooling", sp));
     HW_ASSIGN_OR_RETURN(double comps, r.Number((*selection)[s], "components", sp));
     sel.components = static_cast<int>(comps);
     HW_ASSIGN_OR_RETURN(const json* scores,
@@ -461,48 +366,39 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
     }
   }
   m.selector_selection_ = StateSelectorSelection{};
+  const json* ss = nullptr;
   if (has_selector) {
     const std::string sp = "model.state_selector";
-    HW_ASSIGN_OR_RETURN(const json* ss, r.Field(j, "state_selector", "model"));
-    HW_ASSIGN_OR_RETURN(m.selector_selection_.selected, r.String(*ss, "selected", sp));
-    if (m.selector_selection_.selected != "gmm" && m.selector_selection_.selected != "logistic") {
-      return r.Bad(sp + ".selected", "is neither 'gmm' nor 'logistic'");
-    }
+    HW_ASSIGN_OR_RETURN(ss, r.Field(j, "state_selector", "model"));
+    HW_ASSIGN_OR_RETURN(m.selector_selection_.selected,
+                        ReadEnum<StateSelectorKind>(r, *ss, "selected", sp));
     HW_ASSIGN_OR_RETURN(const json* scores, r.Field(*ss, "heldout_balanced_accuracy", sp));
     if (!scores->is_object()) return r.Bad(sp + ".heldout_balanced_accuracy", "is not an object");
     for (const auto& [candidate, score] : scores->items()) {
-      HW_ASSIGN_OR_RETURN(double v,
-                          r.ToNumber(score, sp + ".heldout_balanced_accuracy." + candidate));
-      m.selector_selection_.heldout_balanced_accuracy.emplace_back(candidate, v);
+      const std::string cp = sp + ".heldout_balanced_accuracy." + candidate;
+      auto kind = ParseEnum<StateSelectorKind>(candidate);
+      if (!kind.ok()) return r.Bad(cp, "is not a state selector");
+      HW_ASSIGN_OR_RETURN(double v, r.ToNumber(score, cp));
+      m.selector_selection_.heldout_balanced_accuracy.emplace_back(*kind, v);
     }
-    HW_ASSIGN_OR_RETURN(const json* lj, r.Field(*ss, "logistic", sp));
-    const bool want = m.selector_selection_.selected == "logistic";
-    if (want != !lj->is_null()) {
-      return r.Bad(sp + ".logistic", want ? "is missing for the selected logistic selector"
-                                          : "is given although the selector is 'gmm'");
-    }
-    if (want) {
-      const std::string lp = sp + ".logistic";
-      const int dims = u_dims + 2 * kNumAngles;
-      HW_ASSIGN_OR_RETURN(const json* mj, r.Field(*lj, "feature_mean", lp));
-      HW_ASSIGN_OR_RETURN(Eigen::VectorXd mean, r.Vector(*mj, lp + ".feature_mean", dims));
-      HW_ASSIGN_OR_RETURN(const json* sdj, r.Field(*lj, "feature_sd", lp));
-      HW_ASSIGN_OR_RETURN(Eigen::VectorXd sd, r.Vector(*sdj, lp + ".feature_sd", dims));
-      HW_ASSIGN_OR_RETURN(const json* cj, r.Field(*lj, "coefficients", lp));
-      if (!cj->is_array() || cj->size() != kNumStates) {
-        return r.Bad(lp + ".coefficients", "must have one row per state (3)");
+  }
+  {
+    const StateSelectorKind selected = m.selector_selection_.selected;
+    std::unique_ptr<StateSelector> selector = MakeStateSelector(selected);
+    for (StateSelectorKind kind : AllValues<StateSelectorKind>()) {
+      if (!has_selector || !MakeStateSelector(kind)->has_own_parameters()) continue;
+      const std::string name(Name(kind));
+      const std::string kp = "model.state_selector." + name;
+      HW_ASSIGN_OR_RETURN(const json* pj, r.Field(*ss, name, "model.state_selector"));
+      const bool want = kind == selected;
+      if (want == pj->is_null()) {
+        return r.Bad(
+            kp, want ? "is missing for the selected " + name + " selector"
+                     : "is given although the selector is '" + std::string(Name(selected)) + "'");
       }
-      Eigen::MatrixXd coefficients(kNumStates, dims + 1);
-      for (int k = 0; k < kNumStates; ++k) {
-        HW_ASSIGN_OR_RETURN(
-            Eigen::VectorXd row,
-            r.Vector((*cj)[k], lp + ".coefficients[" + std::to_string(k) + "]", dims + 1));
-        coefficients.row(k) = row.transpose();
-      }
-      auto lr = LogisticRegression::Create(std::move(mean), std::move(sd), std::move(coefficients));
-      if (!lr.ok()) return r.Bad(lp, lr.status().message());
-      m.logistic_ = std::move(*lr);
+      if (want) HW_RETURN_IF_ERROR(selector->LoadParameters(*pj, r, kp, u_dims));
     }
+    m.selector_ = std::move(selector);
   }
   HW_ASSIGN_OR_RETURN(const json* angles, r.Field(j, "angles", "model"));
   if (!angles->is_array() || angles->size() != kNumAngles) {

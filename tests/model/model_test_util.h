@@ -134,12 +134,12 @@ inline std::vector<TrainingClip> KnownClips(const KnownProcess& p, int count, do
 inline TrainingOptions TestOptions() {
   TrainingOptions o;
   o.shape = motion::TemplateShape::kHalfCosine;
-  o.thresholds = "hadar";
-  o.input_model = "angle";
+  o.thresholds = ThresholdMethod::kHadar;
+  o.input_model = InputPooling::kAngle;
   o.input_components = 1;
-  o.transition = "markov";       // "select" refits per held-out clip; it has its own test
-  o.threshold_scope = "pooled";  // "select" trains twice; it has its own test
-  o.state_selector = "gmm";      // "logistic" and "select" have their own tests
+  o.transition = Transition::kMarkov;  // "select" refits per held-out clip; it has its own test
+  o.threshold_scope = ThresholdScope::kPooled;  // "select" trains twice; it has its own test
+  o.state_selector = StateSelectorKind::kGmm;   // "logistic" and "select" have their own tests
   return o;
 }
 

@@ -245,7 +245,7 @@ TEST(TemplateModelTest, InputModelSelectionIsHeldOutAndRecorded) {
   auto trained = TemplateModel::Train(KnownClips(KnownProcess(), 3, 100.0, 5), o);
   ASSERT_TRUE(trained.ok()) << trained.status().ToString();
   const TemplateModel& m = *trained;
-  ASSERT_EQ(m.options().input_model, "select");
+  ASSERT_TRUE(m.options().input_model.is_select());
   for (int s = 0; s < kNumStates; ++s) {
     const InputModelSelection& sel = m.input_selection(s);
     ASSERT_EQ(sel.heldout_log_likelihood.size(), 2u * m.options().input_components) << s;
@@ -258,11 +258,12 @@ TEST(TemplateModelTest, InputModelSelectionIsHeldOutAndRecorded) {
         best_name = name;
       }
     }
-    EXPECT_EQ(best_name, sel.pooling + "/" + std::to_string(sel.components)) << "state " << s;
+    EXPECT_EQ(best_name, std::string(Name(sel.pooling)) + "/" + std::to_string(sel.components))
+        << "state " << s;
     // A pooled choice is one model for all three angles.
     const auto& g0 = m.angle(0).states[s].input_model;
     const auto& g1 = m.angle(1).states[s].input_model;
-    if (sel.pooling == "pooled") {
+    if (sel.pooling == InputPooling::kPooled) {
       EXPECT_EQ(g0.means()[0], g1.means()[0]) << "state " << s;
     }
     EXPECT_LE(g0.num_components(), sel.components);
@@ -280,16 +281,16 @@ TEST(TemplateModelTest, InputModelSelectionIsHeldOutAndRecorded) {
 TEST(TemplateModelTest, FixedInputModelOptions) {
   const auto clips = KnownClips(KnownProcess(), 3, 60.0, 8);
   TrainingOptions o = TestOptions();
-  o.input_model = "pooled";
+  o.input_model = InputPooling::kPooled;
   o.input_components = 1;
   auto pooled = TemplateModel::Train(clips, o);
-  o.input_model = "angle";
+  o.input_model = InputPooling::kAngle;
   auto per_angle = TemplateModel::Train(clips, o);
   ASSERT_TRUE(pooled.ok() && per_angle.ok());
   for (int s = 0; s < kNumStates; ++s) {
     EXPECT_TRUE(pooled->input_selection(s).heldout_log_likelihood.empty());
-    EXPECT_EQ(pooled->input_selection(s).pooling, "pooled");
-    EXPECT_EQ(per_angle->input_selection(s).pooling, "angle");
+    EXPECT_EQ(pooled->input_selection(s).pooling, InputPooling::kPooled);
+    EXPECT_EQ(per_angle->input_selection(s).pooling, InputPooling::kAngle);
     const auto& p0 = pooled->angle(0).states[s].input_model;
     const auto& p2 = pooled->angle(2).states[s].input_model;
     EXPECT_EQ(p0.means()[0], p2.means()[0]);
@@ -298,8 +299,7 @@ TEST(TemplateModelTest, FixedInputModelOptions) {
     EXPECT_NE(per_angle->angle(0).states[s].input_model.means()[0],
               per_angle->angle(2).states[s].input_model.means()[0]);
   }
-  o.input_model = "both";
-  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+  EXPECT_FALSE(ParseChoice<InputPooling>("both").ok());
 }
 
 TEST(TemplateModelTest, AheadInputsAverageTheNextHalfSecond) {
@@ -337,7 +337,8 @@ TEST(TemplateModelTest, LoadRejectsBadFiles) {
   };
   const std::vector<Case> cases = {
       {Replace(good, "\"version\": 4", "\"version\": 5"), "version 5"},
-      {Replace(good, "\"selected\": \"gmm\"", "\"selected\": \"svm\""), "neither 'gmm'"},
+      {Replace(good, "\"selected\": \"gmm\"", "\"selected\": \"svm\""),
+       "not a known state selector"},
       {Replace(good, "\"logistic\": null", "\"logistic\": {}"), "selector is 'gmm'"},
       {Replace(good, "\"transition\": [", "\"transitions\": ["), "transition is missing"},
       {Replace(good, "\"template_shape\"", "\"template_shapes\""), "template_shape is missing"},
@@ -370,11 +371,9 @@ TEST(TemplateModelTest, RejectsBadOptionsAndInputs) {
   o.inputs = {"log_energy", "shoe_size"};
   EXPECT_FALSE(TemplateModel::Train(KnownClips(KnownProcess(), 1, 20.0, 1), o).ok());
   o = TestOptions();
-  o.thresholds = "median";
-  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+  EXPECT_FALSE(ParseEnum<ThresholdMethod>("median").ok());
   o = TestOptions();
-  o.transition = "hmm";
-  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+  EXPECT_FALSE(ParseChoice<Transition>("hmm").ok());
   EXPECT_FALSE(TemplateModel::Train({}, TestOptions()).ok());
   features::FeatureTrack empty;
   EXPECT_FALSE(SharedModel().Synthesize(empty, SynthesisOptions()).ok());
@@ -445,7 +444,7 @@ double SelfTransitionFraction(const TemplateModel& model) {
 TEST(TemplateModelTest, TransitionTermEntersTheStateChoice) {
   const TemplateModel* markov = &StickyModel();
   TrainingOptions o = TestOptions();
-  o.transition = "none";
+  o.transition = Transition::kNone;
   auto none = TemplateModel::Train(StickyClips(), o);
   ASSERT_TRUE(none.ok()) << none.status().ToString();
   EXPECT_EQ(none->transition_weight(), 0.0);
@@ -469,7 +468,7 @@ TEST(TemplateModelTest, TransitionTermEntersTheStateChoice) {
 
 TEST(TemplateModelTest, TransitionWeightSelectionIsHeldOutAndRecorded) {
   TrainingOptions o = TestOptions();
-  o.transition = "select";
+  o.transition = Choice<Transition>::Select();
   auto m = TemplateModel::Train(KnownClips(StickyProcess(), 3, 60.0, 41), o);
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   const TransitionSelection& sel = m->transition_selection();
@@ -498,27 +497,30 @@ TEST(TemplateModelTest, TransitionWeightSelectionIsHeldOutAndRecorded) {
 TEST(TemplateModelTest, ThresholdScopeSelectionIsHeldOutAndRecorded) {
   const auto clips = KnownClips(StickyProcess(), 3, 60.0, 43);
   TrainingOptions o = TestOptions();
-  o.threshold_scope = "angle";
-  o.thresholds = "stable_fit";
+  o.threshold_scope = ThresholdScope::kAngle;
+  o.thresholds = ThresholdMethod::kStableFit;
   auto per_angle = TemplateModel::Train(clips, o);
   ASSERT_TRUE(per_angle.ok()) << per_angle.status().ToString();
-  EXPECT_EQ(per_angle->selected_threshold_scope(), "angle");
+  EXPECT_EQ(per_angle->selected_threshold_scope(), ThresholdScope::kAngle);
   EXPECT_TRUE(per_angle->threshold_scope_scores().empty());
-  o.threshold_scope = "select";
-  o.transition = "select";
+  o.threshold_scope = Choice<ThresholdScope>::Select();
+  o.transition = Choice<Transition>::Select();
   auto m = TemplateModel::Train(clips, o);
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   ASSERT_EQ(m->threshold_scope_scores().size(), 2u);
   const auto& sc = m->threshold_scope_scores();
-  EXPECT_EQ(m->selected_threshold_scope(), sc[1].second > sc[0].second ? "angle" : "pooled");
-  EXPECT_EQ(m->options().threshold_scope, "select");
+  EXPECT_EQ(sc[0].first, ThresholdScope::kPooled);
+  EXPECT_EQ(sc[1].first, ThresholdScope::kAngle);
+  EXPECT_EQ(m->selected_threshold_scope(),
+            sc[1].second > sc[0].second ? ThresholdScope::kAngle : ThresholdScope::kPooled);
+  EXPECT_TRUE(m->options().threshold_scope.is_select());
   // Each scope's score is its best transition weight's held-out balanced accuracy.
   double best = -1;
   for (const auto& [w, ba] : m->transition_selection().heldout_balanced_accuracy) {
     best = std::max(best, ba);
   }
   EXPECT_EQ(best, std::max(sc[0].second, sc[1].second));
-  if (m->selected_threshold_scope() == "pooled") {
+  if (m->selected_threshold_scope() == ThresholdScope::kPooled) {
     for (int a = 1; a < kNumAngles; ++a) {
       EXPECT_EQ(m->angle_thresholds()[a].slow_medium_hz, m->thresholds().slow_medium_hz);
     }
@@ -531,14 +533,13 @@ TEST(TemplateModelTest, ThresholdScopeSelectionIsHeldOutAndRecorded) {
     EXPECT_EQ(loaded->angle_thresholds()[a].medium_fast_hz,
               m->angle_thresholds()[a].medium_fast_hz);
   }
-  o.threshold_scope = "both";
-  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
+  EXPECT_FALSE(ParseChoice<ThresholdScope>("both").ok());
 }
 
 TEST(TemplateModelTest, PerAngleThresholdsDefineEachAngleStates) {
   TrainingOptions o = TestOptions();
-  o.thresholds = "stable_fit";
-  o.threshold_scope = "angle";
+  o.thresholds = ThresholdMethod::kStableFit;
+  o.threshold_scope = ThresholdScope::kAngle;
   auto m = TemplateModel::Train(StickyClips(), o);
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   // Every training event's state is its frequency under its own angle's thresholds.
@@ -583,7 +584,7 @@ TEST(TemplateModelTest, VersionTwoFilesLoadWithoutTransitions) {
   std::string v2 = Replace(SharedModel().ToJson(), "\"version\": 4", "\"version\": 2");
   auto m = TemplateModel::FromJson(v2, "old.json");
   ASSERT_TRUE(m.ok()) << m.status().ToString();
-  EXPECT_EQ(m->options().transition, "none");
+  EXPECT_TRUE(m->options().transition.is(Transition::kNone));
   EXPECT_EQ(m->transition_weight(), 0.0);
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m->angle(1).states[0].input_model.dims());
   EXPECT_EQ(m->StatePosterior(1, 0, u), m->StatePosterior(1, -1, u));
@@ -593,7 +594,7 @@ TEST(TemplateModelTest, VersionTwoFilesLoadWithoutTransitions) {
 // must learn it from the previous-state one-hot.
 TrainingOptions LogisticOptionsForTest() {
   TrainingOptions o = TestOptions();
-  o.state_selector = "logistic";
+  o.state_selector = StateSelectorKind::kLogistic;
   return o;
 }
 
@@ -608,7 +609,7 @@ const TemplateModel& LogisticModel() {
 
 TEST(TemplateModelTest, LogisticSelectorDecidesAndSamplesFromItsPosterior) {
   const TemplateModel& m = LogisticModel();
-  EXPECT_EQ(m.selected_state_selector(), "logistic");
+  EXPECT_EQ(m.selected_state_selector(), StateSelectorKind::kLogistic);
   ASSERT_NE(m.logistic_selector(), nullptr);
   EXPECT_TRUE(m.state_selector_selection().heldout_balanced_accuracy.empty());
   const int u_dims = m.angle(0).states[0].input_model.dims();
@@ -672,14 +673,14 @@ TEST(TemplateModelTest, LogisticSelectorSurvivesSaveLoadAndThreads) {
 
 TEST(TemplateModelTest, StateSelectorSelectionIsHeldOutAndRecorded) {
   TrainingOptions o = TestOptions();
-  o.state_selector = "select";
-  o.transition = "select";
+  o.state_selector = Choice<StateSelectorKind>::Select();
+  o.transition = Choice<Transition>::Select();
   auto m = TemplateModel::Train(KnownClips(StickyProcess(), 3, 60.0, 41), o);
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   const auto& sc = m->state_selector_selection().heldout_balanced_accuracy;
   ASSERT_EQ(sc.size(), 2u);
-  EXPECT_EQ(sc[0].first, "gmm");
-  EXPECT_EQ(sc[1].first, "logistic");
+  EXPECT_EQ(sc[0].first, StateSelectorKind::kGmm);
+  EXPECT_EQ(sc[1].first, StateSelectorKind::kLogistic);
   // The gmm candidate's score is its best transition weight's.
   double best = -1;
   for (const auto& [w, ba] : m->transition_selection().heldout_balanced_accuracy) {
@@ -687,15 +688,16 @@ TEST(TemplateModelTest, StateSelectorSelectionIsHeldOutAndRecorded) {
   }
   EXPECT_EQ(sc[0].second, best);
   EXPECT_GT(sc[1].second, 0.4);  // the previous state is evidence: better than chance
-  EXPECT_EQ(m->selected_state_selector(), sc[1].second > sc[0].second ? "logistic" : "gmm");
-  EXPECT_EQ(m->logistic_selector() != nullptr, m->selected_state_selector() == "logistic");
+  EXPECT_EQ(m->selected_state_selector(),
+            sc[1].second > sc[0].second ? StateSelectorKind::kLogistic : StateSelectorKind::kGmm);
+  EXPECT_EQ(m->logistic_selector() != nullptr,
+            m->selected_state_selector() == StateSelectorKind::kLogistic);
   auto loaded = TemplateModel::FromJson(m->ToJson(), "t.json");
   ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
   EXPECT_EQ(loaded->state_selector_selection().heldout_balanced_accuracy, sc);
   EXPECT_EQ(loaded->ToJson(), m->ToJson());
-  o.state_selector = "svm";
-  EXPECT_FALSE(ValidateTrainingOptions(o).ok());
-  o.state_selector = "logistic";
+  EXPECT_FALSE(ParseChoice<StateSelectorKind>("svm").ok());
+  o.state_selector = StateSelectorKind::kLogistic;
   o.logistic_l2 = 0;
   EXPECT_FALSE(ValidateTrainingOptions(o).ok());
 }
@@ -708,8 +710,8 @@ TEST(TemplateModelTest, VersionThreeFilesLoadAsTheGmmSelector) {
   v3 = Replace(v3, "\"state_selector\": \"gmm\"", "\"unused_selector\": \"gmm\"");
   auto m = TemplateModel::FromJson(v3, "old.json");
   ASSERT_TRUE(m.ok()) << m.status().ToString();
-  EXPECT_EQ(m->options().state_selector, "gmm");
-  EXPECT_EQ(m->selected_state_selector(), "gmm");
+  EXPECT_TRUE(m->options().state_selector.is(StateSelectorKind::kGmm));
+  EXPECT_EQ(m->selected_state_selector(), StateSelectorKind::kGmm);
   EXPECT_EQ(m->logistic_selector(), nullptr);
   EXPECT_EQ(m->transition_weight(), StickyModel().transition_weight());
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(m->angle(1).states[0].input_model.dims());
