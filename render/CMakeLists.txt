@@ -9,6 +9,7 @@ headwarp_add_library(render
     scene_config.cpp
     skin.cpp
     skinned_scene.cpp
+    tangent_space.cpp
   PUBLIC_DEPS headwarp::core
   PRIVATE_DEPS embree headwarp_tinygltf PkgConfig::OIIO TBB::tbb nlohmann_json::nlohmann_json)
 

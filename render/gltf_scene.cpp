@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <set>
 
 #include "core/file_util.h"
@@ -253,7 +254,8 @@ void ComputeNormals(Primitive& p) {
 namespace {
 
 Result<Texture> TextureFromPixels(const unsigned char* pixels, int w, int h, int channels, int bits,
-                                  const std::string& source, const std::string& file) {
+                                  const std::string& source, const std::string& file,
+                                  bool srgb = true) {
   if (w <= 0 || h <= 0 || channels <= 0 || (bits != 8 && bits != 16)) {
     return InvalidInput(file,
                         "image '" + source + "' could not be decoded (" + std::to_string(w) + "x" +
@@ -267,7 +269,7 @@ Result<Texture> TextureFromPixels(const unsigned char* pixels, int w, int h, int
   t.rgb.resize(size_t(w) * h * 3);
   // sRGB decode through a table for 8 bits.
   float lut[256];
-  for (int i = 0; i < 256; ++i) lut[i] = SrgbToLinear(i / 255.0f);
+  for (int i = 0; i < 256; ++i) lut[i] = srgb ? SrgbToLinear(i / 255.0f) : i / 255.0f;
   for (size_t i = 0; i < size_t(w) * h; ++i) {
     for (int c = 0; c < 3; ++c) {
       const int ch = channels >= 3 ? c : 0;
@@ -277,7 +279,7 @@ Result<Texture> TextureFromPixels(const unsigned char* pixels, int w, int h, int
       } else {
         uint16_t u;
         std::memcpy(&u, pixels + (i * channels + ch) * 2, 2);
-        v = SrgbToLinear(u / 65535.0f);
+        v = srgb ? SrgbToLinear(u / 65535.0f) : u / 65535.0f;
       }
       t.rgb[i * 3 + c] = v;
     }
@@ -747,7 +749,43 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
                                   " has no nodes, so there is nothing to render");
   }
 
-  // Materials.
+  // Materials, and the textures they use: decoded once per use (colour or data).
+  std::map<std::pair<int, bool>, int> texture_slot;  // (texture, sRGB) -> scene.textures
+  auto use_texture = [&](int tex, int texcoord, bool srgb, size_t m,
+                         const char* what) -> Result<int> {
+    if (tex < 0) return -1;
+    if (tex >= static_cast<int>(model.textures.size())) {
+      return rd.Error("material " + std::to_string(m) + " refers to texture " +
+                      std::to_string(tex) + " for its " + what + ", which does not exist");
+    }
+    if (texcoord < 0 || texcoord > 7) {
+      return rd.Error("material " + std::to_string(m) + ": " + what + " texCoord " +
+                      std::to_string(texcoord) + " is out of range");
+    }
+    auto found = texture_slot.find({tex, srgb});
+    if (found != texture_slot.end()) return found->second;
+    const auto& gt = model.textures[tex];
+    if (gt.source < 0 || gt.source >= static_cast<int>(model.images.size())) {
+      return rd.Error("texture " + std::to_string(tex) + " has no valid image source");
+    }
+    const auto& img = model.images[gt.source];
+    const std::string src = img.uri.empty() ? ("image " + std::to_string(gt.source)) : img.uri;
+    if (img.image.size() < size_t(img.width) * img.height * img.component * (img.bits / 8)) {
+      return rd.Error("image '" + src + "' has fewer pixels than its size says");
+    }
+    HW_ASSIGN_OR_RETURN(Texture t, TextureFromPixels(img.image.data(), img.width, img.height,
+                                                     img.component, img.bits, src, file, srgb));
+    if (gt.sampler >= 0 && gt.sampler < static_cast<int>(model.samplers.size())) {
+      const auto& sampler = model.samplers[gt.sampler];
+      t.wrap_s = ToWrap(sampler.wrapS);
+      t.wrap_t = ToWrap(sampler.wrapT);
+      t.nearest = sampler.magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST;
+    }
+    const int slot = static_cast<int>(scene.textures.size());
+    scene.textures.push_back(std::move(t));
+    texture_slot[{tex, srgb}] = slot;
+    return slot;
+  };
   for (size_t m = 0; m < model.materials.size(); ++m) {
     const auto& gm = model.materials[m];
     Material mat;
@@ -759,46 +797,30 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
                           float(pbr.baseColorFactor[2]), float(pbr.baseColorFactor[3]));
     mat.metallic = static_cast<float>(pbr.metallicFactor);
     mat.roughness = static_cast<float>(pbr.roughnessFactor);
-    const int tex = pbr.baseColorTexture.index;
-    if (tex >= 0) {
-      if (tex >= static_cast<int>(model.textures.size())) {
-        return rd.Error("material " + std::to_string(m) + " refers to texture " +
-                        std::to_string(tex) + ", which does not exist");
-      }
-      if (pbr.baseColorTexture.texCoord != 0) {
-        LogWarning(file + ": material " + std::to_string(m) + " uses TEXCOORD_" +
-                   std::to_string(pbr.baseColorTexture.texCoord) +
-                   " for its base colour; TEXCOORD_0 is used");
-      }
-      mat.base_color_texture = tex;  // remapped below
+    HW_ASSIGN_OR_RETURN(mat.base_color_texture,
+                        use_texture(pbr.baseColorTexture.index, pbr.baseColorTexture.texCoord,
+                                    /*srgb=*/true, m, "base colour"));
+    mat.base_color_texcoord = pbr.baseColorTexture.texCoord;
+    HW_ASSIGN_OR_RETURN(
+        mat.metallic_roughness_texture,
+        use_texture(pbr.metallicRoughnessTexture.index, pbr.metallicRoughnessTexture.texCoord,
+                    false, m, "metallic-roughness"));
+    mat.metallic_roughness_texcoord = pbr.metallicRoughnessTexture.texCoord;
+    HW_ASSIGN_OR_RETURN(
+        mat.normal_texture,
+        use_texture(gm.normalTexture.index, gm.normalTexture.texCoord, false, m, "normal map"));
+    mat.normal_texcoord = gm.normalTexture.texCoord;
+    mat.normal_scale = static_cast<float>(gm.normalTexture.scale);
+    mat.alpha_cutoff = static_cast<float>(gm.alphaCutoff);
+    if (gm.alphaMode == "MASK" || gm.alphaMode == "BLEND") {
+      mat.alpha_mode = gm.alphaMode == "MASK" ? AlphaMode::kMask : AlphaMode::kBlend;
+      LogWarning(file + ": material " + std::to_string(m) + " ('" + gm.name + "') has alphaMode " +
+                 gm.alphaMode + ", which this renderer draws opaque (alpha is ignored)");
+    } else if (!gm.alphaMode.empty() && gm.alphaMode != "OPAQUE") {
+      return rd.Error("material " + std::to_string(m) + " has alphaMode '" + gm.alphaMode +
+                      "'; glTF allows OPAQUE, MASK and BLEND");
     }
     scene.materials.push_back(mat);
-  }
-  // Textures (only those used as base colour are decoded into the scene).
-  std::vector<int> texture_slot(model.textures.size(), -1);
-  for (Material& mat : scene.materials) {
-    const int tex = mat.base_color_texture;
-    if (tex < 0) continue;
-    if (texture_slot[tex] < 0) {
-      const auto& gt = model.textures[tex];
-      if (gt.source < 0 || gt.source >= static_cast<int>(model.images.size())) {
-        return rd.Error("texture " + std::to_string(tex) + " has no valid image source");
-      }
-      const auto& img = model.images[gt.source];
-      const std::string src = img.uri.empty() ? ("image " + std::to_string(gt.source)) : img.uri;
-      HW_ASSIGN_OR_RETURN(Texture t, TextureFromPixels(img.image.data(), img.width, img.height,
-                                                       img.component, img.bits, src, file));
-      if (img.image.size() < size_t(img.width) * img.height * img.component * (img.bits / 8)) {
-        return rd.Error("image '" + src + "' has fewer pixels than its size says");
-      }
-      if (gt.sampler >= 0 && gt.sampler < static_cast<int>(model.samplers.size())) {
-        t.wrap_s = ToWrap(model.samplers[gt.sampler].wrapS);
-        t.wrap_t = ToWrap(model.samplers[gt.sampler].wrapT);
-      }
-      texture_slot[tex] = static_cast<int>(scene.textures.size());
-      scene.textures.push_back(std::move(t));
-    }
-    mat.base_color_texture = texture_slot[tex];
   }
 
   // Node hierarchy: depth-first with explicit colours so cycles and shared children are caught.
@@ -1001,25 +1023,41 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
         LogWarning(file + ": " + what + " has JOINTS_0 but node " + std::to_string(n) +
                    " has no skin; it is drawn unskinned");
       }
-      // Texture coordinates 0.
-      auto uv_it = gp.attributes.find("TEXCOORD_0");
-      if (uv_it != gp.attributes.end()) {
-        HW_ASSIGN_OR_RETURN(
-            std::vector<double> uv,
-            rd.ReadAccessor(uv_it->second, TINYGLTF_TYPE_VEC2, what + " TEXCOORD_0"));
+      // Texture coordinate sets TEXCOORD_0, 1, ... (a material's texCoord picks one).
+      for (int set = 0;; ++set) {
+        const std::string name = "TEXCOORD_" + std::to_string(set);
+        auto uv_it = gp.attributes.find(name);
+        if (uv_it == gp.attributes.end()) break;
+        HW_ASSIGN_OR_RETURN(std::vector<double> uv,
+                            rd.ReadAccessor(uv_it->second, TINYGLTF_TYPE_VEC2, what + " " + name));
         if (uv.size() != nv * 2)
-          return rd.Error(what + ": TEXCOORD_0 and POSITION have different counts");
-        prim.uvs.resize(uv.size());
+          return rd.Error(what + ": " + name + " and POSITION have different counts");
+        std::vector<float>& out = prim.texcoords.emplace_back(uv.size());
         for (size_t i = 0; i < uv.size(); ++i) {
-          if (!std::isfinite(uv[i])) return rd.Error(what + ": TEXCOORD_0 has a non-finite value");
-          prim.uvs[i] = static_cast<float>(uv[i]);
+          if (!std::isfinite(uv[i]))
+            return rd.Error(what + ": " + name + " has a non-finite value");
+          out[i] = static_cast<float>(uv[i]);
         }
       }
+      if (!prim.texcoords.empty()) prim.uvs = prim.texcoords[0];
       if (gp.material >= static_cast<int>(scene.materials.size())) {
         return rd.Error(what + " refers to material " + std::to_string(gp.material) +
                         ", which does not exist");
       }
       prim.material = gp.material;
+      if (gp.material >= 0) {
+        const Material& mat = scene.materials[gp.material];
+        const std::pair<int, int> maps[] = {
+            {mat.base_color_texture, mat.base_color_texcoord},
+            {mat.metallic_roughness_texture, mat.metallic_roughness_texcoord},
+            {mat.normal_texture, mat.normal_texcoord}};
+        for (const auto& [tex, set] : maps) {
+          if (tex >= 0 && set >= static_cast<int>(prim.texcoords.size())) {
+            LogWarning(file + ": " + what + " has no TEXCOORD_" + std::to_string(set) +
+                       ", which its material's texture reads; the texture is not drawn there");
+          }
+        }
+      }
       if (prim.indices.empty()) {
         LogWarning(file + ": " + what + " has no triangles; skipped");
         continue;

@@ -10,7 +10,8 @@
 //   file's default weights applied: node.weights, else mesh.weights, else 0) -> skins
 //   (JOINTS_n / WEIGHTS_n of every set, weights normalised; inverse bind matrices; checked:
 //   render/skin.h) -> materials (base colour factor, base colour texture in sRGB with its
-//   sampler's wrap modes, texcoord 0) -> textures decoded to linear RGB.
+//   sampler's wrap modes and filter, normal and metallic-roughness maps, each with its
+//   TEXCOORD_n set; alpha modes) -> textures decoded (colour to linear RGB, data maps raw).
 // Positions stay in the primitive's local frame; `world` places them (column vectors). A
 // skinned primitive ignores `world` (glTF 2.0 §3.7.3.3): its joints place it (render/skin.h).
 // Files must not require extensions this reader does not implement (an error says which).
@@ -30,18 +31,34 @@ enum class WrapMode { kRepeat, kClampToEdge, kMirroredRepeat };
 struct Texture {
   int width = 0;
   int height = 0;
-  std::vector<float> rgb;  // linear, row-major, top row first
+  // Row-major, top row first: linear RGB for colour (sRGB decoded), the raw channel values
+  // in [0, 1] for data maps (normal, metallic-roughness), as the spec says of each.
+  std::vector<float> rgb;
   WrapMode wrap_s = WrapMode::kRepeat;
   WrapMode wrap_t = WrapMode::kRepeat;
-  std::string source;  // image name or uri, for messages
+  bool nearest = false;  // the sampler's magFilter is NEAREST (else bilinear)
+  std::string source;    // image name or uri, for messages
 };
+
+// glTF alpha modes. MASK and BLEND are drawn opaque, with a warning on load.
+enum class AlphaMode { kOpaque, kMask, kBlend };
 
 struct Material {
   std::string name;
   Eigen::Vector4f base_color{1, 1, 1, 1};  // linear RGBA factor
   int base_color_texture = -1;             // index into LoadedScene::textures, or -1
+  int base_color_texcoord = 0;             // the TEXCOORD_n set it reads
   float metallic = 1.0f;
   float roughness = 1.0f;
+  // Metal-rough map: roughness in G, metalness in B, multiplying the factors.
+  int metallic_roughness_texture = -1;
+  int metallic_roughness_texcoord = 0;
+  // Tangent-space normal map (RGB -> [-1, 1]^3, xy scaled by `normal_scale`).
+  int normal_texture = -1;
+  int normal_texcoord = 0;
+  float normal_scale = 1.0f;
+  AlphaMode alpha_mode = AlphaMode::kOpaque;
+  float alpha_cutoff = 0.5f;
 };
 
 // One morph target of a primitive (glTF 2.0 §3.7.2.2): per-vertex displacements.
@@ -56,9 +73,11 @@ struct Primitive {
   int mesh_primitive = -1;
   int material = -1;  // index into LoadedScene::materials, or -1 (default white)
   Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
-  std::vector<float> positions;   // xyz per vertex, local frame
-  std::vector<float> normals;     // xyz per vertex (always filled)
-  std::vector<float> uvs;         // uv per vertex (TEXCOORD_0), empty when absent
+  std::vector<float> positions;  // xyz per vertex, local frame
+  std::vector<float> normals;    // xyz per vertex (always filled)
+  std::vector<float> uvs;        // uv per vertex (TEXCOORD_0), empty when absent
+  // Every TEXCOORD_n set (texcoords[0] equals uvs); a material's texCoord picks one.
+  std::vector<std::vector<float>> texcoords;
   std::vector<uint32_t> indices;  // 3 per triangle, all < vertex count
   // Skinning (skin >= 0): `influences` (4 per JOINTS_n / WEIGHTS_n set) joint slots per vertex,
   // indices into LoadedScene::skins[skin].joints, weights normalised to sum 1.

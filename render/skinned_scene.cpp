@@ -29,10 +29,11 @@ Primitive Piece(const Primitive& src, const std::vector<uint8_t>& tri_moves, boo
       out.indices.push_back(static_cast<uint32_t>(remap[v]));
     }
   }
-  if (!src.uvs.empty()) {
-    for (const uint32_t v : *source_vertex)
-      out.uvs.insert(out.uvs.end(), {src.uvs[v * 2], src.uvs[v * 2 + 1]});
+  for (const std::vector<float>& set : src.texcoords) {
+    std::vector<float>& uv = out.texcoords.emplace_back();
+    for (const uint32_t v : *source_vertex) uv.insert(uv.end(), {set[v * 2], set[v * 2 + 1]});
   }
+  if (!out.texcoords.empty()) out.uvs = out.texcoords[0];
   out.positions.resize(source_vertex->size() * 3);
   out.normals.resize(source_vertex->size() * 3);
   return out;

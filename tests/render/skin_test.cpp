@@ -8,6 +8,7 @@
 #include "render/gltf_scene.h"
 #include "render/scene_config.h"
 #include "render/skin.h"
+#include "render/tangent_space.h"
 #include "tests/render/skin_test_util.h"
 
 namespace headwarp::render {
@@ -263,6 +264,30 @@ TEST(Skin, VerticesTheHeadJointsMoveAreFound) {
   // Rows 0..2 are the root's alone (y <= 0.5); from row 3 the neck has a share.
   for (size_t v = 0; v < s->primitives[0].num_vertices(); ++v)
     EXPECT_EQ(VertexMoves(*s, s->primitives[0], moved, v), v >= 6) << v;
+}
+
+// A normal map's +Y is up the image: on a quad facing +Z whose u runs along +X and whose
+// (glTF) v runs down the image along -Y, a texel pointing up tilts the normal towards +Y, and
+// a mirrored mapping (u along -X) keeps +Y up by the tangent's sign.
+TEST(TangentSpace, NormalMapAxesFollowTheGltfConvention) {
+  const float pos[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+  const float nrm[12] = {0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1};
+  const std::vector<uint32_t> idx = {0, 1, 2, 0, 2, 3};
+  for (const bool mirrored : {false, true}) {
+    const float u0 = mirrored ? 1.0f : 0.0f, u1 = 1.0f - u0;
+    const float uv[8] = {u0, 1, u1, 1, u1, 0, u0, 0};  // v = 1 at the bottom (y = 0)
+    std::vector<float> tan;
+    ComputeTangents(pos, nrm, 4, uv, idx, &tan);
+    ASSERT_EQ(tan.size(), 16u);
+    EXPECT_NEAR(tan[0], mirrored ? -1.0f : 1.0f, 1e-6f);
+    const float up[3] = {0.5f, 1.0f, 0.5f}, right[3] = {1.0f, 0.5f, 0.5f};
+    float out[3];
+    PerturbNormal(nrm, tan.data(), up, 1.0f, out);
+    EXPECT_NEAR(out[0], 0, 1e-6f);
+    EXPECT_NEAR(out[1], 1, 1e-6f) << (mirrored ? "mirrored" : "plain");
+    PerturbNormal(nrm, tan.data(), right, 1.0f, out);
+    EXPECT_NEAR(out[0], mirrored ? -1.0f : 1.0f, 1e-6f);
+  }
 }
 
 }  // namespace
