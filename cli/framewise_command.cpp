@@ -41,7 +41,9 @@ struct TrainFramewiseArgs {
 Status RunTrainFramewise(const TrainFramewiseArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   baseline::FramewiseTrainOptions o;
-  HW_ASSIGN_OR_RETURN(o.variant, baseline::ParseVariant(a.variant));
+  HW_ASSIGN_OR_RETURN(const auto variant, baseline::ParseVariantAndGv(a.variant));
+  o.variant = variant.first;
+  o.global_variance = variant.second;
   HW_ASSIGN_OR_RETURN(o.unvoiced, baseline::ParseUnvoicedPolicy(a.unvoiced));
   o.candidate_components = a.components;
   o.fit.seed = a.seed;
@@ -181,7 +183,9 @@ void AddTrainFramewiseCommand(CLI::App& app) {
   static TrainFramewiseArgs args;
   cmd->add_option("CORPUS", args.corpus, "Corpus file (docs/model.md)")->required();
   cmd->add_option("-o,--output", args.output, "Model file to write (JSON, atomic)")->required();
-  cmd->add_option("--variant", args.variant, "joint (the paper's Eq. 19) or le2012")
+  cmd->add_option("--variant", args.variant,
+                  "joint (the paper's Eq. 19), le2012, or joint_gv / le2012_gv (with "
+                  "global-variance compensation against over-smoothing)")
       ->capture_default_str();
   cmd->add_option("--unvoiced", args.unvoiced, "separate_model or hold")->capture_default_str();
   cmd->add_option("--components", args.components,

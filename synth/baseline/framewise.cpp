@@ -1,8 +1,10 @@
 #include "synth/baseline/framewise.h"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include "core/check.h"
 #include "core/log.h"
@@ -31,6 +33,20 @@ Result<FramewiseVariant> ParseVariant(std::string_view name) {
   if (name == "le2012") return FramewiseVariant::kLe2012;
   return InvalidInput("", "unknown frame-wise variant '" + std::string(name) + "'",
                       "use 'joint' (the paper's Eq. 19) or 'le2012' (Le et al.'s original)");
+}
+Result<std::pair<FramewiseVariant, bool>> ParseVariantAndGv(std::string_view name) {
+  constexpr std::string_view kGv = "_gv";
+  const bool gv = name.size() > kGv.size() && name.substr(name.size() - kGv.size()) == kGv;
+  auto v = ParseVariant(gv ? name.substr(0, name.size() - kGv.size()) : name);
+  if (!v.ok()) {
+    return InvalidInput("", "unknown frame-wise variant '" + std::string(name) + "'",
+                        "use joint (the paper's Eq. 19), le2012 (Le et al.'s original), or "
+                        "joint_gv / le2012_gv (with global-variance compensation)");
+  }
+  return std::pair{*v, gv};
+}
+std::string FramewiseModel::VariantLabel() const {
+  return std::string(VariantName(variant)) + (global_variance.enabled ? "_gv" : "");
 }
 Result<UnvoicedPolicy> ParseUnvoicedPolicy(std::string_view name) {
   if (name == "separate_model") return UnvoicedPolicy::kSeparateModel;
@@ -284,6 +300,20 @@ Result<RotationCurve> FramewiseModel::Synthesize(const features::FeatureTrack& t
     out.r.push_back(r);
     r2 = r1;
     r1 = r;
+  }
+  if (global_variance.enabled && n > 1) {
+    // Stage 5: each angle's variance over the utterance pulled to the training variance.
+    for (int a = 0; a < 3; ++a) {
+      double mean = 0.0;
+      for (const Vec3& r : out.r) mean += r[a];
+      mean /= static_cast<double>(n);
+      double var = 0.0;
+      for (const Vec3& r : out.r) var += (r[a] - mean) * (r[a] - mean);
+      var /= static_cast<double>(n);
+      const double k = var > 1e-20 ? std::sqrt(global_variance.target_variance_rad2[a] / var) : 1.0;
+      st.gv_scale[a] = k;
+      for (Vec3& r : out.r) r[a] = std::clamp(mean + k * (r[a] - mean), lower_rad[a], upper_rad[a]);
+    }
   }
   st.frames = n;
   if (n > 0 && st.voiced_frames == 0) {

@@ -25,6 +25,14 @@
 //   4. unvoiced frames (F0 = 0): kSeparateModel uses GMMs trained on unvoiced frames over
 //      (y, loudness) (motion goes on through pauses), kHold repeats r_{t-1} (Le et al.,
 //      VisualProsody). Either way every frame of the audio gets a pose.
+//   5. with global-variance compensation (GlobalVariance, after Toda, Black & Tokuda 2007;
+//      variants "joint_gv", "le2012_gv"): the remedy for the over-smoothing of GMM regression.
+//      Per angle, the trajectory's variance over the utterance is pulled to the training
+//      variance: r'_t = m + sqrt(v_train / v_utt) (r_t - m), m and v_utt the utterance's mean
+//      and variance of that angle, v_train the mean over the training clips of each clip's
+//      variance; then clamped to the pose limits. This is the variance-scaling form of GV
+//      (the GV term's optimum when the trajectory's shape is kept), not the iterative
+//      maximisation of the joint likelihood of trajectory and GV.
 // The output covers the whole track: one pose per feature frame, 100 Hz, deterministic (no
 // randomness; a pure function of the features and the model).
 //
@@ -36,6 +44,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/curve.h"
@@ -59,6 +68,9 @@ enum class UnvoicedPolicy { kSeparateModel, kHold };
 std::string_view VariantName(FramewiseVariant v);       // "joint", "le2012"
 std::string_view UnvoicedPolicyName(UnvoicedPolicy p);  // "separate_model", "hold"
 Result<FramewiseVariant> ParseVariant(std::string_view name);
+// "joint", "le2012", "joint_gv", "le2012_gv": the variant and whether global-variance
+// compensation is on.
+Result<std::pair<FramewiseVariant, bool>> ParseVariantAndGv(std::string_view name);
 Result<UnvoicedPolicy> ParseUnvoicedPolicy(std::string_view name);
 
 // How a FeatureTrack becomes acoustic vectors; stored in the model, applied identically at
@@ -81,6 +93,13 @@ struct FramewiseTerm {
   std::vector<double> heldout_mean_loglik;  // per candidate, nats per frame
   int train_frames = 0;
   int heldout_frames = 0;
+};
+
+// Global-variance compensation (stage 5 of the header comment).
+struct GlobalVariance {
+  bool enabled = false;
+  Vec3 target_variance_rad2 = Vec3::Zero();  // mean over the training clips, per angle
+  int64_t clips = 0;                         // training clips the target was averaged over
 };
 
 struct ProvenanceItem {
@@ -120,7 +139,8 @@ struct FramewiseSynthStats {
   int64_t held_frames = 0;
   int64_t optimiser_iterations = 0;
   int64_t optimiser_evaluations = 0;
-  int64_t frames_at_limit = 0;  // some angle ended on a pose limit
+  int64_t frames_at_limit = 0;   // some angle ended on a pose limit
+  Vec3 gv_scale = Vec3::Ones();  // per angle sqrt(v_train / v_utt) (1 without GV)
 };
 
 class FramewiseModel {
@@ -134,7 +154,11 @@ class FramewiseModel {
   Vec3 upper_rad = Vec3::Constant(DegToRad(90));
   std::vector<FramewiseTerm> voiced_terms;
   std::vector<FramewiseTerm> unvoiced_terms;  // empty with kHold
+  GlobalVariance global_variance;
   Provenance provenance;
+
+  // "joint", "le2012", "joint_gv", "le2012_gv".
+  std::string VariantLabel() const;
 
   // Versioned JSON (kFramewiseModelVersion). Load rejects other versions, missing or unknown
   // fields, non-finite numbers and non-positive-definite covariances, naming file and field.

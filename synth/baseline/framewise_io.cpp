@@ -224,6 +224,15 @@ std::string FramewiseModel::ToJson() const {
   for (const FramewiseTerm& t : unvoiced_terms) ut.push_back(TermToJson(t, false));
   j["voiced_terms"] = vt;
   j["unvoiced_terms"] = ut;
+  if (global_variance.enabled) {
+    const Vec3& v = global_variance.target_variance_rad2;
+    j["global_variance"] = {
+        {"method",
+         "per angle, the utterance's variance scaled to the target (Toda, Black & Tokuda 2007, "
+         "variance-scaling form)"},
+        {"target_variance_rad2", std::vector<double>{v[0], v[1], v[2]}},
+        {"clips", global_variance.clips}};
+  }
   json items = json::array();
   for (const ProvenanceItem& it : provenance.items) {
     items.push_back({{"name", it.name},
@@ -258,10 +267,10 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
   if (j.is_discarded()) {
     return InvalidInput(what, "is not valid JSON", "check that it is a frame-wise model file");
   }
-  HW_RETURN_IF_ERROR(rd.Keys(
-      j, "model",
-      {"format", "version", "description", "variant", "unvoiced_policy", "rate_hz",
-       "speed_epsilon_rad", "features", "limits", "voiced_terms", "unvoiced_terms", "provenance"}));
+  HW_RETURN_IF_ERROR(rd.Keys(j, "model",
+                             {"format", "version", "description", "variant", "unvoiced_policy",
+                              "rate_hz", "speed_epsilon_rad", "features", "limits", "voiced_terms",
+                              "unvoiced_terms", "global_variance", "provenance"}));
   HW_ASSIGN_OR_RETURN(std::string format, rd.String(j, "model", "format"));
   if (format != kFormat) {
     return InvalidInput(what, "format is '" + format + "', not '" + kFormat + "'",
@@ -328,6 +337,26 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
   if (m.voiced_terms.empty()) return rd.Bad("model.voiced_terms", "is empty");
   if (m.unvoiced_policy == UnvoicedPolicy::kSeparateModel && m.unvoiced_terms.empty()) {
     return rd.Bad("model.unvoiced_terms", "is empty although unvoiced_policy is separate_model");
+  }
+  if (j.contains("global_variance")) {
+    const json& gv = j["global_variance"];
+    HW_RETURN_IF_ERROR(
+        rd.Keys(gv, "model.global_variance", {"method", "target_variance_rad2", "clips"}));
+    HW_ASSIGN_OR_RETURN(const json* tv,
+                        rd.Field(gv, "model.global_variance", "target_variance_rad2"));
+    HW_ASSIGN_OR_RETURN(std::vector<double> t,
+                        rd.Numbers(*tv, "model.global_variance.target_variance_rad2"));
+    if (t.size() != 3)
+      return rd.Bad("model.global_variance.target_variance_rad2", "needs 3 values");
+    for (int i = 0; i < 3; ++i) {
+      if (!(t[static_cast<size_t>(i)] > 0)) {
+        return rd.Bad("model.global_variance.target_variance_rad2", "values must be > 0");
+      }
+      m.global_variance.target_variance_rad2[i] = t[static_cast<size_t>(i)];
+    }
+    HW_ASSIGN_OR_RETURN(double clips, rd.Number(gv, "model.global_variance", "clips"));
+    m.global_variance.clips = static_cast<int64_t>(clips);
+    m.global_variance.enabled = true;
   }
   HW_ASSIGN_OR_RETURN(const json* prov, rd.Field(j, "model", "provenance"));
   HW_RETURN_IF_ERROR(rd.Keys(*prov, "model.provenance",

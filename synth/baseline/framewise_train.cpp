@@ -125,6 +125,7 @@ FramewiseTrainOptions RefitOptions(const FramewiseModel& model) {
   o.unvoiced = model.unvoiced_policy;
   o.features = model.features;
   o.speed_epsilon_rad = model.speed_epsilon_rad;
+  o.global_variance = model.global_variance.enabled;
   for (const FramewiseTerm& t : model.voiced_terms) {
     o.fixed_voiced_components.push_back(t.gmm.num_components());
   }
@@ -148,6 +149,7 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
   model.speed_epsilon_rad = options.speed_epsilon_rad;
 
   Rows voiced_rows, unvoiced_rows;
+  Vec3 gv_sum = Vec3::Zero();
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
   Vec3 hi = -lo;
   for (const TrainingClip& clip : clips) {
@@ -171,6 +173,11 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
     Vec3 mean = Vec3::Zero();
     for (int64_t t = 0; t < n; ++t) mean += clip.motion.r[static_cast<size_t>(t)];
     mean /= static_cast<double>(n);
+    // Stage 6: the clip's variance of each centred angle.
+    for (int64_t t = 0; t < n; ++t) {
+      const Vec3 d = clip.motion.r[static_cast<size_t>(t)] - mean;
+      gv_sum += d.cwiseProduct(d) / static_cast<double>(n);
+    }
     const auto split = static_cast<int64_t>(std::floor((1.0 - options.heldout_fraction) * n));
     for (int64_t t = 2; t < n; ++t) {
       const auto ti = static_cast<size_t>(t);
@@ -218,6 +225,11 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
       HW_ASSIGN_OR_RETURN(FramewiseTerm t, FitTerm(specs[i], unvoiced_rows, false, options, k));
       model.unvoiced_terms.push_back(std::move(t));
     }
+  }
+  if (options.global_variance) {
+    model.global_variance.enabled = true;
+    model.global_variance.target_variance_rad2 = gv_sum / static_cast<double>(clips.size());
+    model.global_variance.clips = static_cast<int64_t>(clips.size());
   }
   model.provenance = std::move(provenance);
   for (const TrainingClip& clip : clips) {

@@ -15,7 +15,9 @@
 //      training part, the count with the best held-out mean log-likelihood kept, then refit
 //      on all frames with that count; the scores are stored in the model;
 //   5. pose limits: the training range of each angle widened by limit_margin_fraction of its
-//      span on both sides, within +-90 degrees (Le et al.'s box).
+//      span on both sides, within +-90 degrees (Le et al.'s box);
+//   6. with global_variance: the GV target, per angle the mean over the clips of each clip's
+//      variance of the centred pose (framewise.h, stage 5 of synthesis).
 // Deterministic for a given seed.
 #pragma once
 
@@ -42,6 +44,7 @@ struct FramewiseTrainOptions {
   FramewiseVariant variant = FramewiseVariant::kJoint;
   UnvoicedPolicy unvoiced = UnvoicedPolicy::kSeparateModel;
   FeatureConfig features;
+  bool global_variance = false;  // variants joint_gv / le2012_gv
   std::vector<int> candidate_components = {1, 2, 4, 6, 8, 12, 16};
   double heldout_fraction = 0.2;
   double limit_margin_fraction = 0.1;
@@ -58,8 +61,8 @@ struct FramewiseTrainOptions {
   std::vector<int> fixed_unvoiced_components;
 };
 
-// Options that retrain `model`'s structure (variant, unvoiced policy, features, epsilon and
-// every GMM's component count, fixed) on other clips.
+// Options that retrain `model`'s structure (variant, global variance, unvoiced policy,
+// features, epsilon and every GMM's component count, fixed) on other clips.
 FramewiseTrainOptions RefitOptions(const FramewiseModel& model);
 
 // Errors: no clips, a clip with fewer than 3 usable frames, motion not at 100 Hz, no voiced

@@ -368,3 +368,75 @@ TEST(FramewiseIoTest, LoadRejectsBrokenFiles) {
 
 }  // namespace
 }  // namespace headwarp::baseline
+
+namespace headwarp::baseline {
+namespace {
+
+TEST(FramewiseGvTest, TrajectoryVarianceIsPulledToTheTrainingVariance) {
+  ScopedLogCapture quiet;
+  const std::vector<TrainingClip> clips = {SyntheticClip(1500, 0.0), SyntheticClip(1200, 1.0)};
+  FramewiseTrainOptions o = FastOptions(FramewiseVariant::kJoint);
+  o.global_variance = true;
+  auto gv = TrainFramewise(clips, o);
+  ASSERT_TRUE(gv.ok()) << gv.status().ToString();
+  EXPECT_EQ(gv->VariantLabel(), "joint_gv");
+  EXPECT_EQ(RefitOptions(*gv).global_variance, true);
+  // The target: per angle the mean over the clips of each clip's variance of the centred pose.
+  Vec3 expect = Vec3::Zero();
+  for (const TrainingClip& c : clips) {
+    Vec3 mean = Vec3::Zero();
+    for (const Vec3& r : c.motion.r) mean += r;
+    mean /= static_cast<double>(c.motion.r.size());
+    Vec3 var = Vec3::Zero();
+    for (const Vec3& r : c.motion.r) var += (r - mean).cwiseProduct(r - mean);
+    expect += var / static_cast<double>(c.motion.r.size()) / 2.0;
+  }
+  EXPECT_LT((gv->global_variance.target_variance_rad2 - expect).cwiseAbs().maxCoeff(), 1e-12);
+  // Same GMMs as without GV (the same fit), so the plain curve is the GV curve before stage 5.
+  o.global_variance = false;
+  auto plain = TrainFramewise(clips, o);
+  ASSERT_TRUE(plain.ok());
+  const TrainingClip test = SyntheticClip(800, 2.0);
+  FramewiseSynthStats st;
+  auto a = plain->Synthesize(test.track);
+  auto b = gv->Synthesize(test.track, {}, &st);
+  ASSERT_TRUE(a.ok() && b.ok());
+  for (int ax = 0; ax < 3; ++ax) {
+    double m = 0, va = 0, vb = 0, mb = 0;
+    for (size_t t = 0; t < a->r.size(); ++t) {
+      m += a->r[t][ax];
+      mb += b->r[t][ax];
+    }
+    m /= static_cast<double>(a->r.size());
+    mb /= static_cast<double>(b->r.size());
+    for (size_t t = 0; t < a->r.size(); ++t) {
+      va += (a->r[t][ax] - m) * (a->r[t][ax] - m);
+      vb += (b->r[t][ax] - mb) * (b->r[t][ax] - mb);
+    }
+    va /= static_cast<double>(a->r.size());
+    vb /= static_cast<double>(b->r.size());
+    EXPECT_NEAR(st.gv_scale[ax], std::sqrt(gv->global_variance.target_variance_rad2[ax] / va),
+                1e-9);
+    // Without clamping the variance is the target exactly; with it, at most the target.
+    EXPECT_LE(vb, gv->global_variance.target_variance_rad2[ax] * (1 + 1e-9));
+    EXPECT_GT(vb, 0.5 * gv->global_variance.target_variance_rad2[ax]) << "angle " << ax;
+    EXPECT_GT(st.gv_scale[ax], 1.0) << "the plain baseline over-smooths, angle " << ax;
+  }
+  // The file keeps it, and a GV model saved and loaded gives the same curve.
+  auto loaded = FramewiseModel::FromJson(gv->ToJson(), "gv");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_TRUE(loaded->global_variance.enabled);
+  EXPECT_EQ(loaded->ToJson(), gv->ToJson());
+  auto c = loaded->Synthesize(test.track);
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c->r, b->r);
+  EXPECT_EQ(plain->ToJson().find("global_variance"), std::string::npos);
+  auto parsed = ParseVariantAndGv("le2012_gv");
+  ASSERT_TRUE(parsed.ok());
+  EXPECT_EQ(parsed->first, FramewiseVariant::kLe2012);
+  EXPECT_TRUE(parsed->second);
+  EXPECT_FALSE(ParseVariantAndGv("joint_gvx").ok());
+}
+
+}  // namespace
+}  // namespace headwarp::baseline
