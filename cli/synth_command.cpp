@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "cli/commands.h"
+#include "core/rotation.h"
 #include "synth/features/extract.h"
 #include "synth/model/template_model.h"
 #include "synth/motion/motion_io.h"
@@ -35,9 +36,8 @@ Status RunSynth(const SynthArgs& a) {
     return InvalidInput("", "--start-pose-deg needs three values: pitch,yaw,roll");
   }
   if (a.system == "framewise") {
-    const Eigen::Vector3d start(a.start_pose_deg[0] * 0.017453292519943295,
-                                a.start_pose_deg[1] * 0.017453292519943295,
-                                a.start_pose_deg[2] * 0.017453292519943295);
+    const Eigen::Vector3d start(DegToRad(a.start_pose_deg[0]), DegToRad(a.start_pose_deg[1]),
+                                DegToRad(a.start_pose_deg[2]));
     return RunSynthFramewise(a.input, a.model, a.output, start);
   }
   HW_ASSIGN_OR_RETURN(const model::TemplateModel m, model::TemplateModel::Load(a.model));
@@ -50,7 +50,7 @@ Status RunSynth(const SynthArgs& a) {
   model::SynthesisOptions so;
   so.seed = a.seed;
   so.amplitude_scale = a.amplitude_scale;
-  for (int i = 0; i < 3; ++i) so.start_pose_rad[i] = a.start_pose_deg[i] * 0.017453292519943295;
+  for (int i = 0; i < 3; ++i) so.start_pose_rad[i] = DegToRad(a.start_pose_deg[i]);
   so.state_selection =
       a.most_likely ? model::StateSelection::kMostLikely : model::StateSelection::kSample;
   const auto t0 = std::chrono::steady_clock::now();

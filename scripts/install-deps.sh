@@ -13,7 +13,7 @@ packages=(
   libeigen3-dev libtinygltf-dev libembree-dev libopenimageio-dev
   libavcodec-dev libavformat-dev libavutil-dev libswresample-dev libswscale-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev nlohmann-json3-dev libfmt-dev libspdlog-dev libzip-dev libtbb-dev zlib1g-dev libssl-dev
+  libcli11-dev nlohmann-json3-dev libzip-dev libtbb-dev zlib1g-dev libssl-dev
   # command-line tools used by tests, benchmarks and the quickstart
   ffmpeg espeak-ng sox
   # figures
