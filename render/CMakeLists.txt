@@ -1,7 +1,9 @@
 # headwarp::render: glTF scenes, scene configs, the Embree tracer, compositing and image files.
 headwarp_add_library(render
   SOURCES
+    camera.cpp
     compose.cpp
+    embree_scene.cpp
     gltf_scene.cpp
     image_io.cpp
     region.cpp

@@ -8,7 +8,6 @@
 //     same for any thread count.
 #include "render/renderer.h"
 
-#include <embree3/rtcore.h>
 #include <emmintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -25,7 +24,10 @@
 #include <thread>
 
 #include "core/log.h"
+#include "render/camera.h"
+#include "render/embree_scene.h"
 #include "render/gltf_scene.h"
+#include "render/lanes.h"
 #include "render/region.h"
 
 namespace headwarp::render {
@@ -37,55 +39,8 @@ constexpr int kBlock = 4;  // pixels per side of a block: one 16-ray packet in p
 constexpr uint32_t kMissKey = 0xFFFFFFFFu;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 // Relative distance within which a head hit and the cache's static hit count as a tie
-// (Embree's distance test rounds at about 1e-7; see Renderer::Impl::ResolveTies).
+// (Embree's distance test rounds at about 1e-7; see EmbreeScene::ResolveTies).
 constexpr float kTieTolerance = 4e-6f;
-
-// 1 / sqrt(x) in 16 lanes with SSE's IEEE square root and division: what the per-lane code
-// computes, bit for bit, in a quarter of the instructions. (Eigen's vectorised sqrt is an
-// approximation under EIGEN_FAST_MATH, and its select() evaluates a lane at a time, so
-// `cond.select(1 / x.sqrt(), ...)` ran a scalar sqrt and division per lane.)
-Eigen::Array<float, 16, 1> InvSqrt(const Eigen::Array<float, 16, 1>& x) {
-  Eigen::Array<float, 16, 1> r;
-  for (int k = 0; k < 16; k += 4)
-    _mm_storeu_ps(&r[k], _mm_div_ps(_mm_set1_ps(1.0f), _mm_sqrt_ps(_mm_loadu_ps(&x[k]))));
-  return r;
-}
-
-// Lane i of a 16-wide packet: a fresh primary ray from org along dir, no hit yet.
-void SetPacketLane(RTCRayHit16& rh, int i, const float org[3], const float dir[3]) {
-  rh.ray.org_x[i] = org[0];
-  rh.ray.org_y[i] = org[1];
-  rh.ray.org_z[i] = org[2];
-  rh.ray.dir_x[i] = dir[0];
-  rh.ray.dir_y[i] = dir[1];
-  rh.ray.dir_z[i] = dir[2];
-  rh.ray.tnear[i] = 0;
-  rh.ray.tfar[i] = kInf;
-  rh.ray.time[i] = 0;
-  rh.ray.mask[i] = 0xFFFFFFFFu;
-  rh.ray.id[i] = static_cast<unsigned>(i);
-  rh.ray.flags[i] = 0;
-  rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-}
-
-// Lane i of a 16-wide occlusion packet: a ray from org along dir up to tfar. Inactive lanes
-// get a finite zero-length ray too (coherent traversal reads every lane).
-void SetShadowLane(RTCRay16& r, int i, const Eigen::Vector3f& org, const Eigen::Vector3f& dir,
-                   float tfar) {
-  r.org_x[i] = org.x();
-  r.org_y[i] = org.y();
-  r.org_z[i] = org.z();
-  r.dir_x[i] = dir.x();
-  r.dir_y[i] = dir.y();
-  r.dir_z[i] = dir.z();
-  r.tnear[i] = 0;
-  r.tfar[i] = tfar;
-  r.time[i] = 0;
-  r.mask[i] = 0xFFFFFFFFu;
-  r.id[i] = static_cast<unsigned>(i);
-  r.flags[i] = 0;
-}
 
 // Sub-pixel offsets of the refinement samples: the R2 low-discrepancy sequence (a fixed,
 // well-spread pattern; the pixel centre is sample 0 of pass 1).
@@ -96,25 +51,6 @@ std::array<float, 2> SubpixelOffset(int k) {
   y -= std::floor(y);
   return {static_cast<float>(x), static_cast<float>(y)};
 }
-
-// Flush denormals to zero on this thread while alive (FTZ/DAZ); restores the previous mode.
-class ScopedFtzDaz {
- public:
-  ScopedFtzDaz() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | 0x8040u); }
-  ~ScopedFtzDaz() { _mm_setcsr(saved_); }
-
- private:
-  unsigned int saved_;
-};
-
-struct GeomData {
-  int primitive = -1;
-  bool head = false;
-  std::vector<float> normals;  // world (rest pose), unit
-  std::vector<float> uvs;
-  std::vector<uint32_t> indices;
-  int material = -1;
-};
 
 struct ShadeMaterial {
   V3 base{0.8f, 0.8f, 0.8f};
@@ -266,11 +202,6 @@ void CopyPost(const Layers& f, Layers* t, int width, int x0, int x1, int y0, int
   CopyRect(f.refined, &t->refined, 1, width, x0, x1, y0, y1);
 }
 
-void EmbreeError(void*, RTCError code, const char* message) {
-  LogWarning(std::string("embree error ") + std::to_string(static_cast<int>(code)) + ": " +
-             (message ? message : ""));
-}
-
 }  // namespace
 
 struct Renderer::Impl {
@@ -287,25 +218,9 @@ struct Renderer::Impl {
   float scene_scale = 1;
   float shadow_eps = 1e-4f;
 
-  RTCDevice device = nullptr;
-  RTCScene static_scene = nullptr, head_scene = nullptr, top = nullptr;
-  RTCGeometry head_instance = nullptr;
-  // The head alone, with the same transform: shadow rays of static pixels whose static
-  // visibility is known (incremental frames).
-  RTCScene head_top = nullptr;
-  RTCGeometry head_instance2 = nullptr;
-  unsigned static_inst_id = RTC_INVALID_GEOMETRY_ID, head_inst_id = RTC_INVALID_GEOMETRY_ID;
-  std::vector<GeomData> static_geoms, head_geoms;
-  int64_t triangles = 0;
-
-  // Camera.
-  V3 cam_pos, cam_fwd, cam_right, cam_up;
-  float tan_half_h = 0, tan_half_v = 0;
-
-  // Bounds for culling: rays through pixels outside the projection of both boxes hit nothing.
-  Eigen::AlignedBox3d static_bounds, head_bounds;
-  bool cull = false;
-  float cull_x0 = 0, cull_x1 = 0, cull_y0 = 0, cull_y1 = 0;  // pixel rectangle that may hit
+  EmbreeScene embree;
+  Camera camera;
+  CullRect cull;  // this frame's: rays through pixels outside it hit nothing
 
   // Frame state: the layers of the current frame, and (incremental frames) the same layers
   // of the scene without the head, rendered once in Create().
@@ -330,8 +245,6 @@ struct Renderer::Impl {
   // (ResolveShadows); only where they do not is the ray traced.
   bool defer_shadows = false;
   int blocks_x = 0, blocks_y = 0, post_margin_blocks = 0;
-  std::vector<V3> head_rest;                         // the head's vertices (world, rest pose)
-  std::vector<uint32_t> head_tris;                   // its triangles, indexing head_rest
   std::vector<Eigen::Vector2f> head_px, head_light;  // per frame: in pixels, in the light plane
   std::vector<Eigen::AlignedBox3f> hit_boxes;        // per block: the static surface points it sees
   std::vector<Eigen::AlignedBox2f> hit_light;        // the same in the soft light's plane
@@ -358,30 +271,8 @@ struct Renderer::Impl {
   RenderStats stats;
   std::atomic<int64_t> shadow_rays{0}, refined_pixels{0}, refine_samples{0}, traced_pixels{0};
 
-  ~Impl() {
-    if (head_instance) rtcReleaseGeometry(head_instance);
-    if (head_instance2) rtcReleaseGeometry(head_instance2);
-    if (head_top) rtcReleaseScene(head_top);
-    if (top) rtcReleaseScene(top);
-    if (head_scene) rtcReleaseScene(head_scene);
-    if (static_scene) rtcReleaseScene(static_scene);
-    if (device) rtcReleaseDevice(device);
-  }
-
   Status Build();
   void SetPose(const Vec3& r);
-  void PixelRay(float px, float py, float* org, float* dir) const {
-    const float sx = (2.0f * px / width - 1.0f) * tan_half_h;
-    const float sy = (1.0f - 2.0f * py / height) * tan_half_v;
-    V3 d = cam_fwd + sx * cam_right + sy * cam_up;
-    d.normalize();
-    org[0] = cam_pos.x();
-    org[1] = cam_pos.y();
-    org[2] = cam_pos.z();
-    dir[0] = d.x();
-    dir[1] = d.y();
-    dir[2] = d.z();
-  }
 
   // A packet of up to 16 samples at image positions `px`, `py`; writes colour and hit
   // information per sample.
@@ -409,13 +300,6 @@ struct Renderer::Impl {
   // marked `cached`, since a full trace would find the cache's sample.
   void TracePacket(int n, const float* px, const float* py, const float* vis_in,
                    const uint32_t* key_in, bool defer, SampleOut* out, const float* far = nullptr);
-  // After a head-only trace up to `far` (a little beyond: kTieTolerance): a lane that hit
-  // the head within that tolerance of far[i] meets a static surface at the same distance
-  // (surfaces that touch, as at the neck). Which of the two a full trace reports then depends
-  // on its traversal order and on how Embree rounds its distance test, so a packet with such
-  // lanes is traced again, whole, as a full trace casts it, and they take that result. Head
-  // hits are given `top`'s instance id.
-  void ResolveTies(int n, const float* far, RTCRayHit16* rh) const;
   // The checkerboard's head pixels with odd x and odd y (when shadows are deferred): their
   // four diagonal neighbours (even x, even y) are traced first (ResolveShadows).
   bool SecondLevel(int p) const { return ((p % width) & 1) && ((p / width) & 1); }
@@ -493,15 +377,6 @@ void Renderer::Impl::ForEachSpan(const BlockMask& mask, int y_begin, int y_end, 
 }
 
 Status Renderer::Impl::Build() {
-  // No "threads=" for Embree: with TBB it turns that into a process-wide cap
-  // (tbb::global_control), which would also bind every other renderer and the caller's own
-  // parallel work. The BVH builds run inside this renderer's arena instead (Create).
-  device = rtcNewDevice(nullptr);
-  if (!device)
-    return Internal("embree: rtcNewDevice failed (error " +
-                    std::to_string(rtcGetDeviceError(nullptr)) + ")");
-  rtcSetDeviceErrorFunction(device, EmbreeError, nullptr);
-
   // "*" makes the whole scene the moving part (generic models, tests).
   const bool all_move = config.head_node == "*";
   const int head = all_move ? -1 : scene.FindNode(config.head_node);
@@ -551,132 +426,21 @@ Status Renderer::Impl::Build() {
     sm.shininess = std::max(1.0f, 2.0f / (a * a) - 2.0f);
   }
 
-  static_scene = rtcNewScene(device);
-  head_scene = rtcNewScene(device);
-  rtcSetSceneBuildQuality(static_scene, RTC_BUILD_QUALITY_HIGH);
-  rtcSetSceneBuildQuality(head_scene, RTC_BUILD_QUALITY_HIGH);
-  // Watertight traversal: no primary ray slips between two triangles of a closed mesh.
-  rtcSetSceneFlags(static_scene, RTC_SCENE_FLAG_ROBUST);
-  rtcSetSceneFlags(head_scene, RTC_SCENE_FLAG_ROBUST);
-  Eigen::AlignedBox3d head_box, all_box;
-  for (size_t pi = 0; pi < scene.primitives.size(); ++pi) {
-    const Primitive& p = scene.primitives[pi];
-    const bool is_head = all_move || scene.IsUnder(p.node, head);
-    const Eigen::Matrix3d lin = p.world.block<3, 3>(0, 0);
-    const Eigen::Matrix3d nrm_m = lin.inverse().transpose();
-    if (!nrm_m.allFinite())
-      return InvalidInput(scene.path.string(), "a node's transform is singular (zero scale)");
-    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
-        g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), p.num_vertices()));
-    auto* ix = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), p.num_triangles()));
-    if (!v || !ix) {
-      rtcReleaseGeometry(g);
-      return Internal("embree: cannot allocate geometry buffers");
-    }
-    GeomData gd;
-    gd.primitive = static_cast<int>(pi);
-    gd.head = is_head;
-    gd.normals.resize(p.normals.size());
-    for (size_t i = 0; i < p.num_vertices(); ++i) {
-      const Eigen::Vector4d x(p.positions[i * 3], p.positions[i * 3 + 1], p.positions[i * 3 + 2],
-                              1.0);
-      const Eigen::Vector3d w = (p.world * x).head<3>();
-      for (int c = 0; c < 3; ++c) v[i * 3 + c] = static_cast<float>(w[c]);
-      all_box.extend(w);
-      if (is_head) head_box.extend(w);
-      (is_head ? head_bounds : static_bounds).extend(w);
-      Eigen::Vector3d n =
-          nrm_m * Eigen::Vector3d(p.normals[i * 3], p.normals[i * 3 + 1], p.normals[i * 3 + 2]);
-      n.normalize();
-      for (int c = 0; c < 3; ++c) gd.normals[i * 3 + c] = static_cast<float>(n[c]);
-    }
-    // A mirroring transform flips the winding; geometric normals are face-forwarded anyway.
-    std::copy(p.indices.begin(), p.indices.end(), ix);
-    if (is_head) {
-      const auto base = static_cast<uint32_t>(head_rest.size());
-      for (size_t i = 0; i < p.num_vertices(); ++i)
-        head_rest.emplace_back(v[i * 3], v[i * 3 + 1], v[i * 3 + 2]);
-      for (const uint32_t k : p.indices) head_tris.push_back(base + k);
-    }
-    gd.indices = p.indices;
-    gd.uvs = p.uvs;
-    gd.material = p.material >= 0 ? p.material : static_cast<int>(materials.size() - 1);
-    rtcCommitGeometry(g);
-    const unsigned id = rtcAttachGeometry(is_head ? head_scene : static_scene, g);
-    rtcReleaseGeometry(g);
-    auto& list = is_head ? head_geoms : static_geoms;
-    if (list.size() <= id) list.resize(id + 1);
-    list[id] = std::move(gd);
-    triangles += static_cast<int64_t>(p.num_triangles());
-  }
-  if (head_box.isEmpty()) {
+  std::vector<uint8_t> moves(scene.primitives.size());
+  for (size_t pi = 0; pi < moves.size(); ++pi)
+    moves[pi] = all_move || scene.IsUnder(scene.primitives[pi].node, head);
+  HW_ASSIGN_OR_RETURN(embree, EmbreeScene::Build(scene, moves, int(materials.size()) - 1));
+  if (embree.head_bounds().isEmpty()) {
     return InvalidInput(
         config.config_path.string(),
         "head.node '" + config.head_node + "' has no triangles under it in " + scene.path.string(),
         "name the node that holds the head mesh (or its parent)");
   }
-  rtcCommitScene(static_scene);
-  rtcCommitScene(head_scene);
-  top = rtcNewScene(device);
-  {
-    RTCGeometry s = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
-    rtcSetGeometryInstancedScene(s, static_scene);
-    const float id3x4[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
-    rtcSetGeometryTransform(s, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, id3x4);
-    rtcCommitGeometry(s);
-    static_inst_id = rtcAttachGeometry(top, s);
-    rtcReleaseGeometry(s);
-    head_instance = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
-    rtcSetGeometryInstancedScene(head_instance, head_scene);
-    rtcSetGeometryTransform(head_instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, id3x4);
-    rtcCommitGeometry(head_instance);
-    head_inst_id = rtcAttachGeometry(top, head_instance);
-    head_top = rtcNewScene(device);
-    head_instance2 = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
-    rtcSetGeometryInstancedScene(head_instance2, head_scene);
-    rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, id3x4);
-    rtcCommitGeometry(head_instance2);
-    rtcAttachGeometry(head_top, head_instance2);
-    rtcCommitScene(head_top);
-  }
-  rtcCommitScene(top);
-  if (rtcGetDeviceError(device) != RTC_ERROR_NONE)
-    return Internal("embree: building the scene failed");
-
-  scene_scale = static_cast<float>(all_box.diagonal().norm());
+  scene_scale = embree.scene_scale();
   shadow_eps = 2e-5f * scene_scale;
   pivot = config.pivot;
-
-  // Camera.
-  const CameraConfig& cc = config.camera;
-  const double aspect = double(width) / height;
-  const double tan_v = std::tan(DegToRad(cc.vfov_deg) / 2);
-  Eigen::Vector3d pos, target;
-  if (cc.fit_to_head) {
-    const Eigen::Vector3d size = head_box.sizes();
-    const Eigen::Vector3d up = cc.up.normalized();
-    target = head_box.center() + cc.fit_offset * size.dot(up.cwiseAbs()) * up;
-    const double extent = std::max(size.dot(up.cwiseAbs()), size.x() / aspect) * cc.fit_margin;
-    const double dist = extent / 2 / tan_v + size.z() / 2;
-    pos = target + cc.fit_direction.normalized() * dist;
-  } else {
-    pos = cc.position;
-    target = cc.target;
-  }
-  const Eigen::Vector3d fwd = (target - pos).normalized();
-  Eigen::Vector3d right = fwd.cross(cc.up);
-  if (right.norm() < 1e-9)
-    return InvalidInput(config.config_path.string(), "camera.up is parallel to the view direction");
-  right.normalize();
-  const Eigen::Vector3d up = right.cross(fwd);
-  cam_pos = pos.cast<float>();
-  cam_fwd = fwd.cast<float>();
-  cam_right = right.cast<float>();
-  cam_up = up.cast<float>();
-  tan_half_v = static_cast<float>(tan_v);
-  tan_half_h = static_cast<float>(tan_v * aspect);
+  HW_ASSIGN_OR_RETURN(camera, Camera::Create(config.camera, embree.head_bounds(), width, height,
+                                             config.config_path.string()));
 
   for (const LightConfig& lc : config.lights) {
     Light l;
@@ -748,48 +512,11 @@ void Renderer::Impl::SetPose(const Vec3& r) {
   const Vec3 model_r = config.gain * (config.axes * r);
   const Mat3 rot = MatrixFromRotVec(model_r);
   const Eigen::Vector3d t = pivot - rot * pivot;
-  float xfm[12];
-  for (int c = 0; c < 3; ++c)
-    for (int k = 0; k < 3; ++k) xfm[c * 3 + k] = static_cast<float>(rot(k, c));
-  for (int k = 0; k < 3; ++k) xfm[9 + k] = static_cast<float>(t[k]);
-  rtcSetGeometryTransform(head_instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
-  rtcCommitGeometry(head_instance);
-  rtcCommitScene(top);
-  if (incremental) {  // the head alone, for shadow-only blocks
-    rtcSetGeometryTransform(head_instance2, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
-    rtcCommitGeometry(head_instance2);
-    rtcCommitScene(head_top);
-  }
+  // The head alone too (incremental frames), for shadow-only blocks.
+  embree.SetHeadTransform(rot, t, /*head_only_too=*/incremental);
   head_rot = rot.cast<float>();
   head_t = t.cast<float>();
-  // Project the corners of the static box and of the posed head box; when all lie in front of
-  // the camera, their pixel rectangle (plus a margin) bounds every pixel a ray can hit from.
-  cull = true;
-  float x0 = 1e30f, x1 = -1e30f, y0 = 1e30f, y1 = -1e30f;
-  for (int b = 0; b < 2 && cull; ++b) {
-    const Eigen::AlignedBox3d& box = b == 0 ? static_bounds : head_bounds;
-    if (box.isEmpty()) continue;
-    for (int c = 0; c < 8; ++c) {
-      Eigen::Vector3d p = box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
-      if (b == 1) p = rot * p + t;
-      const V3 d = p.cast<float>() - cam_pos;
-      const float z = d.dot(cam_fwd);
-      if (z <= 1e-6f) {
-        cull = false;
-        break;
-      }
-      const float sx = (d.dot(cam_right) / z / tan_half_h + 1.0f) * 0.5f * width;
-      const float sy = (1.0f - d.dot(cam_up) / z / tan_half_v) * 0.5f * height;
-      x0 = std::min(x0, sx);
-      x1 = std::max(x1, sx);
-      y0 = std::min(y0, sy);
-      y1 = std::max(y1, sy);
-    }
-  }
-  cull_x0 = x0 - 2;
-  cull_x1 = x1 + 2;
-  cull_y0 = y0 - 2;
-  cull_y1 = y1 + 2;
+  cull = CullRectOf(camera, embree.static_bounds(), embree.head_bounds(), rot, t);
 }
 
 V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
@@ -829,44 +556,6 @@ V3 Renderer::Impl::SampleTexture(const Texture& t, float u, float v) const {
   return acc;
 }
 
-void Renderer::Impl::ResolveTies(int n, const float* far, RTCRayHit16* rh) const {
-  alignas(64) int tie[16];
-  int ties = 0;
-  for (int i = 0; i < 16; ++i) {
-    const bool hit = i < n && rh->hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-    if (hit) rh->hit.instID[0][i] = head_inst_id;  // head_top's instance is `top`'s head
-    tie[i] = hit && rh->ray.tfar[i] >= far[i] * (1 - kTieTolerance) ? -1 : 0;
-    ties += tie[i] != 0;
-  }
-  if (ties == 0) return;
-  // The whole packet again, exactly as a full trace casts it: Embree's coherent traversal
-  // order (and so the tie's winner) depends on the packet's active lanes.
-  alignas(64) RTCRayHit16 full = *rh;
-  alignas(64) int valid[16];
-  for (int i = 0; i < 16; ++i) {
-    valid[i] = i < n ? -1 : 0;
-    full.ray.tfar[i] = kInf;
-    full.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-    full.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-  }
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect16(valid, top, &ctx, &full);
-  for (int i = 0; i < 16; ++i) {
-    if (!tie[i]) continue;
-    rh->ray.tfar[i] = full.ray.tfar[i];
-    rh->hit.Ng_x[i] = full.hit.Ng_x[i];
-    rh->hit.Ng_y[i] = full.hit.Ng_y[i];
-    rh->hit.Ng_z[i] = full.hit.Ng_z[i];
-    rh->hit.u[i] = full.hit.u[i];
-    rh->hit.v[i] = full.hit.v[i];
-    rh->hit.primID[i] = full.hit.primID[i];
-    rh->hit.geomID[i] = full.hit.geomID[i];
-    rh->hit.instID[0][i] = full.hit.instID[0][i];
-  }
-}
-
 // The packet's shading runs on 16-lane arrays (Eigen vectorises them with SSE): only the
 // lookups of each hit's mesh data are per lane.
 // Flattened: without it, GCC -O2 leaves many of the 16-lane Eigen expressions as calls
@@ -874,48 +563,24 @@ void Renderer::Impl::ResolveTies(int n, const float* far, RTCRayHit16* rh) const
 [[gnu::flatten]] void Renderer::Impl::TracePacket(int n, const float* px, const float* py,
                                                   const float* vis_in, const uint32_t* key_in,
                                                   bool defer, SampleOut* out, const float* far) {
-  using F16 = Eigen::Array<float, 16, 1>;
-  using B16 = Eigen::Array<bool, 16, 1>;
-  using Map16 = Eigen::Map<F16, Eigen::Aligned64>;
   alignas(64) int valid[16];
   alignas(64) RTCRayHit16 rh;
-  F16 fx, fy;
-  for (int i = 0; i < 16; ++i) {
-    valid[i] = i < n ? -1 : 0;
-    fx[i] = i < n ? px[i] : 0.5f;
-    fy[i] = i < n ? py[i] : 0.5f;
-  }
   {
-    const F16 sx = (2.0f * fx / float(width) - 1.0f) * tan_half_h;
-    const F16 sy = (1.0f - 2.0f * fy / float(height)) * tan_half_v;
-    const F16 dx = cam_fwd.x() + sx * cam_right.x() + sy * cam_up.x();
-    const F16 dy = cam_fwd.y() + sx * cam_right.y() + sy * cam_up.y();
-    const F16 dz = cam_fwd.z() + sx * cam_right.z() + sy * cam_up.z();
-    const F16 inv = 1.0f / (dx * dx + dy * dy + dz * dz).sqrt();
-    Map16(rh.ray.dir_x) = dx * inv;
-    Map16(rh.ray.dir_y) = dy * inv;
-    Map16(rh.ray.dir_z) = dz * inv;
-    Map16(rh.ray.org_x).setConstant(cam_pos.x());
-    Map16(rh.ray.org_y).setConstant(cam_pos.y());
-    Map16(rh.ray.org_z).setConstant(cam_pos.z());
-    Map16(rh.ray.tnear).setZero();
-    Map16(rh.ray.tfar).setConstant(kInf);
-    if (far)
-      for (int i = 0; i < n; ++i) rh.ray.tfar[i] = far[i] * (1 + kTieTolerance);
-    Map16(rh.ray.time).setZero();
+    F16 fx, fy;
     for (int i = 0; i < 16; ++i) {
-      rh.ray.mask[i] = 0xFFFFFFFFu;
-      rh.ray.id[i] = static_cast<unsigned>(i);
-      rh.ray.flags[i] = 0;
-      rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+      valid[i] = i < n ? -1 : 0;
+      fx[i] = i < n ? px[i] : 0.5f;
+      fy[i] = i < n ? py[i] : 0.5f;
+    }
+    F16 dx, dy, dz;
+    camera.PixelRays16(fx, fy, &dx, &dy, &dz);
+    for (int i = 0; i < 16; ++i) {
+      const float tfar = far && i < n ? far[i] * (1 + kTieTolerance) : kInf;
+      SetPacketLane(rh, i, camera.pos, V3(dx[i], dy[i], dz[i]), tfar);
     }
   }
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect16(valid, far ? head_top : top, &ctx, &rh);
-  if (far) ResolveTies(n, far, &rh);
+  embree.Intersect16(valid, far ? EmbreeScene::Target::kHeadOnly : EmbreeScene::Target::kAll, &rh);
+  if (far) embree.ResolveTies(n, far, kTieTolerance, &rh);
 
   // Per lane: what was hit, the interpolated normal, the base colour.
   B16 hit = B16::Constant(false), head = B16::Constant(false);
@@ -928,8 +593,8 @@ void Renderer::Impl::ResolveTies(int n, const float* far, RTCRayHit16* rh) const
     o.shadow_org = V3::Zero();
     o.cast = false;
     o.ray_vis = -1;
-    const bool any_hit = rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-    o.cached = far && (!any_hit || rh.hit.instID[0][i] != head_inst_id);
+    const bool any_hit = EmbreeScene::Hit(rh, i);
+    o.cached = far && (!any_hit || !embree.HitHead(rh, i));
     if (o.cached) continue;
     hit[i] = any_hit;
     if (!hit[i]) {
@@ -942,8 +607,9 @@ void Renderer::Impl::ResolveTies(int n, const float* far, RTCRayHit16* rh) const
       o.head = false;
       continue;
     }
-    head[i] = rh.hit.instID[0][i] == head_inst_id;
-    const GeomData& g = (head[i] ? head_geoms : static_geoms)[rh.hit.geomID[i]];
+    head[i] = embree.HitHead(rh, i);
+    const MeshData& g = embree.Mesh(head[i] ? EmbreeScene::Part::kHead : EmbreeScene::Part::kStatic,
+                                    rh.hit.geomID[i]);
     const uint32_t* tri = &g.indices[size_t(rh.hit.primID[i]) * 3];
     const float u = rh.hit.u[i], v = rh.hit.v[i], w = 1 - u - v;
     const float* n0 = &g.normals[tri[0] * 3];
@@ -1074,25 +740,16 @@ void Renderer::Impl::ResolveTies(int n, const float* far, RTCRayHit16* rh) const
         ++nshadow;
       }
       if (nshadow > 0) {
-        const Eigen::Map<const Eigen::Array<int, 16, 1>, Eigen::Aligned64> sv(svalid);
-        const B16 on = sv != 0;
-        Map16(sr.org_x) = on.select(ox, 0.0f);
-        Map16(sr.org_y) = on.select(oy, 0.0f);
-        Map16(sr.org_z) = on.select(oz, 0.0f);
-        Map16(sr.dir_x).setConstant(d.x());
-        Map16(sr.dir_y).setConstant(d.y());
-        Map16(sr.dir_z).setConstant(d.z());
-        Map16(sr.tnear).setZero();
-        Map16(sr.tfar) = on.select(F16::Constant(kInf), 0.0f);
-        Map16(sr.time).setZero();
+        B16 on;
         for (int i = 0; i < 16; ++i) {
-          sr.mask[i] = 0xFFFFFFFFu;
-          sr.id[i] = static_cast<unsigned>(i);
-          sr.flags[i] = 0;
+          on[i] = svalid[i] != 0;
+          if (on[i]) {
+            SetShadowLane(sr, i, V3(ox[i], oy[i], oz[i]), d, kInf);
+          } else {
+            SetShadowLane(sr, i, V3::Zero(), d, 0.0f);
+          }
         }
-        RTCIntersectContext sctx;
-        rtcInitIntersectContext(&sctx);
-        rtcOccluded16(svalid, top, &sctx, &sr);
+        embree.Occluded16(svalid, EmbreeScene::Target::kAll, &sr);
         shadow_rays.fetch_add(nshadow, std::memory_order_relaxed);
         unshadowed = (on && Map16(sr.tfar) < 0.0f).select(F16::Zero(), unshadowed);
         if (soft) ray_vis = on.select(unshadowed, -1.0f);
@@ -1182,7 +839,7 @@ void Renderer::Impl::TraceTile(int tile) {
         TraceShadowOnly(bx, ex, by, ey, &even[1]);
         continue;
       }
-      if (cull && (ex < cull_x0 || bx > cull_x1 || ey < cull_y0 || by > cull_y1)) {
+      if (cull.Outside(bx, ex, by, ey)) {
         // No ray of this block can hit anything: background without tracing.
         for (int y = by; y < ey; ++y)
           for (int x = bx; x < ex; ++x) {
@@ -1299,9 +956,7 @@ void Renderer::Impl::TraceShadowOnly(int bx, int ex, int by, int ey, std::vector
     if (!valid[i]) SetShadowLane(sr, i, V3::Zero(), d, 0.0f);
   }
   if (nshadow == 0) return;
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  rtcOccluded16(valid, head_top, &ctx, &sr);
+  embree.Occluded16(valid, EmbreeScene::Target::kHeadOnly, &sr);
   shadow_rays.fetch_add(nshadow, std::memory_order_relaxed);
   for (int i = 0; i < n; ++i) {
     if (!valid[i] || !(sr.tfar[i] < 0)) continue;
@@ -1415,9 +1070,8 @@ void Renderer::Impl::TraceShadowBatch(const std::vector<int>& list, bool head_on
         SetShadowLane(sr, i, V3::Zero(), d, 0.0f);
       }
     }
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    rtcOccluded16(valid, head_only ? head_top : top, &ctx, &sr);
+    embree.Occluded16(valid, head_only ? EmbreeScene::Target::kHeadOnly : EmbreeScene::Target::kAll,
+                      &sr);
     for (int i = 0; i < n; ++i) {
       const int p = list[s0 + i];
       SetShadowVis(p, sr.tfar[i] < 0 ? 0.0f : 1.0f, &base[p * 3]);
@@ -1706,8 +1360,7 @@ void Renderer::Impl::MarkEdges() {
 void Renderer::Impl::BuildCache() {
   cache_ready = false;
   SetPose(Vec3::Zero());
-  rtcDisableGeometry(head_instance);
-  rtcCommitScene(top);
+  embree.SetHeadEnabled(false);
   hit_boxes.assign(size_t(blocks_x) * blocks_y, Eigen::AlignedBox3f());
   const size_t np = size_t(width) * height;
   cache_lit.assign(np * 3, 0);
@@ -1717,8 +1370,7 @@ void Renderer::Impl::BuildCache() {
   building_cache = true;
   RenderFrame();
   building_cache = false;
-  rtcEnableGeometry(head_instance);
-  rtcCommitScene(top);
+  embree.SetHeadEnabled(true);
   cache = cur;
   // Each block's static surface points as seen along the soft light (its shadow rays start a
   // little off the surface: shadow_eps along the normal).
@@ -1749,27 +1401,24 @@ void Renderer::Impl::BuildCache() {
 // along the soft light (shadow rays). The post mask adds the later stages' reach.
 void Renderer::Impl::ComputeMasks() {
   primary_mask.Clear();
+  const std::vector<V3>& head_rest = embree.head_vertices();
+  const std::vector<uint32_t>& head_tris = embree.head_triangles();
   const size_t nv = head_rest.size();
   head_px.resize(nv);
   head_light.resize(nv);
   std::atomic<bool> behind{false};
   const Light* l = soft_light >= 0 ? &lights[soft_light] : nullptr;
-  tbb::parallel_for(
-      tbb::blocked_range<size_t>(0, nv, 2048), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t i = r.begin(); i < r.end(); ++i) {
-          const V3 w = head_rot * head_rest[i] + head_t;
-          const V3 d = w - cam_pos;
-          const float z = d.dot(cam_fwd);
-          if (z <= 1e-6f) {
-            behind = true;
-            head_px[i] = Eigen::Vector2f::Zero();
-          } else {
-            head_px[i] = Eigen::Vector2f((d.dot(cam_right) / z / tan_half_h + 1.0f) * 0.5f * width,
-                                         (1.0f - d.dot(cam_up) / z / tan_half_v) * 0.5f * height);
-          }
-          if (l) head_light[i] = Eigen::Vector2f(w.dot(l->t1), w.dot(l->t2));
-        }
-      });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 2048),
+                    [&](const tbb::blocked_range<size_t>& r) {
+                      for (size_t i = r.begin(); i < r.end(); ++i) {
+                        const V3 w = head_rot * head_rest[i] + head_t;
+                        if (!camera.Project(w, &head_px[i])) {
+                          behind = true;
+                          head_px[i] = Eigen::Vector2f::Zero();
+                        }
+                        if (l) head_light[i] = Eigen::Vector2f(w.dot(l->t1), w.dot(l->t2));
+                      }
+                    });
   if (behind) {
     primary_mask.SetAll();
     trace_mask = primary_mask;
@@ -1978,17 +1627,11 @@ Status Renderer::TracePrimaryOnly(const Vec3& r, int64_t* hits) {
             int i = 0;
             for (int y = by; y < by + 4; ++y)
               for (int x = bx; x < bx + 4; ++x, ++i) {
-                float org[3], dir[3];
-                m.PixelRay(x + 0.5f, y + 0.5f, org, dir);
                 valid[i] = (x < x1 && y < y1) ? -1 : 0;
-                SetPacketLane(rh, i, org, dir);
+                SetPacketLane(rh, i, m.camera.pos, m.camera.PixelRay(x + 0.5f, y + 0.5f));
               }
-            RTCIntersectContext ctx;
-            rtcInitIntersectContext(&ctx);
-            ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-            rtcIntersect16(valid, m.top, &ctx, &rh);
-            for (int k = 0; k < 16; ++k)
-              local += valid[k] && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+            m.embree.Intersect16(valid, EmbreeScene::Target::kAll, &rh);
+            for (int k = 0; k < 16; ++k) local += valid[k] && EmbreeScene::Hit(rh, k);
           }
         }
       }
@@ -2003,6 +1646,6 @@ int Renderer::width_px() const { return impl_->width; }
 int Renderer::height_px() const { return impl_->height; }
 Quality Renderer::quality() const { return impl_->quality; }
 const RenderStats& Renderer::last_stats() const { return impl_->stats; }
-int64_t Renderer::num_triangles() const { return impl_->triangles; }
+int64_t Renderer::num_triangles() const { return impl_->embree.num_triangles(); }
 
 }  // namespace headwarp::render

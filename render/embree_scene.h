@@ -1,0 +1,180 @@
+// EmbreeScene: the renderer's geometry in Embree 3, and every ray query it makes.
+//
+//   LoadedScene + which primitives move -> Build (one BVH per part, built once)
+//   per frame: SetHeadTransform (the rigid head instance; re-commits only the top scenes)
+//   per packet: rays set lane by lane (SetRayLane, the one lane set-up) -> Intersect16 /
+//     Occluded16 against the whole scene or the head alone -> ResolveTies after a head-only
+//     trace bounded by a static hit.
+//
+// Parts. The static meshes live in one scene instanced with the identity, the meshes that
+// move with the head in another, instanced with a rigid transform per frame: `top` holds
+// both, `head_top` the head instance alone (the shadow rays of pixels whose static
+// visibility is known). A part is one scene, its meshes' shading data and its instance; a
+// deforming part (skinned meshes, vertices rewritten per frame) would be a third: its own
+// scene built with RTC_BUILD_QUALITY_REFIT, its vertex buffers updated and the scene
+// re-committed (a refit, no rebuild) before the top scenes, and its own Part value in the
+// hit key.
+//
+// Ownership: every Embree handle lives in an EmbreeHandle (released in reverse order of
+// creation); errors go to one callback (a warning) and Build checks the device afterwards.
+#pragma once
+
+#include <embree3/rtcore.h>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <limits>
+#include <utility>
+#include <vector>
+
+#include "core/status.h"
+#include "render/gltf_scene.h"
+
+namespace headwarp::render {
+
+inline constexpr float kRayInf = std::numeric_limits<float>::infinity();
+
+// An owned Embree handle: released on destruction, move-only.
+template <class Handle, void (*kRelease)(Handle)>
+class EmbreeHandle {
+ public:
+  EmbreeHandle() = default;
+  explicit EmbreeHandle(Handle h) : h_(h) {}
+  EmbreeHandle(EmbreeHandle&& o) noexcept : h_(std::exchange(o.h_, nullptr)) {}
+  EmbreeHandle& operator=(EmbreeHandle&& o) noexcept {
+    if (this != &o) {
+      Reset();
+      h_ = std::exchange(o.h_, nullptr);
+    }
+    return *this;
+  }
+  EmbreeHandle(const EmbreeHandle&) = delete;
+  EmbreeHandle& operator=(const EmbreeHandle&) = delete;
+  ~EmbreeHandle() { Reset(); }
+  Handle get() const { return h_; }
+  explicit operator bool() const { return h_ != nullptr; }
+  void Reset() {
+    if (h_) kRelease(h_);
+    h_ = nullptr;
+  }
+
+ private:
+  Handle h_ = nullptr;
+};
+using DeviceHandle = EmbreeHandle<RTCDevice, rtcReleaseDevice>;
+using SceneHandle = EmbreeHandle<RTCScene, rtcReleaseScene>;
+using GeometryHandle = EmbreeHandle<RTCGeometry, rtcReleaseGeometry>;
+
+// Lane i of a 16-wide ray packet: from (ox, oy, oz) along (dx, dy, dz) up to tfar. Every
+// ray the renderer casts, camera or shadow, is set up here; inactive lanes get a finite ray
+// too (coherent traversal reads every lane), zero-length for occlusion.
+inline void SetRayLane(RTCRay16& r, int i, float ox, float oy, float oz, float dx, float dy,
+                       float dz, float tfar) {
+  r.org_x[i] = ox;
+  r.org_y[i] = oy;
+  r.org_z[i] = oz;
+  r.dir_x[i] = dx;
+  r.dir_y[i] = dy;
+  r.dir_z[i] = dz;
+  r.tnear[i] = 0;
+  r.tfar[i] = tfar;
+  r.time[i] = 0;
+  r.mask[i] = 0xFFFFFFFFu;
+  r.id[i] = static_cast<unsigned>(i);
+  r.flags[i] = 0;
+}
+
+// Lane i of an intersection packet: a fresh ray (SetRayLane), no hit yet.
+inline void SetPacketLane(RTCRayHit16& rh, int i, const Eigen::Vector3f& org,
+                          const Eigen::Vector3f& dir, float tfar = kRayInf) {
+  SetRayLane(rh.ray, i, org.x(), org.y(), org.z(), dir.x(), dir.y(), dir.z(), tfar);
+  rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+}
+
+// Lane i of an occlusion packet (SetRayLane): Occluded16 sets tfar < 0 when blocked.
+inline void SetShadowLane(RTCRay16& r, int i, const Eigen::Vector3f& org,
+                          const Eigen::Vector3f& dir, float tfar) {
+  SetRayLane(r, i, org.x(), org.y(), org.z(), dir.x(), dir.y(), dir.z(), tfar);
+}
+
+// Shading data of one mesh, in world space at the rest pose.
+struct MeshData {
+  int primitive = -1;          // index into LoadedScene::primitives
+  std::vector<float> normals;  // xyz per vertex, unit
+  std::vector<float> uvs;      // uv per vertex, empty when absent
+  std::vector<uint32_t> indices;
+  int material = -1;  // index into the renderer's materials
+};
+
+class EmbreeScene {
+ public:
+  // The parts of the scene (see the header comment).
+  enum class Part { kStatic = 0, kHead = 1 };
+  // What a query traces against.
+  enum class Target { kAll, kHeadOnly };
+
+  EmbreeScene() = default;
+  EmbreeScene(EmbreeScene&&) = default;
+  EmbreeScene& operator=(EmbreeScene&&) = default;
+
+  // Builds the device, one scene per part from the primitives of `scene` (moves[i] != 0:
+  // primitive i moves with the head) and the top scenes. `default_material` is the
+  // material of primitives without one. A singular node transform is an error naming the
+  // file. Runs Embree's builds in the caller's TBB arena.
+  static Result<EmbreeScene> Build(const LoadedScene& scene, const std::vector<uint8_t>& moves,
+                                   int default_material);
+
+  // The head instance's rigid transform x -> rot * x + t, committed into `top` and, with
+  // `head_only_too`, into `head_top`.
+  void SetHeadTransform(const Eigen::Matrix3d& rot, const Eigen::Vector3d& t, bool head_only_too);
+  // Takes the head out of `top` (the scene without the head) or puts it back.
+  void SetHeadEnabled(bool enabled);
+
+  // Closest hits of the packet's lanes with valid[i] != 0 (coherent traversal).
+  void Intersect16(const int* valid, Target target, RTCRayHit16* rh) const;
+  // Occlusion of the packet's lanes with valid[i] != 0: tfar < 0 where blocked.
+  void Occluded16(const int* valid, Target target, RTCRay16* r) const;
+  // After a head-only Intersect16 up to far[i] * (1 + tie_tolerance): a lane that hit the
+  // head within that tolerance of far[i] meets a static surface at the same distance
+  // (surfaces that touch, as at the neck). Which of the two a full trace reports then
+  // depends on its traversal order and on how Embree rounds its distance test, so a packet
+  // with such lanes is traced again, whole, as a full trace casts it, and they take that
+  // result. Head hits are given `top`'s instance id.
+  void ResolveTies(int n, const float* far, float tie_tolerance, RTCRayHit16* rh) const;
+
+  // Lane i of a traced packet: whether it hit, which part, the mesh it hit.
+  static bool Hit(const RTCRayHit16& rh, int i) {
+    return rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+  }
+  bool HitHead(const RTCRayHit16& rh, int i) const { return rh.hit.instID[0][i] == head_inst_id_; }
+  const MeshData& Mesh(Part part, unsigned geom_id) const {
+    return part_meshes_[static_cast<int>(part)][geom_id];
+  }
+
+  // World-space bounds of the parts at rest (empty when a part has no triangles).
+  const Eigen::AlignedBox3d& static_bounds() const { return bounds_[0]; }
+  const Eigen::AlignedBox3d& head_bounds() const { return bounds_[1]; }
+  // The diagonal of the whole scene's bounds: the scale of the ray offsets.
+  float scene_scale() const { return scene_scale_; }
+  // The head's vertices (world, rest pose) and its triangles indexing them.
+  const std::vector<Eigen::Vector3f>& head_vertices() const { return head_vertices_; }
+  const std::vector<uint32_t>& head_triangles() const { return head_triangles_; }
+  int64_t num_triangles() const { return triangles_; }
+
+ private:
+  // Released in reverse order: the instances, the scenes, the device.
+  DeviceHandle device_;
+  SceneHandle part_scene_[2], top_, head_top_;
+  GeometryHandle head_instance_, head_only_instance_;
+  unsigned head_inst_id_ = RTC_INVALID_GEOMETRY_ID;
+  std::vector<MeshData> part_meshes_[2];  // by part, indexed by geometry id
+  Eigen::AlignedBox3d bounds_[2];
+  float scene_scale_ = 1;
+  std::vector<Eigen::Vector3f> head_vertices_;
+  std::vector<uint32_t> head_triangles_;
+  int64_t triangles_ = 0;
+};
+
+}  // namespace headwarp::render
