@@ -6,11 +6,15 @@ headwarp_add_library(render
     embree_scene.cpp
     gltf_scene.cpp
     image_io.cpp
+    incremental.cpp
+    refine.cpp
     region.cpp
     renderer.cpp
     scene_config.cpp
+    shading.cpp
     skin.cpp
     skinned_scene.cpp
+    soft_shadow.cpp
     tangent_space.cpp
   PUBLIC_DEPS headwarp::core
   PRIVATE_DEPS embree headwarp_tinygltf PkgConfig::OIIO TBB::tbb nlohmann_json::nlohmann_json)

@@ -1,0 +1,413 @@
+#include "render/shading.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/rotation.h"
+#include "render/frame.h"
+
+namespace headwarp::render {
+
+Result<Shading> Shading::Create(const SceneConfig& config, const std::vector<Material>& materials,
+                                std::vector<Texture> textures, int height_px) {
+  Shading s;
+  s.textures = std::move(textures);
+  // Materials (+ the scene config's overrides and attached texture).
+  int attached = -1;
+  if (config.base_color_texture) {
+    HW_ASSIGN_OR_RETURN(Texture t, LoadTextureFile(*config.base_color_texture));
+    if (config.base_color_texture_flip_v) {
+      for (int y = 0; y < t.height / 2; ++y) {
+        std::swap_ranges(t.rgb.begin() + size_t(y) * t.width * 3,
+                         t.rgb.begin() + size_t(y + 1) * t.width * 3,
+                         t.rgb.begin() + size_t(t.height - 1 - y) * t.width * 3);
+      }
+    }
+    attached = static_cast<int>(s.textures.size());
+    s.textures.push_back(std::move(t));
+  }
+  s.materials.resize(materials.size() + 1);  // the last is the default material
+  for (size_t m = 0; m <= materials.size(); ++m) {
+    ShadeMaterial& sm = s.materials[m];
+    if (m < materials.size()) {
+      const Material& src = materials[m];
+      sm.base = src.base_color.head<3>();
+      sm.texture = src.base_color_texture;
+      sm.roughness = std::clamp(src.roughness, 0.05f, 1.0f);
+      sm.metallic = std::clamp(src.metallic, 0.0f, 1.0f);
+    }
+    if (config.base_color_override) {
+      sm.base = V3(float((*config.base_color_override)[0]), float((*config.base_color_override)[1]),
+                   float((*config.base_color_override)[2]));
+    }
+    if (config.roughness_override >= 0)
+      sm.roughness = std::max(0.05f, float(config.roughness_override));
+    if (sm.texture < 0 && attached >= 0) sm.texture = attached;
+    const float a = sm.roughness * sm.roughness;
+    sm.shininess = std::max(1.0f, 2.0f / (a * a) - 2.0f);
+  }
+
+  for (const LightConfig& lc : config.lights) {
+    Light l;
+    l.dir = lc.direction_to_light.normalized().cast<float>();
+    l.radiance =
+        V3(float(lc.color[0]), float(lc.color[1]), float(lc.color[2])) * float(lc.intensity);
+    l.shadows = lc.shadows;
+    V3 a = std::abs(l.dir.x()) < 0.9f ? V3(1, 0, 0) : V3(0, 1, 0);
+    l.t1 = l.dir.cross(a).normalized();
+    l.t2 = l.dir.cross(l.t1);
+    s.lights.push_back(l);
+  }
+  s.sky =
+      V3(float(config.ambient_sky[0]), float(config.ambient_sky[1]), float(config.ambient_sky[2]));
+  s.ground = V3(float(config.ambient_ground[0]), float(config.ambient_ground[1]),
+                float(config.ambient_ground[2]));
+  s.background_rows.resize(height_px);
+  for (int y = 0; y < height_px; ++y) {
+    const float t = (y + 0.5f) / height_px;
+    for (int c = 0; c < 3; ++c) {
+      const float v = float(config.background_top[c] * (1 - t) + config.background_bottom[c] * t);
+      s.background_rows[y][c] = SrgbToLinear(v);
+    }
+  }
+  return s;
+}
+
+V3 Shading::SampleTexture(const Texture& t, float u, float v) const {
+  auto wrap = [](float x, int n, WrapMode m) {
+    switch (m) {
+      case WrapMode::kClampToEdge:
+        return std::clamp(x, 0.0f, float(n - 1));
+      case WrapMode::kMirroredRepeat: {
+        float p = std::fmod(x, 2.0f * n);
+        if (p < 0) p += 2.0f * n;
+        return p < n ? p : 2.0f * n - 1 - p;
+      }
+      case WrapMode::kRepeat:
+      default: {
+        float p = std::fmod(x, float(n));
+        if (p < 0) p += n;
+        return p;
+      }
+    }
+  };
+  // Bilinear on texel centres.
+  const float fx = u * t.width - 0.5f, fy = v * t.height - 0.5f;
+  const float x0f = std::floor(fx), y0f = std::floor(fy);
+  const float ax = fx - x0f, ay = fy - y0f;
+  V3 acc(0, 0, 0);
+  for (int dy = 0; dy < 2; ++dy) {
+    for (int dx = 0; dx < 2; ++dx) {
+      int x = static_cast<int>(wrap(x0f + dx, t.width, t.wrap_s));
+      int y = static_cast<int>(wrap(y0f + dy, t.height, t.wrap_t));
+      x = std::clamp(x, 0, t.width - 1);
+      y = std::clamp(y, 0, t.height - 1);
+      const float w = (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay);
+      const float* p = &t.rgb[(size_t(y) * t.width + x) * 3];
+      acc += w * V3(p[0], p[1], p[2]);
+    }
+  }
+  return acc;
+}
+
+SrgbEncoder::SrgbEncoder() : code(kSize + 1) {
+  for (int i = 0; i <= kSize; ++i) {
+    code[i] = static_cast<uint8_t>(std::lround(LinearToSrgb(Shoulder(kMax * i / kSize)) * 255.0f));
+  }
+}
+
+// ---------------------------------------------------------------- one packet of samples
+// The stages of TracePacket. The packet's shading runs on 16-lane arrays (Eigen vectorises
+// them with SSE): only the look-ups of each hit's mesh data are per lane.
+namespace {
+
+// What each lane of a traced packet sees: the surface and its base colour.
+struct SurfaceLanes {
+  B16 hit = B16::Constant(false), head = B16::Constant(false);
+  F16 snx = F16::Zero(), sny = F16::Zero(), snz = F16::Zero();  // shading normal
+  F16 gnx, gny, gnz;                                            // geometric normal
+  F16 br = F16::Zero(), bg = F16::Zero(), bb = F16::Zero();     // diffuse colour
+  F16 shin = F16::Ones();                                       // Blinn-Phong exponent
+};
+
+// Stage 1: the camera rays through (px, py) (lanes past n: the image corner, inactive),
+// traced against the whole scene, or with `far` against the head alone up to far[i] and a
+// little beyond (ties resolved).
+void TraceCameraRays(const Renderer::Impl& m, int n, const float* px, const float* py,
+                     const float* far, int* valid, RTCRayHit16* rh) {
+  F16 fx, fy;
+  for (int i = 0; i < 16; ++i) {
+    valid[i] = i < n ? -1 : 0;
+    fx[i] = i < n ? px[i] : 0.5f;
+    fy[i] = i < n ? py[i] : 0.5f;
+  }
+  F16 dx, dy, dz;
+  m.camera.PixelRays16(fx, fy, &dx, &dy, &dz);
+  for (int i = 0; i < 16; ++i) {
+    const float tfar = far && i < n ? far[i] * (1 + kTieTolerance) : kRayInf;
+    SetPacketLane(*rh, i, m.camera.pos, V3(dx[i], dy[i], dz[i]), tfar);
+  }
+  m.embree.Intersect16(valid, far ? EmbreeScene::Target::kHeadOnly : EmbreeScene::Target::kAll, rh);
+  if (far) m.embree.ResolveTies(n, far, kTieTolerance, rh);
+}
+
+// Stage 2, per lane: what was hit, the interpolated normal, the base colour. Misses get the
+// background (and `cached` lanes nothing) in `out` here.
+void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
+                const RTCRayHit16& rh, SampleOut* out, SurfaceLanes* s) {
+  for (int i = 0; i < n; ++i) {
+    SampleOut& o = out[i];
+    o.key_light = V3::Zero();
+    o.vis = 1;
+    o.shadow_org = V3::Zero();
+    o.cast = false;
+    o.ray_vis = -1;
+    const bool any_hit = EmbreeScene::Hit(rh, i);
+    o.cached = head_only && (!any_hit || !m.embree.HitHead(rh, i));
+    if (o.cached) continue;
+    s->hit[i] = any_hit;
+    if (!s->hit[i]) {
+      const int row = std::clamp(static_cast<int>(py[i]), 0, m.height - 1);
+      o.color = m.shading.background_rows[row];
+      o.key = kMissKey;
+      o.depth = kRayInf;
+      o.normal = V3::Zero();
+      o.color_lit = o.color_shadowed = o.color;
+      o.head = false;
+      continue;
+    }
+    s->head[i] = m.embree.HitHead(rh, i);
+    const MeshData& g = m.embree.Mesh(
+        s->head[i] ? EmbreeScene::Part::kHead : EmbreeScene::Part::kStatic, rh.hit.geomID[i]);
+    const uint32_t* tri = &g.indices[size_t(rh.hit.primID[i]) * 3];
+    const float u = rh.hit.u[i], v = rh.hit.v[i], w = 1 - u - v;
+    const float* n0 = &g.normals[tri[0] * 3];
+    const float* n1 = &g.normals[tri[1] * 3];
+    const float* n2 = &g.normals[tri[2] * 3];
+    s->snx[i] = w * n0[0] + u * n1[0] + v * n2[0];
+    s->sny[i] = w * n0[1] + u * n1[1] + v * n2[1];
+    s->snz[i] = w * n0[2] + u * n1[2] + v * n2[2];
+    const ShadeMaterial& mat = m.shading.materials[g.material];
+    V3 base = mat.base;
+    if (mat.texture >= 0 && !g.uvs.empty()) {
+      const float tu = w * g.uvs[tri[0] * 2] + u * g.uvs[tri[1] * 2] + v * g.uvs[tri[2] * 2];
+      const float tv =
+          w * g.uvs[tri[0] * 2 + 1] + u * g.uvs[tri[1] * 2 + 1] + v * g.uvs[tri[2] * 2 + 1];
+      base = base.cwiseProduct(m.shading.SampleTexture(m.shading.textures[mat.texture], tu, tv));
+    }
+    s->br[i] = base.x() * (1 - mat.metallic);
+    s->bg[i] = base.y() * (1 - mat.metallic);
+    s->bb[i] = base.z() * (1 - mat.metallic);
+    s->shin[i] = mat.shininess;
+    o.key = (s->head[i] ? 0x80000000u : 0u) | (rh.hit.geomID[i] & 0x7FFFFFFFu);
+    o.depth = rh.ray.tfar[i];
+    o.head = s->head[i];
+  }
+}
+
+// Stage 3: the normals in world space at this pose, unit, facing the viewer (direction
+// d*), the shading normal bent off the silhouette.
+void OrientNormals(const Eigen::Matrix3f& head_rot, const RTCRayHit16& rh, SurfaceLanes* s) {
+  const CMap16 dx(rh.ray.dir_x), dy(rh.ray.dir_y), dz(rh.ray.dir_z);
+  F16 &snx = s->snx, &sny = s->sny, &snz = s->snz, &gnx = s->gnx, &gny = s->gny, &gnz = s->gnz;
+  gnx = CMap16(rh.hit.Ng_x);
+  gny = CMap16(rh.hit.Ng_y);
+  gnz = CMap16(rh.hit.Ng_z);
+  // The head's normals turn with it.
+  {
+    const Eigen::Matrix3f& R = head_rot;
+    const B16& head = s->head;
+    auto rotate = [&](F16& x, F16& y, F16& z) {
+      const F16 rx = R(0, 0) * x + R(0, 1) * y + R(0, 2) * z;
+      const F16 ry = R(1, 0) * x + R(1, 1) * y + R(1, 2) * z;
+      const F16 rz = R(2, 0) * x + R(2, 1) * y + R(2, 2) * z;
+      x = head.select(rx, x);
+      y = head.select(ry, y);
+      z = head.select(rz, z);
+    };
+    if (head.any()) {
+      rotate(snx, sny, snz);
+      rotate(gnx, gny, gnz);
+    }
+  }
+  const F16 gl2 = gnx * gnx + gny * gny + gnz * gnz;
+  const F16 ginv = (gl2 > 0.0f).select(InvSqrt(gl2), F16::Ones());
+  gnx *= ginv;
+  gny *= ginv;
+  gnz *= ginv;
+  const F16 sl2 = snx * snx + sny * sny + snz * snz;
+  const B16 has_sn = sl2 > 0.0f;
+  const F16 sinv = has_sn.select(InvSqrt(sl2), F16::Zero());
+  snx = has_sn.select(snx * sinv, gnx);
+  sny = has_sn.select(sny * sinv, gny);
+  snz = has_sn.select(snz * sinv, gnz);
+  // Double-sided: face both normals towards the viewer.
+  const F16 gflip = ((gnx * dx + gny * dy + gnz * dz) > 0.0f).select(F16::Constant(-1.0f), 1.0f);
+  gnx *= gflip;
+  gny *= gflip;
+  gnz *= gflip;
+  const F16 sflip = ((snx * gnx + sny * gny + snz * gnz) < 0.0f).select(F16::Constant(-1.0f), 1.0f);
+  snx *= sflip;
+  sny *= sflip;
+  snz *= sflip;
+  // Keep the shading normal from facing away from the viewer (bent normals at silhouettes).
+  const F16 vx = -dx, vy = -dy, vz = -dz;
+  const F16 vn = snx * vx + sny * vy + snz * vz;
+  const B16 bend = vn < 0.02f;
+  if (bend.any()) {
+    const F16 k = (0.02f - vn).max(0.0f);
+    const F16 bx = snx + k * vx, by = sny + k * vy, bz = snz + k * vz;
+    const F16 binv = 1.0f / (bx * bx + by * by + bz * bz).sqrt();
+    snx = bend.select(bx * binv, snx);
+    sny = bend.select(by * binv, sny);
+    snz = bend.select(bz * binv, snz);
+  }
+}
+
+// The soft light's per-lane results besides the colour.
+struct SoftLanes {
+  F16 kl_r = F16::Zero(), kl_g = F16::Zero(), kl_b = F16::Zero();  // its term if unshadowed
+  F16 vis = F16::Ones(), unshadowed = F16::Zero(), ray_vis = F16::Constant(-1.0f);
+  F16 so_x = F16::Zero(), so_y = F16::Zero(), so_z = F16::Zero();  // its shadow ray's origin
+  B16 cast = B16::Constant(false);
+};
+
+}  // namespace
+
+// Flattened: without it, GCC -O2 leaves many of the 16-lane Eigen expressions as calls
+// (4 % of a frame at default quality, measured); the stages above are inlined into it.
+[[gnu::flatten]] void Renderer::Impl::TracePacket(int n, const float* px, const float* py,
+                                                  const float* vis_in, const uint32_t* key_in,
+                                                  bool defer, SampleOut* out, const float* far) {
+  alignas(64) int valid[16];
+  alignas(64) RTCRayHit16 rh;
+  TraceCameraRays(*this, n, px, py, far, valid, &rh);
+  SurfaceLanes s;
+  LookUpHits(*this, n, py, far != nullptr, rh, out, &s);
+  if (!s.hit.any()) return;
+  OrientNormals(head_rot, rh, &s);
+  const B16& hit = s.hit;
+  const F16 &snx = s.snx, &sny = s.sny, &snz = s.snz, &gnx = s.gnx, &gny = s.gny, &gnz = s.gnz;
+
+  // Stage 4: the hemisphere ambient (sky above, ground below), then each light.
+  const Map16 dx(rh.ray.dir_x), dy(rh.ray.dir_y), dz(rh.ray.dir_z);
+  const F16 vx = -dx, vy = -dy, vz = -dz;
+  const Map16 tfar(rh.ray.tfar);
+  const F16 posx = Map16(rh.ray.org_x) + tfar * dx;
+  const F16 posy = Map16(rh.ray.org_y) + tfar * dy;
+  const F16 posz = Map16(rh.ray.org_z) + tfar * dz;
+  const F16 ta = 0.5f + 0.5f * sny;
+  const V3 &sky = shading.sky, &ground = shading.ground;
+  F16 cr = s.br * (ta * sky.x() + (1 - ta) * ground.x());
+  F16 cg = s.bg * (ta * sky.y() + (1 - ta) * ground.y());
+  F16 cb = s.bb * (ta * sky.z() + (1 - ta) * ground.z());
+  SoftLanes soft_out;
+  for (size_t li = 0; li < shading.lights.size(); ++li) {
+    const Light& l = shading.lights[li];
+    const bool is_soft = static_cast<int>(li) == soft.light;
+    const V3& d = l.dir;
+    const F16 nl = snx * d.x() + sny * d.y() + snz * d.z();
+    const B16 lit = hit && nl > 0.0f;
+    F16 unshadowed = lit.cast<float>();
+    if (l.shadows) {
+      // A face that turns away from the light is in shadow; the others cast a ray.
+      const B16 faces = (gnx * d.x() + gny * d.y() + gnz * d.z()) > 0.0f;
+      unshadowed = faces.select(unshadowed, 0.0f);
+      const F16 ox = posx + gnx * shadow_eps, oy = posy + gny * shadow_eps,
+                oz = posz + gnz * shadow_eps;
+      const B16 cast = lit && faces;
+      if (is_soft) {
+        soft_out.so_x = cast.select(ox, 0.0f);
+        soft_out.so_y = cast.select(oy, 0.0f);
+        soft_out.so_z = cast.select(oz, 0.0f);
+        soft_out.cast = cast;
+      }
+      // The lanes whose shadow ray is traced here: not those given a visibility, not those
+      // left to the checkerboard (except while building the cache).
+      alignas(64) int svalid[16];
+      alignas(64) RTCRay16 sr;
+      int nshadow = 0;
+      B16 deferred = B16::Constant(false), on = B16::Constant(false);
+      for (int i = 0; i < 16; ++i) {
+        svalid[i] = 0;
+        if (!cast[i]) continue;
+        if (is_soft && vis_in && vis_in[i] >= 0 && out[i].key == key_in[i]) {
+          unshadowed[i] = vis_in[i];
+          continue;
+        }
+        if (is_soft && defer) {
+          deferred[i] = true;
+          if (!inc.building) continue;
+        }
+        svalid[i] = -1;
+        on[i] = true;
+        ++nshadow;
+      }
+      if (nshadow > 0) {
+        for (int i = 0; i < 16; ++i) {
+          if (on[i]) {
+            SetShadowLane(sr, i, V3(ox[i], oy[i], oz[i]), d, kRayInf);
+          } else {
+            SetShadowLane(sr, i, V3::Zero(), d, 0.0f);
+          }
+        }
+        embree.Occluded16(svalid, EmbreeScene::Target::kAll, &sr);
+        shadow_rays.fetch_add(nshadow, std::memory_order_relaxed);
+        unshadowed = (on && Map16(sr.tfar) < 0.0f).select(F16::Zero(), unshadowed);
+        if (is_soft) soft_out.ray_vis = on.select(unshadowed, -1.0f);
+      }
+      unshadowed = deferred.select(F16::Zero(), unshadowed);
+    }
+    F16 tr, tg, tb;
+    BrdfCos16(snx, sny, snz, vx, vy, vz, d, s.shin, lit.select(nl, 0.0f), s.br, s.bg, s.bb, &tr,
+              &tg, &tb);
+    tr *= l.radiance.x();
+    tg *= l.radiance.y();
+    tb *= l.radiance.z();
+    if (is_soft) {  // added last, below, so that colour = (the rest) + term * visibility
+      soft_out.kl_r = tr;
+      soft_out.kl_g = tg;
+      soft_out.kl_b = tb;
+      soft_out.vis = hit.select(unshadowed, 1.0f);
+      soft_out.unshadowed = unshadowed;
+    } else {
+      cr += tr * unshadowed;
+      cg += tg * unshadowed;
+      cb += tb * unshadowed;
+    }
+  }
+  // The same sums a binary visibility gives (x + term * 0 == x); only the cache keeps them.
+  F16 lit_r, lit_g, lit_b, sh_r, sh_g, sh_b;
+  if (inc.building) {
+    sh_r = cr;
+    sh_g = cg;
+    sh_b = cb;
+    lit_r = cr + soft_out.kl_r;
+    lit_g = cg + soft_out.kl_g;
+    lit_b = cb + soft_out.kl_b;
+  }
+  if (soft.light >= 0) {
+    cr += soft_out.kl_r * soft_out.unshadowed;
+    cg += soft_out.kl_g * soft_out.unshadowed;
+    cb += soft_out.kl_b * soft_out.unshadowed;
+  }
+  // Stage 5: the samples.
+  for (int i = 0; i < n; ++i) {
+    if (!hit[i]) continue;
+    SampleOut& o = out[i];
+    o.color = V3(cr[i], cg[i], cb[i]);
+    o.key_light = V3(soft_out.kl_r[i], soft_out.kl_g[i], soft_out.kl_b[i]);
+    o.vis = soft_out.vis[i];
+    o.normal = V3(snx[i], sny[i], snz[i]);
+    o.pos = V3(posx[i], posy[i], posz[i]);
+    o.shadow_org = V3(soft_out.so_x[i], soft_out.so_y[i], soft_out.so_z[i]);
+    o.cast = soft_out.cast[i];
+    o.ray_vis = soft_out.ray_vis[i];
+    if (inc.building) {
+      o.color_lit = V3(lit_r[i], lit_g[i], lit_b[i]);
+      o.color_shadowed = V3(sh_r[i], sh_g[i], sh_b[i]);
+    }
+  }
+}
+
+}  // namespace headwarp::render
