@@ -43,6 +43,25 @@ OIIO::ImageBuf ToBuf(const ImageU8& img) {
   return buf;
 }
 
+// The comparator's verdict on an image against its reference (same size).
+struct GoldenVerdict {
+  uint64_t failing_pixels = 0;  // pixels with a channel off by more than kPixelThreshold
+  double failing_fraction = 0;
+  double max_error = 0;  // the largest channel difference, in [0, 1]
+  bool pass = false;     // failing_fraction <= kFailFraction and max_error <= kHardBound
+};
+
+GoldenVerdict CompareToGolden(const ImageU8& actual, const ImageU8& ref) {
+  const OIIO::ImageBufAlgo::CompareResults cmp =
+      OIIO::ImageBufAlgo::compare(ToBuf(actual), ToBuf(ref), kPixelThreshold, kHardBound);
+  GoldenVerdict v;
+  v.failing_pixels = cmp.nfail;
+  v.failing_fraction = static_cast<double>(cmp.nfail) / (double(actual.width) * actual.height);
+  v.max_error = cmp.maxerror;
+  v.pass = v.failing_fraction <= kFailFraction && v.max_error <= kHardBound;
+  return v;
+}
+
 TEST_P(GoldenTest, MatchesReference) {
   const GoldenPose& gp = GetParam();
   auto config = LoadSceneConfig(SourceDir() / "scenes" / "default.json");
@@ -68,13 +87,8 @@ TEST_P(GoldenTest, MatchesReference) {
   ASSERT_TRUE(ref.ok()) << ref.status().ToString() << " (regenerate with HEADWARP_UPDATE_GOLDEN=1)";
   ASSERT_EQ(ref->width, actual.width);
   ASSERT_EQ(ref->height, actual.height);
-  OIIO::ImageBuf a = ToBuf(actual), b = ToBuf(*ref);
-  const OIIO::ImageBufAlgo::CompareResults cmp =
-      OIIO::ImageBufAlgo::compare(a, b, kPixelThreshold, kHardBound);
-  const double npx = double(actual.width) * actual.height;
-  const double failing = static_cast<double>(cmp.nfail) / npx;
-  const bool ok = failing <= kFailFraction && cmp.maxerror <= kHardBound;
-  if (!ok) {
+  const GoldenVerdict v = CompareToGolden(actual, *ref);
+  if (!v.pass) {
     const auto out_dir = BinDir() / "golden_failures";
     std::filesystem::create_directories(out_dir);
     const auto actual_path = out_dir / (std::string(gp.name) + ".actual.png");
@@ -86,10 +100,10 @@ TEST_P(GoldenTest, MatchesReference) {
           std::min(255, 8 * std::abs(int(actual.data[i]) - int(ref->data[i]))));
     }
     EXPECT_TRUE(WriteImage(diff_path, diff).ok());
-    ADD_FAILURE() << gp.name << ": " << cmp.nfail << " pixels (" << 100 * failing << " %, allowed "
-                  << 100 * kFailFraction << " %) differ by more than " << kPixelThreshold * 255
-                  << "/255; max difference " << cmp.maxerror * 255 << "/255 (hard bound "
-                  << kHardBound * 255 << "/255).\n  actual: " << actual_path
+    ADD_FAILURE() << gp.name << ": " << v.failing_pixels << " pixels (" << 100 * v.failing_fraction
+                  << " %, allowed " << 100 * kFailFraction << " %) differ by more than "
+                  << kPixelThreshold * 255 << "/255; max difference " << v.max_error * 255
+                  << "/255 (hard bound " << kHardBound * 255 << "/255).\n  actual: " << actual_path
                   << "\n  diff (x8): " << diff_path << "\n  reference: " << ref_path
                   << "\n  If the change is intended: HEADWARP_UPDATE_GOLDEN=1";
   }
@@ -105,18 +119,34 @@ INSTANTIATE_TEST_SUITE_P(DefaultHead, GoldenTest,
                            return std::string(p.param.name);
                          });
 
-// The comparator itself: a one-pixel change above the hard bound must fail; 1-LSB noise on
-// every pixel must pass the per-pixel threshold.
-TEST(GoldenComparator, ToleratesRoundingAndCatchesRealChanges) {
-  ImageU8 x(20, 20, 100), y = x;
-  for (auto& v : y.data) v = 101;
-  auto c1 = OIIO::ImageBufAlgo::compare(ToBuf(x), ToBuf(y), kPixelThreshold, kHardBound);
-  EXPECT_EQ(c1.nfail, 0u);
-  ImageU8 z = x;
-  z.at(3, 4)[1] = 250;
-  auto c2 = OIIO::ImageBufAlgo::compare(ToBuf(x), ToBuf(z), kPixelThreshold, kHardBound);
-  EXPECT_EQ(c2.nfail, 1u);
-  EXPECT_GT(c2.maxerror, kHardBound);
+// The comparator itself, its pass rule at its edges on a 40 x 40 image (1600 pixels, so
+// kFailFraction allows 8 failing pixels): 1-LSB noise on every pixel passes; 8 pixels off
+// by 20 levels (above the per-pixel threshold, under the hard bound) pass, 9 fail; one
+// pixel off by 150 levels (above the hard bound) fails alone.
+TEST(GoldenComparator, PassRuleAtItsEdges) {
+  const ImageU8 ref(40, 40, 100);
+  ImageU8 noise = ref;
+  for (auto& v : noise.data) v = 101;
+  const GoldenVerdict lsb = CompareToGolden(noise, ref);
+  EXPECT_EQ(lsb.failing_pixels, 0u);
+  EXPECT_TRUE(lsb.pass);
+
+  auto with_changed = [&](int pixels, int levels) {
+    ImageU8 img = ref;
+    for (int i = 0; i < pixels; ++i) img.at(i % 40, i / 40)[1] = uint8_t(100 + levels);
+    return img;
+  };
+  const GoldenVerdict eight = CompareToGolden(with_changed(8, 20), ref);
+  EXPECT_EQ(eight.failing_pixels, 8u);
+  EXPECT_TRUE(eight.pass) << eight.failing_fraction;
+  const GoldenVerdict nine = CompareToGolden(with_changed(9, 20), ref);
+  EXPECT_EQ(nine.failing_pixels, 9u);
+  EXPECT_FALSE(nine.pass) << nine.failing_fraction;
+
+  const GoldenVerdict spike = CompareToGolden(with_changed(1, 150), ref);
+  EXPECT_EQ(spike.failing_pixels, 1u);
+  EXPECT_GT(spike.max_error, kHardBound);
+  EXPECT_FALSE(spike.pass);
 }
 
 }  // namespace

@@ -251,17 +251,30 @@ TEST(Tracer, SphereCoverageMatchesProjectedArea) {
   const int w = 200, h = 200;
   WriteText(dir / "s.gltf", GltfJson(Sphere(static_cast<float>(r), 256)));
   WriteText(dir / "s.json", ConfigJson("s.gltf", "Head", d, fov, w, h));
-  auto rr = MakeRenderer(dir / "s.json");
-  ASSERT_TRUE(rr);
-  RenderLayers layers;
-  ASSERT_TRUE(rr->RenderWithLayers(Vec3::Zero(), &layers).ok());
-  double covered = 0;
-  for (float c : layers.coverage) covered += c;
   const double rho = r / std::sqrt(d * d - r * r);
   const double px = 2 * std::tan(DegToRad(fov) / 2) / h;
   const double expected = kPi * rho * rho / (px * px);
-  EXPECT_NEAR(covered / expected, 1.0, 0.01) << covered << " vs " << expected;
-  // The same with draft quality (no anti-aliasing) is still within 1 %: a fair count.
+  // Default quality (refined edges), then draft (one sample per pixel: the coverage is a
+  // count of pixel centres inside the disc, still within 1 %).
+  for (const Quality q : {Quality::kDefault, Quality::kDraft}) {
+    RenderOptions o;
+    o.quality = q;
+    auto rr = MakeRenderer(dir / "s.json", o);
+    ASSERT_TRUE(rr);
+    RenderLayers layers;
+    ASSERT_TRUE(rr->RenderWithLayers(Vec3::Zero(), &layers).ok());
+    double covered = 0, refined = 0;
+    for (float c : layers.coverage) covered += c;
+    for (uint8_t f : layers.refined) refined += f;
+    EXPECT_NEAR(covered / expected, 1.0, 0.01)
+        << covered << " vs " << expected << " at quality " << static_cast<int>(q);
+    // Draft coverage is all 0 or 1 (nothing refined); default refines the silhouette.
+    if (q == Quality::kDraft) {
+      EXPECT_EQ(refined, 0);
+    } else {
+      EXPECT_GT(refined, 0);
+    }
+  }
 }
 
 TEST(Tracer, UnitBoxCoversTheExpectedPixels) {
