@@ -3,15 +3,19 @@
 //   SceneConfig -> Renderer::Create (load glTF, build each mesh's BVH once, fit the camera)
 //   per frame: Render(rotvec) -> set the head instance's rigid transform (no BVH rebuild)
 //     -> pass 1: one primary ray per pixel centre in 16-wide packets, shading with key /
-//        fill / rim lights (one shadow ray per hit for shadowed lights) and a hemisphere
-//        ambient term, in linear light
+//        fill / rim lights (directional; one shadow ray per hit for the shadowed light)
+//        and a hemisphere ambient term, in linear light
+//     -> soft shadow (default/high quality): the shadowed light's binary visibility is
+//        blurred in the image by a cross-bilateral filter whose radius follows the
+//        light's angular_radius_deg and the image height (soft_shadow.h); no ray samples
+//        the light's disc
 //     -> pass 2 (default/high quality): pixels on silhouette, object and shading edges get
-//        a fixed pattern of extra samples (which also sample the area lights' discs, so
-//        shadow edges are soft and noise-free)
+//        a fixed pattern of extra samples, which take the filtered visibility (refine.h)
 //     -> sRGB 8-bit.
 //   Incremental frames (the default) run these stages only on the 4x4 blocks the posed
 //   head or its shadow can reach and take the rest from a render without the head made in
-//   Create() (renderer.cpp, docs/render.md); the images equal a full trace bit for bit.
+//   Create() (incremental.h, docs/render.md); the images equal a full trace bit for bit.
+//   render/frame.h says which file holds which stage.
 //
 // The rotation is the project's convention (core/curve.h): a rotation vector in radians of
 // the head relative to the torso in glTF axes (+X subject's left, +Y up, +Z out of the
@@ -47,14 +51,14 @@ struct RenderOptions {
   // tasks share the caller's threads.
   int threads = 0;
   std::optional<Quality> quality;  // unset: the scene config's quality
-  // Incremental frames (renderer.cpp): trace only the blocks the head can change and take the
+  // Incremental frames (incremental.h): trace only the blocks the head can change and take the
   // rest from a render of the scene without the head. The images are the same as with
   // false (tests/render check it bit for bit); false traces every pixel of every frame.
   bool incremental = true;
   // Shadow rays on a checkerboard where the shadow is filtered (default and high quality):
   // pixels with odd x + y take their four neighbours' visibility when those agree, and the
-  // head's pixels with odd x and odd y their four diagonal neighbours' (renderer.cpp,
-  // ResolveShadows). false traces every pixel's ray; the images differ in a few pixels by a
+  // head's pixels with odd x and odd y their four diagonal neighbours' (soft_shadow.h).
+  // false traces every pixel's ray; the images differ in a few pixels by a
   // level or so (tests/render check it).
   bool checkerboard_shadows = true;
 };

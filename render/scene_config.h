@@ -62,7 +62,10 @@ struct LightConfig {
   Vec3 direction_to_light{0, 0, 1};  // world, normalised on load
   Rgb color{1, 1, 1};                // linear
   double intensity = 1.0;
-  double angular_radius_deg = 0.0;  // > 0: an area (disc) light with soft shadow edges
+  // > 0: soft shadow edges. Not an area light: the shadow is traced along the direction
+  // and blurred in the image, radius round(angular_radius_deg * height_px / 720) pixels
+  // (soft_shadow.h); 0 or draft quality: a hard edge.
+  double angular_radius_deg = 0.0;
   bool shadows = false;
 };
 
