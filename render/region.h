@@ -1,5 +1,5 @@
 // Conservative image regions for incremental frames: which 4x4 pixel blocks a moving head
-// can change (render/renderer.cpp, "Incremental frames").
+// can change (render/incremental.h).
 //
 //   mask.Clear();
 //   MarkTriangleBoxes(head_vertices_in_pixels, head_indices, 4, 0.5f, &mask);  // camera rays
