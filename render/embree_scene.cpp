@@ -4,6 +4,7 @@
 #include <string>
 
 #include "core/log.h"
+#include "render/tangent_space.h"
 
 namespace headwarp::render {
 namespace {
@@ -34,7 +35,9 @@ RTCIntersectContext Context(bool coherent) {
 }  // namespace
 
 Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, const std::vector<uint8_t>& moves,
-                                       int default_material) {
+                                       int default_material,
+                                       const std::vector<int>& normal_texcoord,
+                                       bool deforming_head) {
   EmbreeScene s;
   // No "threads=" for Embree: with TBB it turns that into a process-wide cap
   // (tbb::global_control), which would also bind every other renderer and the caller's own
@@ -46,11 +49,17 @@ Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, const std::vect
   RTCDevice device = s.device_.get();
   rtcSetDeviceErrorFunction(device, EmbreeError, nullptr);
 
-  for (SceneHandle& part : s.part_scene_) {
+  s.normal_texcoord_ = normal_texcoord;
+  for (int k = 0; k < 2; ++k) {
+    SceneHandle& part = s.part_scene_[k];
     part = SceneHandle(rtcNewScene(device));
-    rtcSetSceneBuildQuality(part.get(), RTC_BUILD_QUALITY_HIGH);
+    // A deforming head: a two-level scene (LOW) whose meshes refit their BVHs when their
+    // vertices change (the per-geometry quality applies only under LOW).
+    const bool dynamic = k == 1 && deforming_head;
+    rtcSetSceneBuildQuality(part.get(), dynamic ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_HIGH);
     // Watertight traversal: no primary ray slips between two triangles of a closed mesh.
-    rtcSetSceneFlags(part.get(), RTC_SCENE_FLAG_ROBUST);
+    rtcSetSceneFlags(part.get(), dynamic ? RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_DYNAMIC
+                                         : RTC_SCENE_FLAG_ROBUST);
   }
   Eigen::AlignedBox3d all_box;
   for (size_t pi = 0; pi < scene.primitives.size(); ++pi) {
@@ -88,15 +97,29 @@ Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, const std::vect
     std::copy(p.indices.begin(), p.indices.end(), ix);
     if (is_head) {
       const auto base = static_cast<uint32_t>(s.head_vertices_.size());
+      md.first_vertex = base;
       for (size_t i = 0; i < p.num_vertices(); ++i)
         s.head_vertices_.emplace_back(v[i * 3], v[i * 3 + 1], v[i * 3 + 2]);
       for (const uint32_t k : p.indices) s.head_triangles_.push_back(base + k);
     }
     md.indices = p.indices;
     md.uvs = p.uvs;
+    md.texcoords = p.texcoords;
+    if (md.texcoords.empty() && !p.uvs.empty()) md.texcoords.push_back(p.uvs);
     md.material = p.material >= 0 ? p.material : default_material;
+    s.UpdateTangents(v, &md);
+    const bool refit = is_head && deforming_head;
+    if (refit) rtcSetGeometryBuildQuality(g.get(), RTC_BUILD_QUALITY_REFIT);
     rtcCommitGeometry(g.get());
     const unsigned id = rtcAttachGeometry(s.part_scene_[part].get(), g.get());
+    if (refit) {
+      if (s.head_geometry_.size() <= id) {
+        s.head_geometry_.resize(id + 1);
+        s.head_vertex_buffer_.resize(id + 1);
+      }
+      s.head_geometry_[id] = g.get();  // the head's scene holds a reference
+      s.head_vertex_buffer_[id] = v;
+    }
     std::vector<MeshData>& list = s.part_meshes_[part];
     if (list.size() <= id) list.resize(id + 1);
     list[id] = std::move(md);
@@ -135,6 +158,22 @@ void EmbreeScene::SetHeadTransform(const Eigen::Matrix3d& rot, const Eigen::Vect
     rtcCommitGeometry(head_only_instance_.get());
     rtcCommitScene(head_top_.get());
   }
+}
+
+void EmbreeScene::UpdateTangents(const float* vertices, MeshData* md) const {
+  const int set = md->material >= 0 && md->material < static_cast<int>(normal_texcoord_.size())
+                      ? normal_texcoord_[md->material]
+                      : -1;
+  const std::vector<float>* uv = md->Texcoords(set);
+  if (!uv) return;
+  ComputeTangents(vertices, md->normals.data(), md->normals.size() / 3, uv->data(), md->indices,
+                  &md->tangents);
+}
+
+void EmbreeScene::CommitHead(bool head_only_too) {
+  rtcCommitScene(part_scene_[1].get());
+  rtcCommitScene(top_.get());
+  if (head_only_too) rtcCommitScene(head_top_.get());
 }
 
 void EmbreeScene::SetHeadEnabled(bool enabled) {

@@ -12,8 +12,9 @@
 // visibility is known). A part is one scene, its meshes' shading data and its instance; a
 // deforming part (skinned meshes, vertices rewritten per frame) would be a third: its own
 // scene built with RTC_BUILD_QUALITY_REFIT, its vertex buffers updated and the scene
-// re-committed (a refit, no rebuild) before the top scenes, and its own Part value in the
-// hit key.
+// re-committed (a refit, no rebuild) before the top scenes. A rigged model's head is such a
+// part in the head's place (Build's `deforming_head`, SetHeadVertices), with the identity
+// instance transform.
 //
 // Ownership: every Embree handle lives in an EmbreeHandle (released in reverse order of
 // creation); errors go to one callback (a warning) and Build checks the device afterwards.
@@ -101,11 +102,20 @@ inline void SetShadowLane(RTCRay16& r, int i, const Eigen::Vector3f& org,
 
 // Shading data of one mesh, in world space at the rest pose.
 struct MeshData {
-  int primitive = -1;          // index into LoadedScene::primitives
-  std::vector<float> normals;  // xyz per vertex, unit
-  std::vector<float> uvs;      // uv per vertex, empty when absent
+  int primitive = -1;                         // index into LoadedScene::primitives
+  std::vector<float> normals;                 // xyz per vertex, unit
+  std::vector<float> uvs;                     // uv per vertex, empty when absent
+  std::vector<std::vector<float>> texcoords;  // every TEXCOORD_n set (texcoords[0] == uvs)
+  std::vector<float> tangents;                // xyzw per vertex where the material has a normal map
   std::vector<uint32_t> indices;
-  int material = -1;  // index into the renderer's materials
+  int material = -1;          // index into the renderer's materials
+  uint32_t first_vertex = 0;  // of a head mesh: its first vertex in head_vertices()
+  // The TEXCOORD_n set `set`, or null when the mesh has none.
+  const std::vector<float>* Texcoords(int set) const {
+    return set >= 0 && set < static_cast<int>(texcoords.size()) && !texcoords[set].empty()
+               ? &texcoords[set]
+               : nullptr;
+  }
 };
 
 class EmbreeScene {
@@ -123,8 +133,18 @@ class EmbreeScene {
   // primitive i moves with the head) and the top scenes. `default_material` is the
   // material of primitives without one. A singular node transform is an error naming the
   // file. Runs Embree's builds in the caller's TBB arena.
+  // `normal_texcoord[m]` is the TEXCOORD_n set of material m's normal map (-1: none): those
+  // meshes get tangents. With `deforming_head` the head part is a dynamic two-level scene
+  // (RTC_BUILD_QUALITY_LOW) of meshes built with RTC_BUILD_QUALITY_REFIT, whose vertices
+  // SetHeadVertices rewrites.
   static Result<EmbreeScene> Build(const LoadedScene& scene, const std::vector<uint8_t>& moves,
-                                   int default_material);
+                                   int default_material, const std::vector<int>& normal_texcoord,
+                                   bool deforming_head);
+  // A deforming head: fill(primitive, positions, normals) writes each head mesh's world
+  // vertices and unit normals; the tangents, the head's vertices and bounds follow, the BVHs
+  // are refitted and the top scenes (and with `head_only_too` head_top) re-committed.
+  template <class Fill>
+  void SetHeadVertices(const Fill& fill, bool head_only_too);
 
   // The head instance's rigid transform x -> rot * x + t, committed into `top` and, with
   // `head_only_too`, into `head_top`.
@@ -153,7 +173,8 @@ class EmbreeScene {
     return part_meshes_[static_cast<int>(part)][geom_id];
   }
 
-  // World-space bounds of the parts at rest (empty when a part has no triangles).
+  // World-space bounds of the parts at rest, or as SetHeadVertices posed the head (empty when
+  // a part has no triangles).
   const Eigen::AlignedBox3d& static_bounds() const { return bounds_[0]; }
   const Eigen::AlignedBox3d& head_bounds() const { return bounds_[1]; }
   // The diagonal of the whole scene's bounds: the scale of the ray offsets.
@@ -175,6 +196,32 @@ class EmbreeScene {
   std::vector<Eigen::Vector3f> head_vertices_;
   std::vector<uint32_t> head_triangles_;
   int64_t triangles_ = 0;
+  std::vector<int> normal_texcoord_;
+  // A deforming head: each head mesh's geometry (held by its scene) and vertex buffer.
+  std::vector<RTCGeometry> head_geometry_;
+  std::vector<float*> head_vertex_buffer_;
+  void UpdateTangents(const float* vertices, MeshData* md) const;
+  void CommitHead(bool head_only_too);
 };
+
+template <class Fill>
+void EmbreeScene::SetHeadVertices(const Fill& fill, bool head_only_too) {
+  bounds_[1].setEmpty();
+  std::vector<MeshData>& meshes = part_meshes_[1];
+  for (size_t id = 0; id < meshes.size(); ++id) {
+    MeshData& md = meshes[id];
+    float* v = head_vertex_buffer_[id];
+    fill(md.primitive, v, md.normals.data());
+    UpdateTangents(v, &md);
+    const size_t nv = md.normals.size() / 3;
+    for (size_t i = 0; i < nv; ++i) {
+      head_vertices_[md.first_vertex + i] = Eigen::Vector3f(v[i * 3], v[i * 3 + 1], v[i * 3 + 2]);
+      bounds_[1].extend(head_vertices_[md.first_vertex + i].cast<double>());
+    }
+    rtcUpdateGeometryBuffer(head_geometry_[id], RTC_BUFFER_TYPE_VERTEX, 0);
+    rtcCommitGeometry(head_geometry_[id]);
+  }
+  CommitHead(head_only_too);
+}
 
 }  // namespace headwarp::render

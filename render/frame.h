@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "render/camera.h"
@@ -32,6 +33,7 @@
 #include "render/refine.h"
 #include "render/renderer.h"
 #include "render/shading.h"
+#include "render/skinned_scene.h"
 #include "render/soft_shadow.h"
 
 namespace headwarp::render {
@@ -66,6 +68,8 @@ struct Renderer::Impl {
   SoftShadow soft;           // soft_shadow.h
   float shadow_eps = 1e-4f;  // shadow rays start this far off the surface (world units)
   Incremental inc;           // incremental.h: the cache, the masks, the incremental mode
+  // A rigged model (config.rig): the moving pieces, skinned per frame (skinned_scene.h).
+  std::optional<SkinnedScene> skinned;
 
   // This frame's pose, culling rectangle and layers.
   Eigen::Matrix3f head_rot = Eigen::Matrix3f::Identity();

@@ -26,10 +26,17 @@ namespace headwarp::render {
 // Create's stages in order: which primitives move, shading (materials, lights, background),
 // geometry, camera, soft shadow, refinement settings and the block grid, the cache.
 Status Renderer::Impl::Build(LoadedScene scene, bool checkerboard_shadows) {
+  if (config.rig) {
+    HW_ASSIGN_OR_RETURN(SkinnedScene prepared, SkinnedScene::Prepare(config, &scene));
+    skinned = std::move(prepared);
+  } else {
+    HW_RETURN_IF_ERROR(SetMorphWeights(config.morph_weights, config.config_path, &scene));
+    BakeSkins(PoseScene(scene, {}), &scene);  // a skinned model without a rig: its rest pose
+  }
   // "*" makes the whole scene the moving part (generic models, tests).
   const bool all_move = config.head_node == "*";
-  const int head = all_move ? -1 : scene.FindNode(config.head_node);
-  if (head < 0 && !all_move) {
+  const int head = all_move || skinned ? -1 : scene.FindNode(config.head_node);
+  if (head < 0 && !all_move && !skinned) {
     std::string names;
     for (const Node& n : scene.nodes) {
       if (!n.name.empty()) names += (names.empty() ? "" : ", ") + ("'" + n.name + "'");
@@ -42,9 +49,15 @@ Status Renderer::Impl::Build(LoadedScene scene, bool checkerboard_shadows) {
   HW_ASSIGN_OR_RETURN(shading,
                       Shading::Create(config, scene.materials, std::move(scene.textures), height));
   std::vector<uint8_t> moves(scene.primitives.size());
-  for (size_t pi = 0; pi < moves.size(); ++pi)
-    moves[pi] = all_move || scene.IsUnder(scene.primitives[pi].node, head);
-  HW_ASSIGN_OR_RETURN(embree, EmbreeScene::Build(scene, moves, shading.default_material()));
+  for (size_t pi = 0; pi < moves.size(); ++pi) {
+    moves[pi] =
+        skinned ? skinned->moves()[pi] : all_move || scene.IsUnder(scene.primitives[pi].node, head);
+  }
+  std::vector<int> normal_texcoord;
+  for (const ShadeMaterial& m : shading.materials)
+    normal_texcoord.push_back(m.normal_texture >= 0 ? m.normal_texcoord : -1);
+  HW_ASSIGN_OR_RETURN(embree, EmbreeScene::Build(scene, moves, shading.default_material(),
+                                                 normal_texcoord, skinned.has_value()));
   if (embree.head_bounds().isEmpty()) {
     return InvalidInput(
         config.config_path.string(),
@@ -70,6 +83,21 @@ Status Renderer::Impl::Build(LoadedScene scene, bool checkerboard_shadows) {
 
 void Renderer::Impl::SetPose(const Vec3& r) {
   const Vec3 model_r = config.gain * (config.axes * r);
+  if (skinned) {
+    // The moving pieces skinned at this pose into their vertex buffers (refitted); the head
+    // instance keeps the identity and the masks project the posed vertices.
+    const ScenePose pose = skinned->Pose(model_r);
+    embree.SetHeadVertices(
+        [&](int primitive, float* positions, float* normals) {
+          skinned->PosePiece(primitive, pose, positions, normals);
+        },
+        /*head_only_too=*/inc.enabled);
+    head_rot.setIdentity();
+    head_t.setZero();
+    cull = CullRectOf(camera, embree.static_bounds(), embree.head_bounds(), Mat3::Identity(),
+                      Eigen::Vector3d::Zero());
+    return;
+  }
   const Mat3 rot = MatrixFromRotVec(model_r);
   const Eigen::Vector3d t = config.pivot - rot * config.pivot;
   // The head alone too (incremental frames), for shadow-only blocks.

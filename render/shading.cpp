@@ -5,6 +5,7 @@
 
 #include "core/rotation.h"
 #include "render/frame.h"
+#include "render/tangent_space.h"
 
 namespace headwarp::render {
 
@@ -33,18 +34,30 @@ Result<Shading> Shading::Create(const SceneConfig& config, const std::vector<Mat
       const Material& src = materials[m];
       sm.base = src.base_color.head<3>();
       sm.texture = src.base_color_texture;
+      sm.texcoord = src.base_color_texcoord;
       sm.roughness = std::clamp(src.roughness, 0.05f, 1.0f);
       sm.metallic = std::clamp(src.metallic, 0.0f, 1.0f);
+      sm.mr_texture = src.metallic_roughness_texture;
+      sm.mr_texcoord = src.metallic_roughness_texcoord;
+      sm.roughness_factor = src.roughness;
+      sm.metallic_factor = src.metallic;
+      sm.normal_texture = src.normal_texture;
+      sm.normal_texcoord = src.normal_texcoord;
+      sm.normal_scale = src.normal_scale;
     }
     if (config.base_color_override) {
       sm.base = V3(float((*config.base_color_override)[0]), float((*config.base_color_override)[1]),
                    float((*config.base_color_override)[2]));
     }
-    if (config.roughness_override >= 0)
+    if (config.roughness_override >= 0) {
       sm.roughness = std::max(0.05f, float(config.roughness_override));
-    if (sm.texture < 0 && attached >= 0) sm.texture = attached;
-    const float a = sm.roughness * sm.roughness;
-    sm.shininess = std::max(1.0f, 2.0f / (a * a) - 2.0f);
+      sm.mr_texture = -1;  // the override replaces the map too
+    }
+    if (sm.texture < 0 && attached >= 0) {
+      sm.texture = attached;
+      sm.texcoord = 0;
+    }
+    sm.shininess = ShininessOf(sm.roughness);
   }
 
   for (const LightConfig& lc : config.lights) {
@@ -91,6 +104,14 @@ V3 Shading::SampleTexture(const Texture& t, float u, float v) const {
       }
     }
   };
+  if (t.nearest) {  // the sampler's magFilter NEAREST
+    const int x = std::clamp(static_cast<int>(wrap(std::floor(u * t.width), t.width, t.wrap_s)), 0,
+                             t.width - 1);
+    const int y = std::clamp(static_cast<int>(wrap(std::floor(v * t.height), t.height, t.wrap_t)),
+                             0, t.height - 1);
+    const float* p = &t.rgb[(size_t(y) * t.width + x) * 3];
+    return V3(p[0], p[1], p[2]);
+  }
   // Bilinear on texel centres.
   const float fx = u * t.width - 0.5f, fy = v * t.height - 0.5f;
   const float x0f = std::floor(fx), y0f = std::floor(fy);
@@ -188,17 +209,48 @@ void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
     s->sny[i] = w * n0[1] + u * n1[1] + v * n2[1];
     s->snz[i] = w * n0[2] + u * n1[2] + v * n2[2];
     const ShadeMaterial& mat = m.shading.materials[g.material];
-    V3 base = mat.base;
-    if (mat.texture >= 0 && !g.uvs.empty()) {
-      const float tu = w * g.uvs[tri[0] * 2] + u * g.uvs[tri[1] * 2] + v * g.uvs[tri[2] * 2];
-      const float tv =
-          w * g.uvs[tri[0] * 2 + 1] + u * g.uvs[tri[1] * 2 + 1] + v * g.uvs[tri[2] * 2 + 1];
-      base = base.cwiseProduct(m.shading.SampleTexture(m.shading.textures[mat.texture], tu, tv));
-    }
-    s->br[i] = base.x() * (1 - mat.metallic);
-    s->bg[i] = base.y() * (1 - mat.metallic);
-    s->bb[i] = base.z() * (1 - mat.metallic);
+    // A texture's value at the hit, through its material's TEXCOORD_n set (a texture the
+    // primitive has no coordinates for is not drawn).
+    auto sample = [&](int texture, int set, V3* value) {
+      const std::vector<float>* uv = texture >= 0 ? g.Texcoords(set) : nullptr;
+      if (!uv) return false;
+      const float* t0 = &(*uv)[tri[0] * 2];
+      const float* t1 = &(*uv)[tri[1] * 2];
+      const float* t2 = &(*uv)[tri[2] * 2];
+      *value =
+          m.shading.SampleTexture(m.shading.textures[texture], w * t0[0] + u * t1[0] + v * t2[0],
+                                  w * t0[1] + u * t1[1] + v * t2[1]);
+      return true;
+    };
+    V3 base = mat.base, texel;
+    if (sample(mat.texture, mat.texcoord, &texel)) base = base.cwiseProduct(texel);
+    float metallic = mat.metallic;
     s->shin[i] = mat.shininess;
+    if (sample(mat.mr_texture, mat.mr_texcoord, &texel)) {
+      s->shin[i] = ShininessOf(std::clamp(mat.roughness_factor * texel.y(), 0.05f, 1.0f));
+      metallic = std::clamp(mat.metallic_factor * texel.z(), 0.0f, 1.0f);
+    }
+    if (!g.tangents.empty() && sample(mat.normal_texture, mat.normal_texcoord, &texel)) {
+      const float* t0 = &g.tangents[tri[0] * 4];
+      const float* t1 = &g.tangents[tri[1] * 4];
+      const float* t2 = &g.tangents[tri[2] * 4];
+      const float tan[4] = {w * t0[0] + u * t1[0] + v * t2[0], w * t0[1] + u * t1[1] + v * t2[1],
+                            w * t0[2] + u * t1[2] + v * t2[2], t0[3]};
+      float nrm[3] = {s->snx[i], s->sny[i], s->snz[i]};
+      const float len = std::sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
+      if (len > 0) {
+        for (float& c : nrm) c /= len;
+        const float rgb[3] = {texel.x(), texel.y(), texel.z()};
+        float mapped[3];
+        PerturbNormal(nrm, tan, rgb, mat.normal_scale, mapped);
+        s->snx[i] = mapped[0];
+        s->sny[i] = mapped[1];
+        s->snz[i] = mapped[2];
+      }
+    }
+    s->br[i] = base.x() * (1 - metallic);
+    s->bg[i] = base.y() * (1 - metallic);
+    s->bb[i] = base.z() * (1 - metallic);
     o.key = (s->head[i] ? 0x80000000u : 0u) | (rh.hit.geomID[i] & 0x7FFFFFFFu);
     o.depth = rh.ray.tfar[i];
     o.head = s->head[i];

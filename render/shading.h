@@ -14,6 +14,8 @@
 // shading (it sets the soft shadow's filter, soft_shadow.h).
 #pragma once
 
+#include <algorithm>
+
 #include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
@@ -30,10 +32,22 @@ namespace headwarp::render {
 struct ShadeMaterial {
   Eigen::Vector3f base{0.8f, 0.8f, 0.8f};  // linear base colour factor
   int texture = -1;                        // index into Shading::textures, or -1
+  int texcoord = 0;                        // the TEXCOORD_n set of `texture`
   float roughness = 0.6f;
   float metallic = 0.0f;
   float shininess = 1;  // the Blinn-Phong exponent that follows from the roughness
+  // Metal-rough map (G roughness, B metalness, times the factors) and normal map.
+  int mr_texture = -1, mr_texcoord = 0;
+  float roughness_factor = 1, metallic_factor = 0;
+  int normal_texture = -1, normal_texcoord = 0;
+  float normal_scale = 1;
 };
+
+// The Blinn-Phong exponent of a roughness (alpha = roughness^2).
+inline float ShininessOf(float roughness) {
+  const float a = roughness * roughness;
+  return std::max(1.0f, 2.0f / (a * a) - 2.0f);
+}
 
 struct Light {
   Eigen::Vector3f dir;       // towards the light, unit

@@ -8,3 +8,4 @@ headwarp_add_test(render_data_test SOURCES render_data_test.cpp DEPS headwarp::r
 headwarp_add_test(render_cli_test SOURCES render_cli_test.cpp DEPS headwarp::render LABELS e2e)
 headwarp_add_test(skin_test SOURCES skin_test.cpp DEPS headwarp::render nlohmann_json::nlohmann_json LABELS unit)
 headwarp_add_test(skin_data_test SOURCES skin_data_test.cpp DEPS headwarp::render nlohmann_json::nlohmann_json LABELS data)
+headwarp_add_test(avatar_render_test SOURCES avatar_render_test.cpp DEPS headwarp::render PkgConfig::OIIO LABELS data)
