@@ -8,6 +8,7 @@ add_executable(headwarp
   train_command.cpp
   synth_command.cpp
   evaluate_command.cpp
+  adapt_command.cpp
   convert_motion_command.cpp
   analyze_motion_command.cpp
   render_command.cpp

@@ -27,6 +27,8 @@ void AddFeaturesCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
 void AddSynthCommand(CLI::App& app);
 void AddEvaluateCommand(CLI::App& app);
+// Adapting a template model to one speaker (synth/model/adapt.h).
+void AddAdaptCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
 void AddRenderCompareCommand(CLI::App& app);
 // Perception study: `stimuli plan|render` and `analyze` (study/, docs/study.md).

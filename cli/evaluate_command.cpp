@@ -16,8 +16,10 @@
 #include "core/log.h"
 #include "synth/baseline/framewise.h"
 #include "synth/eval/systems.h"
+#include "synth/model/adapt.h"
 #include "synth/model/corpus.h"
 #include "synth/model/evaluate.h"
+#include "synth/model/folds.h"
 #include "synth/model/template_model.h"
 
 namespace headwarp::cli {
@@ -28,6 +30,7 @@ struct EvaluateArgs {
   std::string model;
   std::string baseline_model;
   std::string le2012_model;
+  std::string gv_model;
   std::vector<std::string> systems;
   std::string output;
   uint64_t seed = 1;
@@ -35,6 +38,8 @@ struct EvaluateArgs {
   double analysis_rate_hz = 30.0;
   bool reselect_components = false;
   std::string plot_script;
+  std::string folds = "clip";
+  double adapt_fraction = 0.0;
 };
 
 void PrintConfusion(const char* title, const model::ConfusionMatrix& c) {
@@ -56,7 +61,8 @@ Result<std::vector<std::string>> SelectSystems(const EvaluateArgs& a) {
       {"natural", nullptr},
       {"template", &a.model},
       {"framewise", &a.baseline_model},
-      {"le2012", &a.le2012_model}};
+      {"le2012", &a.le2012_model},
+      {"framewise_gv", &a.gv_model}};
   std::vector<std::string> out;
   if (a.systems.empty()) {
     for (const auto& [name, path] : known) {
@@ -71,23 +77,24 @@ Result<std::vector<std::string>> SelectSystems(const EvaluateArgs& a) {
     for (const std::string& s : a.systems) {
       if (std::none_of(known.begin(), known.end(), [&](const auto& k) { return k.first == s; })) {
         return InvalidInput("--systems", "unknown system '" + s + "'",
-                            "use natural, template, framewise, le2012");
+                            "use natural, template, framewise, le2012, framewise_gv");
       }
     }
     if (out.empty() || out.front() != "natural") out.insert(out.begin(), "natural");
   }
   for (const auto& [name, path] : known) {
     if (path && path->empty() && std::find(out.begin(), out.end(), name) != out.end()) {
-      const char* option = name == "template"    ? "--model"
-                           : name == "framewise" ? "--baseline-model"
-                                                 : "--le2012-model";
+      const char* option = name == "template"       ? "--model"
+                           : name == "framewise"    ? "--baseline-model"
+                           : name == "framewise_gv" ? "--gv-model"
+                                                    : "--le2012-model";
       return InvalidInput("--systems", "system '" + name + "' needs its model file",
                           std::string("give ") + option + " MODEL.json");
     }
   }
   if (out.size() < 2) {
     return InvalidInput("", "nothing to compare with natural motion",
-                        "give --model, --baseline-model and/or --le2012-model");
+                        "give --model, --baseline-model, --le2012-model and/or --gv-model");
   }
   return out;
 }
@@ -104,7 +111,8 @@ Status RunEvaluate(const EvaluateArgs& a) {
   if (!a.model.empty()) {
     HW_ASSIGN_OR_RETURN(const model::TemplateModel m, model::TemplateModel::Load(a.model));
     HW_ASSIGN_OR_RETURN(fo.tracker, features::ParsePitchTracker(m.options().feature_tracker));
-    if (m.options().feature_tracker != "default" && (selected("framewise") || selected("le2012"))) {
+    if (m.options().feature_tracker != "default" &&
+        (selected("framewise") || selected("le2012") || selected("framewise_gv"))) {
       LogWarning("the template model uses the '" + m.options().feature_tracker +
                  "' F0 tracker; the frame-wise models were trained on the default tracker's "
                  "features and are evaluated on the template model's");
@@ -117,11 +125,13 @@ Status RunEvaluate(const EvaluateArgs& a) {
       eo.training = m.options();
       eo.synthesis_seed = a.seed;
       eo.threads = a.threads;
+      if (a.adapt_fraction > 0) eo.adaptation = model::AdaptationOptions{};
       so.template_evaluation = eo;
     }
   }
   for (const auto& [name, path] :
-       {std::pair{"framewise", &a.baseline_model}, std::pair{"le2012", &a.le2012_model}}) {
+       {std::pair{"framewise", &a.baseline_model}, std::pair{"le2012", &a.le2012_model},
+        std::pair{"framewise_gv", &a.gv_model}}) {
     if (!selected(name)) continue;
     HW_ASSIGN_OR_RETURN(baseline::FramewiseModel fw, baseline::FramewiseModel::Load(*path));
     so.framewise.push_back({name, std::move(fw)});
@@ -134,9 +144,15 @@ Status RunEvaluate(const EvaluateArgs& a) {
   HW_ASSIGN_OR_RETURN(std::vector<model::LoadedClip> loaded,
                       model::LoadClips(corpus, fo, a.threads));
   std::vector<model::TrainingClip> clips;
-  for (auto& lc : loaded) clips.push_back(std::move(lc.clip));
-  HW_ASSIGN_OR_RETURN(const eval::SystemsEvaluation ev,
-                      eval::EvaluateSystemsLeaveOneClipOut(clips, so));
+  std::vector<std::string> speakers;
+  for (auto& lc : loaded) {
+    clips.push_back(std::move(lc.clip));
+    speakers.push_back(lc.speaker);
+  }
+  HW_ASSIGN_OR_RETURN(const model::FoldKind kind, model::ParseFoldKind(a.folds));
+  HW_ASSIGN_OR_RETURN(const std::vector<model::Fold> folds,
+                      model::MakeFolds(clips, speakers, kind, a.adapt_fraction));
+  HW_ASSIGN_OR_RETURN(const eval::SystemsEvaluation ev, eval::EvaluateSystems(clips, folds, so));
   if (ev.template_result) {
     HW_RETURN_IF_ERROR(model::WriteEvaluation(*ev.template_result, a.output, a.plot_script));
   }
@@ -147,16 +163,27 @@ Status RunEvaluate(const EvaluateArgs& a) {
     PrintConfusion("state confusion, most likely state", ev.template_result->most_likely);
     PrintConfusion("state confusion, sampled state (as in synthesis)", ev.template_result->sampled);
   }
-  std::printf("held-out clips, %d folds, %.0f s of speech; kinematics on SO(3) at %g Hz\n",
-              static_cast<int>(clips.size()), ev.comparison.audio_seconds, a.analysis_rate_hz);
+  if (ev.template_result && !ev.template_result->fold_adaptation.empty()) {
+    PrintConfusion("state confusion, most likely state, adapted model",
+                   ev.template_result->most_likely_adapted);
+  }
+  std::printf(
+      "leave one %s out, %d folds, %.0f s of held-out speech scored%s; kinematics on "
+      "SO(3) at %g Hz\n",
+      a.folds.c_str(), static_cast<int>(folds.size()), ev.comparison.audio_seconds,
+      a.adapt_fraction > 0 ? " (after each fold's adaptation sample)" : "", a.analysis_rate_hz);
   std::printf("%s", eval::FormatSystemTable(ev.comparison).c_str());
+  if (kind == model::FoldKind::kSpeaker) {
+    std::printf("\nper held-out speaker (medians; ratio to natural)\n%s",
+                eval::FormatGroupTable(ev.comparison).c_str());
+  }
   for (size_t s = 0; s < so.framewise.size(); ++s) {
     const double sec = ev.framewise_synthesis_seconds[s];
     std::fprintf(stderr, "%s synthesis: %.2f s wall for %.1f s of audio (%.0fx real time)\n",
                  so.framewise[s].name.c_str(), sec, ev.comparison.audio_seconds,
                  ev.comparison.audio_seconds / std::max(sec, 1e-9));
   }
-  std::fprintf(stderr, "evaluated %zu folds in %.1f s -> %s\n", clips.size(),
+  std::fprintf(stderr, "evaluated %zu folds in %.1f s -> %s\n", folds.size(),
                std::chrono::duration<double>(t1 - t0).count(), a.output.c_str());
   return Status::Ok();
 }
@@ -166,8 +193,9 @@ Status RunEvaluate(const EvaluateArgs& a) {
 void AddEvaluateCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "evaluate",
-      "Leave-one-clip-out evaluation of every system side by side: kinematics, template "
-      "statistics, beat consistency; Table 1 and Fig. 3 for the template model");
+      "Leave-one-clip-out or leave-one-speaker-out evaluation of every system side by side: "
+      "kinematics, template statistics, beat consistency; Table 1 and Fig. 3 for the template "
+      "model; optionally adapted to each held-out speaker's first part");
   static EvaluateArgs args;
   cmd->add_option("CORPUS", args.corpus, "Corpus file (docs/model.md)")->required();
   cmd->add_option("--model", args.model,
@@ -178,9 +206,12 @@ void AddEvaluateCommand(CLI::App& app) {
                   "system 'framewise'");
   cmd->add_option("--le2012-model", args.le2012_model,
                   "Frame-wise model of the le2012 variant (models/le2012.json): system 'le2012'");
+  cmd->add_option("--gv-model", args.gv_model,
+                  "Frame-wise model with global-variance compensation (models/framewise_gv.json): "
+                  "system 'framewise_gv'");
   cmd->add_option("--systems", args.systems,
                   "Systems to evaluate, comma-separated (natural, template, framewise, "
-                  "le2012); default: natural and every system whose model is given")
+                  "le2012, framewise_gv); default: natural and every system whose model is given")
       ->delimiter(',');
   cmd->add_option("-o,--output", args.output, "Output directory")->required();
   cmd->add_option("--seed", args.seed, "Seed of template synthesis and state sampling")
@@ -193,6 +224,16 @@ void AddEvaluateCommand(CLI::App& app) {
   cmd->add_flag("--reselect-components", args.reselect_components,
                 "Choose every frame-wise GMM's component count again on each fold by held-out "
                 "likelihood, fitting every candidate count (default: the model file's counts)");
+  cmd->add_option("--folds", args.folds,
+                  "clip: leave one clip out; speaker: leave one speaker out (every system "
+                  "retrained without all of the held-out speaker's clips; the corpus items' "
+                  "\"speaker\")")
+      ->capture_default_str();
+  cmd->add_option("--adapt-fraction", args.adapt_fraction,
+                  "Adapt the template model to the first FRACTION of each fold's held-out "
+                  "material (headwarp adapt) and score every system on the rest, the adapted "
+                  "model as 'template_adapted' beside the unadapted one (0: no adaptation)")
+      ->capture_default_str();
   cmd->add_option("--plot-script", args.plot_script,
                   "Table 1 / Fig. 3 figure script (default: synth/model/plot_evaluation.py)");
   cmd->callback([] { SetAction([] { return RunEvaluate(args); }); });

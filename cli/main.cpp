@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   AddTrainCommand(app);
   AddSynthCommand(app);
   AddEvaluateCommand(app);
+  AddAdaptCommand(app);
   AddConvertMotionCommand(app);
   AddAnalyzeMotionCommand(app);
   AddRenderCommand(app);

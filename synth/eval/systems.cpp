@@ -51,6 +51,10 @@ Result<SystemComparison> CompareSystems(const std::vector<ClipSystems>& clips,
   std::vector<int> bc_clips(names.size(), 0);
   std::vector<int64_t> frames(names.size(), 0);
   std::vector<std::vector<double>> tpl_freq(names.size()), tpl_amp(names.size());
+  // Per group, per system: speed and template amplitude samples.
+  std::vector<std::string> group_names;
+  std::vector<std::vector<std::vector<double>>> group_speed, group_amp;
+  std::vector<std::vector<double>> group_seconds;
   MotionBeatOptions bo;
   bo.kinematics = options.kinematics;
   bo.min_prominence_fraction = options.beat_min_prominence_fraction;
@@ -60,6 +64,16 @@ Result<SystemComparison> CompareSystems(const std::vector<ClipSystems>& clips,
                                          " systems, the first clip " +
                                          std::to_string(names.size()));
     }
+    const std::string group = clip.group.empty() ? clip.clip : clip.group;
+    auto git = std::find(group_names.begin(), group_names.end(), group);
+    if (git == group_names.end()) {
+      group_names.push_back(group);
+      group_speed.emplace_back(names.size());
+      group_amp.emplace_back(names.size());
+      group_seconds.emplace_back(names.size(), 0.0);
+      git = group_names.end() - 1;
+    }
+    const auto g = static_cast<size_t>(git - group_names.begin());
     const std::vector<double> onsets = AudioOnsetTimes(clip.track, options.onsets);
     out.audio_seconds += clip.track.duration_s();
     for (size_t s = 0; s < names.size(); ++s) {
@@ -72,6 +86,8 @@ Result<SystemComparison> CompareSystems(const std::vector<ClipSystems>& clips,
       SystemResult& r = out.systems[s];
       const Kinematics k = ComputeKinematics(sc.curve, options.kinematics);
       AppendDeg(k.speed_rad_s, &r.speed_samples);
+      AppendDeg(k.speed_rad_s, &group_speed[g][s]);
+      group_seconds[g][s] += sc.curve.duration_s();
       AppendDeg(k.acceleration_rad_s2, &r.acceleration_samples);
       AppendDeg(k.jerk_rad_s3, &r.jerk_samples);
       r.seconds += sc.curve.duration_s();
@@ -92,6 +108,7 @@ Result<SystemComparison> CompareSystems(const std::vector<ClipSystems>& clips,
                                  options.segmentation, clip.thresholds)) {
         tpl_freq[s].push_back(t.frequency_hz);
         tpl_amp[s].push_back(t.amplitude_deg);
+        group_amp[g][s].push_back(t.amplitude_deg);
         out.templates.push_back(std::move(t));
       }
     }
@@ -117,47 +134,62 @@ Result<SystemComparison> CompareSystems(const std::vector<ClipSystems>& clips,
   }
   out.template_distances =
       model::CompareDistributions(out.templates, options.template_histogram_bins);
+  for (size_t g = 0; g < group_names.size(); ++g) {
+    for (size_t s = 0; s < names.size(); ++s) {
+      GroupResult gr;
+      gr.group = group_names[g];
+      gr.system = names[s];
+      gr.seconds = group_seconds[g][s];
+      gr.speed_p50 = Quantile(group_speed[g][s], 0.5);
+      gr.speed_w1 = Wasserstein1(group_speed[g][s], group_speed[g][0]);
+      gr.amplitude_p50 = group_amp[g][s].empty() ? kNaN : Quantile(group_amp[g][s], 0.5);
+      gr.amplitude_w1 = group_amp[g][s].empty() || group_amp[g][0].empty()
+                            ? kNaN
+                            : Wasserstein1(group_amp[g][s], group_amp[g][0]);
+      out.groups.push_back(gr);
+    }
+  }
   return out;
 }
 
-Result<SystemsEvaluation> EvaluateSystemsLeaveOneClipOut(
-    const std::vector<model::TrainingClip>& clips, const SystemsEvaluationOptions& options) {
-  if (clips.size() < 2) {
+Result<SystemsEvaluation> EvaluateSystems(const std::vector<model::TrainingClip>& clips,
+                                          const std::vector<model::Fold>& folds,
+                                          const SystemsEvaluationOptions& options) {
+  if (folds.size() < 2) {
     return InvalidInput(
-        "", "leave-one-clip-out needs at least 2 clips, got " + std::to_string(clips.size()));
+        "", "the evaluation needs at least 2 folds, got " + std::to_string(folds.size()));
   }
   SystemsEvaluation ev;
   if (options.template_evaluation) {
     HW_ASSIGN_OR_RETURN(ev.template_result,
-                        model::EvaluateLeaveOneClipOut(clips, *options.template_evaluation));
+                        model::EvaluateFolds(clips, folds, *options.template_evaluation));
   }
-  const int64_t n = static_cast<int64_t>(clips.size());
+  const int64_t n = static_cast<int64_t>(folds.size());
   const size_t nf = options.framewise.size();
-  std::vector<baseline::TrainingClip> fw_clips;
-  for (const model::TrainingClip& c : clips) {
+  auto to_baseline = [](const model::TrainingClip& c) {
     baseline::TrainingClip b;
     b.name = c.id;
     b.track = c.features;
     b.motion = c.motion;
-    fw_clips.push_back(std::move(b));
-  }
-  struct Fold {  // per frame-wise system: each job writes only its own slots
+    return b;
+  };
+  struct FoldCurves {  // per frame-wise system: each job writes only its own slots
     std::vector<Status> status;
-    std::vector<RotationCurve> curves;
+    std::vector<std::vector<RotationCurve>> curves;  // [system][scored item]
     std::vector<double> seconds;
   };
-  std::vector<Fold> folds(
+  std::vector<FoldCurves> out(
       static_cast<size_t>(n),
-      Fold{std::vector<Status>(nf), std::vector<RotationCurve>(nf), std::vector<double>(nf, 0.0)});
+      FoldCurves{std::vector<Status>(nf), std::vector<std::vector<RotationCurve>>(nf),
+                 std::vector<double>(nf, 0.0)});
   model::ParallelFor(n * static_cast<int64_t>(nf), options.threads, [&](int64_t job) {
-    const int64_t f = job / static_cast<int64_t>(nf);
+    const auto f = static_cast<size_t>(job / static_cast<int64_t>(nf));
     const size_t s = static_cast<size_t>(job % static_cast<int64_t>(nf));
-    Fold& fold = folds[static_cast<size_t>(f)];
+    const model::Fold& fold = folds[f];
+    FoldCurves& fc = out[f];
     const FramewiseSystem& sys = options.framewise[s];
     std::vector<baseline::TrainingClip> train;
-    for (int64_t i = 0; i < n; ++i) {
-      if (i != f) train.push_back(fw_clips[static_cast<size_t>(i)]);
-    }
+    for (int i : fold.train) train.push_back(to_baseline(clips[static_cast<size_t>(i)]));
     baseline::FramewiseTrainOptions to = baseline::RefitOptions(sys.model);
     if (options.reselect_components) {
       to.fixed_voiced_components.clear();
@@ -167,45 +199,52 @@ Result<SystemsEvaluation> EvaluateSystemsLeaveOneClipOut(
     Status st;
     auto model = baseline::TrainFramewise(train, to);
     if (model.ok()) {
-      const auto t0 = std::chrono::steady_clock::now();
-      auto curve = model->Synthesize(clips[static_cast<size_t>(f)].features);
-      fold.seconds[s] =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (curve.ok()) {
-        fold.curves[s] = std::move(*curve);
-      } else {
-        st = curve.status();
+      for (const model::TrainingClip& clip : fold.scored) {
+        const auto t0 = std::chrono::steady_clock::now();
+        auto curve = model->Synthesize(clip.features);
+        fc.seconds[s] +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (!curve.ok()) {
+          st = curve.status();
+          break;
+        }
+        fc.curves[s].push_back(std::move(*curve));
       }
     } else {
       st = model.status();
     }
-    if (!st.ok()) {
-      fold.status[s] =
-          st.WithContext(sys.name + ", fold without " + clips[static_cast<size_t>(f)].id);
-    }
+    if (!st.ok()) fc.status[s] = st.WithContext(sys.name + ", fold without " + fold.name);
   });
   ev.framewise_synthesis_seconds.assign(nf, 0.0);
   std::vector<ClipSystems> held_out;
+  size_t item = 0;
   for (int64_t f = 0; f < n; ++f) {
-    const model::TrainingClip& clip = clips[static_cast<size_t>(f)];
-    const Fold& fold = folds[static_cast<size_t>(f)];
-    for (const Status& st : fold.status) {
+    const model::Fold& fold = folds[static_cast<size_t>(f)];
+    const FoldCurves& fc = out[static_cast<size_t>(f)];
+    for (const Status& st : fc.status) {
       if (!st.ok()) return st;
     }
-    ClipSystems cs;
-    cs.clip = clip.id;
-    cs.track = clip.features;
-    cs.curves.push_back({"natural", clip.motion});
-    cs.thresholds = options.thresholds;
-    if (ev.template_result) {
-      cs.curves.push_back({"template", ev.template_result->fold_curves[static_cast<size_t>(f)]});
-      cs.thresholds = ev.template_result->fold_thresholds[static_cast<size_t>(f)];
+    for (size_t k = 0; k < fold.scored.size(); ++k, ++item) {
+      const model::TrainingClip& clip = fold.scored[k];
+      ClipSystems cs;
+      cs.clip = clip.id;
+      cs.group = fold.name;
+      cs.track = clip.features;
+      cs.curves.push_back({"natural", clip.motion});
+      cs.thresholds = options.thresholds;
+      if (ev.template_result) {
+        const model::EvaluationResult& tr = *ev.template_result;
+        cs.curves.push_back({"template", tr.curves[item]});
+        if (!tr.adapted_curves.empty()) {
+          cs.curves.push_back({"template_adapted", tr.adapted_curves[item]});
+        }
+        cs.thresholds = tr.fold_thresholds[static_cast<size_t>(f)];
+      }
+      for (size_t s = 0; s < nf; ++s)
+        cs.curves.push_back({options.framewise[s].name, fc.curves[s][k]});
+      held_out.push_back(std::move(cs));
     }
-    for (size_t s = 0; s < nf; ++s) {
-      cs.curves.push_back({options.framewise[s].name, fold.curves[s]});
-      ev.framewise_synthesis_seconds[s] += fold.seconds[s];
-    }
-    held_out.push_back(std::move(cs));
+    for (size_t s = 0; s < nf; ++s) ev.framewise_synthesis_seconds[s] += fc.seconds[s];
   }
   HW_ASSIGN_OR_RETURN(ev.comparison, CompareSystems(held_out, options.comparison));
   if (ev.template_result) {
@@ -214,6 +253,17 @@ Result<SystemsEvaluation> EvaluateSystemsLeaveOneClipOut(
     ev.template_result->distances = ev.comparison.template_distances;
   }
   return ev;
+}
+
+Result<SystemsEvaluation> EvaluateSystemsLeaveOneClipOut(
+    const std::vector<model::TrainingClip>& clips, const SystemsEvaluationOptions& options) {
+  if (clips.size() < 2) {
+    return InvalidInput(
+        "", "leave-one-clip-out needs at least 2 clips, got " + std::to_string(clips.size()));
+  }
+  HW_ASSIGN_OR_RETURN(const std::vector<model::Fold> folds,
+                      model::MakeFolds(clips, {}, model::FoldKind::kClip));
+  return EvaluateSystems(clips, folds, options);
 }
 
 std::string FormatSystemTable(const SystemComparison& c) {
@@ -258,6 +308,24 @@ std::string FormatSystemTable(const SystemComparison& c) {
   row("beat consistency (sigma 0.3 s)", [](const SystemResult& r) { return r.beat_consistency; });
   row("motion beats per s", [](const SystemResult& r) { return r.motion_beats_per_s; });
   row("L1 diversity rad", [](const SystemResult& r) { return r.l1_diversity_rad; });
+  return o.str();
+}
+
+std::string FormatGroupTable(const SystemComparison& c) {
+  std::ostringstream o;
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%-16s %-18s %8s %10s %8s %10s %8s\n", "held out", "system",
+                "seconds", "speed p50", "ratio", "ampl. p50", "ratio");
+  o << buf;
+  const GroupResult* natural = nullptr;
+  for (const GroupResult& g : c.groups) {
+    if (g.system == "natural") natural = &g;
+    const double sr = natural != nullptr ? g.speed_p50 / natural->speed_p50 : kNaN;
+    const double ar = natural != nullptr ? g.amplitude_p50 / natural->amplitude_p50 : kNaN;
+    std::snprintf(buf, sizeof buf, "%-16s %-18s %8.1f %10.2f %8.2f %10.2f %8.2f\n", g.group.c_str(),
+                  g.system.c_str(), g.seconds, g.speed_p50, sr, g.amplitude_p50, ar);
+    o << buf;
+  }
   return o.str();
 }
 
@@ -323,6 +391,17 @@ Status WriteSystemComparison(const SystemComparison& c, const std::filesystem::p
         << "\n";
     }
     HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "systems.csv", s.str()));
+  }
+  {
+    std::ostringstream s;
+    s << "group,system,seconds,speed_p50_deg_s,speed_w1_deg_s,amplitude_p50_deg,"
+         "amplitude_w1_deg\n";
+    for (const GroupResult& g : c.groups) {
+      s << CsvField(g.group) << "," << CsvField(g.system) << "," << FormatDouble(g.seconds) << ","
+        << FormatDouble(g.speed_p50) << "," << FormatDouble(g.speed_w1) << ","
+        << FormatDouble(g.amplitude_p50) << "," << FormatDouble(g.amplitude_w1) << "\n";
+    }
+    HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "groups.csv", s.str()));
   }
   {
     std::ostringstream s;

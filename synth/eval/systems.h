@@ -19,7 +19,8 @@
 // model::EvaluateLeaveOneClipOut, which also gives Table 1) and every frame-wise model are
 // retrained on the other clips with the given models' options, each synthesises the held-out
 // clip, and CompareSystems runs on the held-out curves.
-// WriteSystemComparison writes systems.csv (one row per system), systems.json, samples.csv
+// WriteSystemComparison writes systems.csv (one row per system), groups.csv (per held-out
+// group and system: speed and amplitude medians and W1), systems.json, samples.csv
 // (every kinematic and template sample), beats.csv (per clip and system) and, with python3 +
 // matplotlib, kinematics.png (plot_kinematics.py). Deterministic; results do not depend on the
 // thread count.
@@ -49,6 +50,7 @@ struct SystemCurve {
 
 struct ClipSystems {
   std::string clip;
+  std::string group;  // the fold's held-out speaker or clip (per-group medians); empty: clip
   features::FeatureTrack track;
   std::vector<SystemCurve> curves;     // "natural" first; the same systems in every clip
   motion::StateThresholds thresholds;  // state bands of the template statistics
@@ -92,6 +94,14 @@ struct ClipBeats {
   double l1_diversity_rad = 0.0;
 };
 
+// One system on the held-out material of one group (speaker or clip).
+struct GroupResult {
+  std::string group, system;
+  double seconds = 0.0;
+  double speed_p50 = 0.0, speed_w1 = 0.0;          // deg/s; W1 against the group's natural
+  double amplitude_p50 = 0.0, amplitude_w1 = 0.0;  // deg (templates, angles pooled)
+};
+
 struct SystemComparison {
   double analysis_rate_hz = 0.0;
   double audio_seconds = 0.0;
@@ -99,6 +109,7 @@ struct SystemComparison {
   std::vector<ClipBeats> clip_beats;
   std::vector<model::TemplateSample> templates;
   std::vector<model::DistributionDistance> template_distances;
+  std::vector<GroupResult> groups;  // per group (first-appearance order), then per system
 };
 
 // Errors: no clips, a clip whose first curve is not "natural", clips with different systems,
@@ -134,11 +145,21 @@ struct SystemsEvaluation {
   std::vector<double> framewise_synthesis_seconds;
 };
 
+// Every fold (synth/model/folds.h): each system retrained on the fold's training clips and
+// scored on its held-out material; with adaptation (template_evaluation->adaptation and
+// folds with a sample) also "template_adapted".
+Result<SystemsEvaluation> EvaluateSystems(const std::vector<model::TrainingClip>& clips,
+                                          const std::vector<model::Fold>& folds,
+                                          const SystemsEvaluationOptions& options);
+// EvaluateSystems with one fold per clip.
 Result<SystemsEvaluation> EvaluateSystemsLeaveOneClipOut(
     const std::vector<model::TrainingClip>& clips, const SystemsEvaluationOptions& options);
 
 // The side-by-side table as text: one column per system, one row per measure.
 std::string FormatSystemTable(const SystemComparison& comparison);
+// Per group: seconds, and per system the speed and template amplitude medians (and their
+// ratio to natural).
+std::string FormatGroupTable(const SystemComparison& comparison);
 
 // The files listed in the header comment, into `dir` (created). `plot_script` empty: the
 // source tree's plot_kinematics.py; the figure is skipped with a warning when python3 or

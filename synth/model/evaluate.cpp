@@ -130,86 +130,164 @@ std::vector<DistributionDistance> CompareDistributions(const std::vector<Templat
   return out;
 }
 
-Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>& clips,
-                                                 const EvaluationOptions& options) {
-  if (clips.size() < 2) {
+namespace {
+
+// State prediction on the events of `clip` (Table 1) under `model`.
+void ScoreStates(const TemplateModel& model, const TrainingClip& clip, gmm::Rng& rng,
+                 ConfusionMatrix* most_likely, ConfusionMatrix* sampled) {
+  const ClipEvents ce = ExtractEvents(clip, model.inputs(), model.shape(),
+                                      model.options().segmentation, model.angle_thresholds());
+  for (const ChangeEvent& e : ce.events) {
+    const int truth = static_cast<int>(e.state);
+    most_likely->Add(truth,
+                     static_cast<int>(model.MostLikelyState(e.angle, e.prev_state, e.inputs)));
+    const auto p = model.StatePosterior(e.angle, e.prev_state, e.inputs);
+    sampled->Add(truth, rng.Categorical(Eigen::Map<const Eigen::VectorXd>(p.data(), 3)));
+  }
+}
+
+}  // namespace
+
+Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
+                                       const std::vector<Fold>& folds,
+                                       const EvaluationOptions& options) {
+  if (folds.size() < 2) {
     return InvalidInput(
-        "", "leave-one-clip-out needs at least 2 clips, got " + std::to_string(clips.size()));
+        "", "the evaluation needs at least 2 folds, got " + std::to_string(folds.size()));
   }
   HW_RETURN_IF_ERROR(ValidateTrainingOptions(options.training));
-  const int64_t n = static_cast<int64_t>(clips.size());
-  struct Fold {
+  const int64_t n = static_cast<int64_t>(folds.size());
+  // Item numbers (the synthesis seeds) in fold order: with one fold per clip, the clip's index.
+  std::vector<uint64_t> first_item(folds.size(), 0);
+  for (size_t f = 1; f < folds.size(); ++f) {
+    first_item[f] = first_item[f - 1] + folds[f - 1].scored.size();
+  }
+  struct Result1 {
     Status status;
-    ConfusionMatrix ml, sampled;
+    ConfusionMatrix ml, sampled, ml_adapted, sampled_adapted;
     std::vector<TemplateSample> templates;
     motion::StateThresholds thresholds;
     AngleThresholds angle_thresholds;
     double transition_weight = 0;
     std::string state_selector;
     motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
-    RotationCurve curve;
+    std::vector<RotationCurve> curves, adapted_curves;
+    std::string adaptation;
   };
-  std::vector<Fold> folds(n);
+  std::vector<Result1> out(static_cast<size_t>(n));
   // Folds in parallel; each fold trains single-threaded so the work is spread evenly.
   ParallelFor(n, options.threads, [&](int64_t f) {
+    const Fold& fold = folds[static_cast<size_t>(f)];
+    Result1& res = out[static_cast<size_t>(f)];
     std::vector<TrainingClip> train;
-    for (int64_t i = 0; i < n; ++i) {
-      if (i != f) train.push_back(clips[i]);
-    }
+    for (int i : fold.train) train.push_back(clips[static_cast<size_t>(i)]);
     TrainingOptions to = options.training;
     to.threads = 1;
     auto model = TemplateModel::Train(train, to);
-    Fold& fold = folds[f];
     if (!model.ok()) {
-      fold.status = model.status().WithContext("fold without " + clips[f].id);
+      res.status = model.status().WithContext("fold without " + fold.name);
       return;
     }
-    fold.thresholds = model->thresholds();
-    fold.angle_thresholds = model->angle_thresholds();
-    fold.transition_weight = model->transition_weight();
-    fold.state_selector = std::string(Name(model->selected_state_selector()));
-    fold.shape = model->shape();
-    const ClipEvents ce = ExtractEvents(clips[f], model->inputs(), model->shape(),
-                                        model->options().segmentation, model->angle_thresholds());
+    std::optional<TemplateModel> adapted;
+    if (options.adaptation.has_value() && !fold.adaptation.empty()) {
+      std::vector<SampleItem> items;
+      for (const TrainingClip& c : fold.adaptation) {
+        items.push_back(SampleItem{c.id, "", "", "", "", 0.0, c.features.duration_s()});
+      }
+      auto a = AdaptTemplateModel(*model, fold.adaptation, items, *options.adaptation);
+      if (!a.ok()) {
+        res.status = a.status().WithContext("adapting the fold without " + fold.name);
+        return;
+      }
+      res.adaptation = a->edits().back();
+      adapted = std::move(*a);
+    }
+    res.thresholds = model->thresholds();
+    res.angle_thresholds = model->angle_thresholds();
+    res.transition_weight = model->transition_weight();
+    res.state_selector = std::string(Name(model->selected_state_selector()));
+    res.shape = model->shape();
     gmm::Rng rng(gmm::Rng::DeriveSeed(options.synthesis_seed, static_cast<uint64_t>(f)));
-    for (const ChangeEvent& e : ce.events) {
-      const int truth = static_cast<int>(e.state);
-      fold.ml.Add(truth, static_cast<int>(model->MostLikelyState(e.angle, e.prev_state, e.inputs)));
-      const auto p = model->StatePosterior(e.angle, e.prev_state, e.inputs);
-      fold.sampled.Add(truth, rng.Categorical(Eigen::Map<const Eigen::VectorXd>(p.data(), 3)));
+    gmm::Rng rng_adapted(
+        gmm::Rng::DeriveSeed(options.synthesis_seed, 5000 + static_cast<uint64_t>(f)));
+    for (size_t k = 0; k < fold.scored.size(); ++k) {
+      const TrainingClip& clip = fold.scored[k];
+      ScoreStates(*model, clip, rng, &res.ml, &res.sampled);
+      SynthesisOptions so;
+      so.seed = gmm::Rng::DeriveSeed(options.synthesis_seed, 1000 + first_item[f] + k);
+      auto curve = model->Synthesize(clip.features, so);
+      if (!curve.ok()) {
+        res.status = curve.status().WithContext("synthesising " + clip.id);
+        return;
+      }
+      auto add = [&](const RotationCurve& c, const std::string& system) {
+        auto t = CurveTemplates(c, system, clip.id, model->shape(), model->options().segmentation,
+                                model->angle_thresholds());
+        res.templates.insert(res.templates.end(), t.begin(), t.end());
+      };
+      add(clip.motion, "natural");
+      add(*curve, "template");
+      res.curves.push_back(std::move(*curve));
+      if (adapted.has_value()) {
+        ScoreStates(*adapted, clip, rng_adapted, &res.ml_adapted, &res.sampled_adapted);
+        auto ac = adapted->Synthesize(clip.features, so);
+        if (!ac.ok()) {
+          res.status = ac.status().WithContext("synthesising " + clip.id + " (adapted)");
+          return;
+        }
+        add(*ac, "template_adapted");
+        res.adapted_curves.push_back(std::move(*ac));
+      }
     }
-    SynthesisOptions so;
-    so.seed = gmm::Rng::DeriveSeed(options.synthesis_seed, 1000 + static_cast<uint64_t>(f));
-    auto curve = model->Synthesize(clips[f].features, so);
-    if (!curve.ok()) {
-      fold.status = curve.status().WithContext("synthesising " + clips[f].id);
-      return;
-    }
-    fold.templates = CurveTemplates(clips[f].motion, "natural", clips[f].id, model->shape(),
-                                    model->options().segmentation, model->angle_thresholds());
-    auto synth = CurveTemplates(*curve, "template", clips[f].id, model->shape(),
-                                model->options().segmentation, model->angle_thresholds());
-    fold.templates.insert(fold.templates.end(), synth.begin(), synth.end());
-    fold.curve = std::move(*curve);
   });
   EvaluationResult r;
+  r.fold_kind = std::string(FoldKindName(folds.front().kind));
   for (int64_t f = 0; f < n; ++f) {
-    if (!folds[f].status.ok()) return folds[f].status;
-    r.clips.push_back(clips[f].id);
-    r.fold_most_likely.push_back(folds[f].ml);
-    r.fold_sampled.push_back(folds[f].sampled);
-    r.most_likely.Add(folds[f].ml);
-    r.sampled.Add(folds[f].sampled);
-    r.templates.insert(r.templates.end(), folds[f].templates.begin(), folds[f].templates.end());
-    r.fold_thresholds.push_back(folds[f].thresholds);
-    r.fold_angle_thresholds.push_back(folds[f].angle_thresholds);
-    r.fold_transition_weights.push_back(folds[f].transition_weight);
-    r.fold_state_selectors.push_back(folds[f].state_selector);
-    r.shape = folds[f].shape;
-    r.fold_curves.push_back(std::move(folds[f].curve));
+    Result1& res = out[static_cast<size_t>(f)];
+    const Fold& fold = folds[static_cast<size_t>(f)];
+    if (!res.status.ok()) return res.status;
+    r.folds.push_back(fold.name);
+    for (const TrainingClip& c : fold.scored) {
+      r.clips.push_back(c.id);
+      r.item_fold.push_back(static_cast<int>(f));
+    }
+    for (RotationCurve& c : res.curves) r.curves.push_back(std::move(c));
+    for (RotationCurve& c : res.adapted_curves) r.adapted_curves.push_back(std::move(c));
+    r.fold_most_likely.push_back(res.ml);
+    r.fold_sampled.push_back(res.sampled);
+    r.most_likely.Add(res.ml);
+    r.sampled.Add(res.sampled);
+    if (options.adaptation.has_value()) {
+      r.fold_most_likely_adapted.push_back(res.ml_adapted);
+      r.most_likely_adapted.Add(res.ml_adapted);
+      r.sampled_adapted.Add(res.sampled_adapted);
+      r.fold_adaptation.push_back(res.adaptation);
+    }
+    r.fold_adaptation_seconds.push_back(fold.adaptation_seconds);
+    r.fold_scored_seconds.push_back(fold.scored_seconds);
+    r.templates.insert(r.templates.end(), res.templates.begin(), res.templates.end());
+    r.fold_thresholds.push_back(res.thresholds);
+    r.fold_angle_thresholds.push_back(res.angle_thresholds);
+    r.fold_transition_weights.push_back(res.transition_weight);
+    r.fold_state_selectors.push_back(res.state_selector);
+    r.shape = res.shape;
+  }
+  if (!r.adapted_curves.empty() && r.adapted_curves.size() != r.curves.size()) {
+    return InvalidInput("", "some folds have no adaptation sample",
+                        "use a larger --adapt-fraction");
   }
   r.distances = CompareDistributions(r.templates, options.histogram_bins);
   return r;
+}
+
+Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>& clips,
+                                                 const EvaluationOptions& options) {
+  if (clips.size() < 2) {
+    return InvalidInput(
+        "", "leave-one-clip-out needs at least 2 clips, got " + std::to_string(clips.size()));
+  }
+  HW_ASSIGN_OR_RETURN(const std::vector<Fold> folds, MakeFolds(clips, {}, FoldKind::kClip));
+  return EvaluateFolds(clips, folds, options);
 }
 
 namespace {
@@ -250,6 +328,10 @@ Status WriteEvaluation(const EvaluationResult& r, const std::filesystem::path& d
   HW_RETURN_IF_ERROR(
       WriteFileAtomic(dir / "confusion_most_likely.csv", ConfusionCsv(r.most_likely)));
   HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "confusion_sampled.csv", ConfusionCsv(r.sampled)));
+  if (!r.fold_adaptation.empty()) {
+    HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "confusion_most_likely_adapted.csv",
+                                       ConfusionCsv(r.most_likely_adapted)));
+  }
   {
     std::ostringstream s;
     s << "system,clip,angle,state,frequency_hz,amplitude_deg,duration_s\n";
@@ -271,14 +353,18 @@ Status WriteEvaluation(const EvaluationResult& r, const std::filesystem::path& d
     HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "divergences.csv", s.str()));
   }
   nlohmann::json j;
-  j["evaluation"] = "leave-one-clip-out";
+  j["evaluation"] = "leave-one-" + r.fold_kind + "-out";
   j["clips"] = r.clips;
   j["template_shape"] = std::string(motion::TemplateShapeName(r.shape));
   j["most_likely"] = ConfusionJson(r.most_likely);
   j["sampled"] = ConfusionJson(r.sampled);
+  if (!r.fold_adaptation.empty()) {
+    j["most_likely_adapted"] = ConfusionJson(r.most_likely_adapted);
+    j["sampled_adapted"] = ConfusionJson(r.sampled_adapted);
+  }
   nlohmann::json folds = nlohmann::json::array();
-  for (size_t f = 0; f < r.clips.size(); ++f) {
-    folds.push_back({{"held_out", r.clips[f]},
+  for (size_t f = 0; f < r.folds.size(); ++f) {
+    folds.push_back({{"held_out", r.folds[f]},
                      {"slow_medium_hz", r.fold_thresholds[f].slow_medium_hz},
                      {"medium_fast_hz", r.fold_thresholds[f].medium_fast_hz},
                      {"transition_weight", f < r.fold_transition_weights.size()
@@ -289,6 +375,14 @@ Status WriteEvaluation(const EvaluationResult& r, const std::filesystem::path& d
                                             : nlohmann::json(nullptr)},
                      {"most_likely", ConfusionJson(r.fold_most_likely[f])},
                      {"sampled", ConfusionJson(r.fold_sampled[f])}});
+    if (f < r.fold_scored_seconds.size()) {
+      folds.back()["scored_seconds"] = r.fold_scored_seconds[f];
+      folds.back()["adaptation_seconds"] = r.fold_adaptation_seconds[f];
+    }
+    if (f < r.fold_adaptation.size()) {
+      folds.back()["most_likely_adapted"] = ConfusionJson(r.fold_most_likely_adapted[f]);
+      folds.back()["adaptation"] = nlohmann::json::parse(r.fold_adaptation[f]);
+    }
     if (f < r.fold_angle_thresholds.size()) {
       nlohmann::json per_angle = nlohmann::json::object();
       for (int a = 0; a < kNumAngles; ++a) {

@@ -1,5 +1,6 @@
-// Objective evaluation of the template model as in the paper §3.2, leave-one-clip-out:
-// for each clip, a model is trained on all the other clips (same TrainingOptions) and
+// Objective evaluation of the template model as in the paper §3.2, by folds (leave one clip
+// out, or leave one speaker out: synth/model/folds.h): for each fold, a model is trained on
+// the fold's training clips (same TrainingOptions) and, on every held-out clip,
 //   1. state prediction (Table 1): at every natural template change of the held-out clip, the
 //      true state (from the natural template's frequency) against the state the model picks
 //      from the inputs and the state of the ended natural template: the most likely
@@ -19,10 +20,13 @@
 
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/status.h"
+#include "synth/model/adapt.h"
+#include "synth/model/folds.h"
 #include "synth/model/template_model.h"
 
 namespace headwarp::model {
@@ -62,12 +66,28 @@ struct EvaluationOptions {
   uint64_t synthesis_seed = 1;
   int threads = 1;
   int histogram_bins = 30;
+  // With folds that have an adaptation sample (MakeFolds with an adaptation fraction): every
+  // fold's model is also adapted to its sample (AdaptTemplateModel) and scored as the system
+  // "template_adapted" on the same held-out material, beside the unadapted "template".
+  std::optional<AdaptationOptions> adaptation;
 };
 
 struct EvaluationResult {
+  std::string fold_kind = "clip";  // FoldKindName
+  std::vector<std::string> folds;  // per fold: the held-out clip or speaker
+  // The scored held-out items (clips or the scored parts of clips), in fold order, with
+  // their fold, and per item the synthesised curves.
   std::vector<std::string> clips;
+  std::vector<int> item_fold;
+  std::vector<RotationCurve> curves;          // the fold's model ("template")
+  std::vector<RotationCurve> adapted_curves;  // the adapted model; empty without adaptation
   std::vector<ConfusionMatrix> fold_most_likely, fold_sampled;
   ConfusionMatrix most_likely, sampled;  // summed over folds
+  // The adapted models' confusions (empty / zero without adaptation).
+  std::vector<ConfusionMatrix> fold_most_likely_adapted;
+  ConfusionMatrix most_likely_adapted, sampled_adapted;
+  std::vector<std::string> fold_adaptation;  // per fold: the model's adaptation record (JSON)
+  std::vector<double> fold_adaptation_seconds, fold_scored_seconds;
   std::vector<TemplateSample> templates;
   std::vector<DistributionDistance> distances;
   motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
@@ -75,9 +95,14 @@ struct EvaluationResult {
   std::vector<AngleThresholds> fold_angle_thresholds;
   std::vector<double> fold_transition_weights;    // TemplateModel::transition_weight per fold
   std::vector<std::string> fold_state_selectors;  // TemplateModel::selected_state_selector
-  std::vector<RotationCurve> fold_curves;         // per fold, the synthesised held-out clip
 };
 
+// Every fold (synth/model/folds.h): a model trained on the fold's training clips is scored on
+// its held-out material (and, with options.adaptation, adapted to the fold's sample first).
+Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
+                                       const std::vector<Fold>& folds,
+                                       const EvaluationOptions& options);
+// EvaluateFolds with one fold per clip.
 Result<EvaluationResult> EvaluateLeaveOneClipOut(const std::vector<TrainingClip>& clips,
                                                  const EvaluationOptions& options);
 

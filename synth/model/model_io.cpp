@@ -128,6 +128,12 @@ std::string TemplateModel::ToJson() const {
          {"heldout_mean_log_likelihood", scores}});
   }
   j["input_selection"] = selection;
+  if (pooled_prior_.has_value()) j["pooled_state_prior"] = *pooled_prior_;
+  if (!edits_json_.empty()) {
+    json edits = json::array();
+    for (const std::string& e : edits_json_) edits.push_back(json::parse(e));
+    j["edits"] = edits;
+  }
   {
     json scores = json::object();
     for (const auto& [w, score] : transition_selection_.heldout_balanced_accuracy) {
@@ -326,6 +332,32 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
         r.Number(*counts, std::string(motion::MotionStateName(static_cast<motion::MotionState>(s))),
                  "model.state_counts"));
     m.training_state_counts_[s] = static_cast<int64_t>(c);
+  }
+  if (j.contains("pooled_state_prior")) {
+    const json& p = j["pooled_state_prior"];
+    if (!p.is_array() || p.size() != kNumStates) {
+      return r.Bad("model.pooled_state_prior", "must list 3 probabilities");
+    }
+    std::array<double, kNumStates> prior{};
+    double sum = 0;
+    for (int s = 0; s < kNumStates; ++s) {
+      if (!p[s].is_number() || !(p[s].get<double>() > 0)) {
+        return r.Bad("model.pooled_state_prior", "entries must be numbers > 0");
+      }
+      prior[s] = p[s].get<double>();
+      sum += prior[s];
+    }
+    if (std::abs(sum - 1.0) > 1e-9) return r.Bad("model.pooled_state_prior", "does not sum to 1");
+    m.pooled_prior_ = prior;
+  }
+  if (j.contains("edits")) {
+    if (!j["edits"].is_array()) return r.Bad("model.edits", "is not an array");
+    for (const json& e : j["edits"]) {
+      if (!e.is_object() || !e.contains("kind")) {
+        return r.Bad("model.edits", "entries must be objects with a \"kind\"");
+      }
+      m.edits_json_.push_back(e.dump());
+    }
   }
   HW_ASSIGN_OR_RETURN(const json* selection, r.Field(j, "input_selection", "model"));
   if (!selection->is_array() || selection->size() != kNumStates) {

@@ -55,6 +55,7 @@ std::array<double, kNumStates> TemplateModel::StateEvidence(int angle, int prev_
 }
 
 std::array<double, kNumStates> TemplateModel::PooledStatePrior() const {
+  if (pooled_prior_.has_value()) return *pooled_prior_;
   std::array<double, kNumStates> p{};
   double n = 0;
   for (int s = 0; s < kNumStates; ++s) n += static_cast<double>(training_state_counts_[s]);

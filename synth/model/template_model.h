@@ -232,10 +232,14 @@ class TemplateModel {
   const LogisticRegression* logistic_selector() const;
   const Provenance& provenance() const { return provenance_; }
   void set_provenance(Provenance p) { provenance_ = std::move(p); }
+  // What AdaptTemplateModel and ScaleMotionLevel (synth/model/adapt.h) did to this model, in
+  // order, one JSON object each (the model file's "edits"); empty for a trained model.
+  const std::vector<std::string>& edits() const { return edits_json_; }
   double min_amplitude_rad() const { return options_.segmentation.min_excursion_rad; }
 
  private:
   friend class ModelTrainer;  // training.cpp: the training stages fill the model
+  friend class ModelEditor;   // adapt.cpp: adaptation and motion scales edit a copy
   void BuildConditioners();
 
   TrainingOptions options_;
@@ -252,6 +256,9 @@ class TemplateModel {
   StateSelectorSelection selector_selection_;
   // The selector in use (immutable once trained or loaded, so copies of a model share it).
   std::shared_ptr<const StateSelector> selector_;
+  // Set by adaptation: replaces the training proportions in PooledStatePrior.
+  std::optional<std::array<double, kNumStates>> pooled_prior_;
+  std::vector<std::string> edits_json_;
   // Held-out balanced accuracy over the training clips of the selector in use (the threshold
   // scope selection's score); -1 when not computed. Not saved.
   double heldout_score_ = -1;

@@ -1,0 +1,100 @@
+// headwarp adapt MODEL --corpus SPEAKER.json -o ADAPTED.json [--sample-seconds S]: the
+// template model adapted to a short sample of one speaker's speech and motion
+// (synth/model/adapt.h, docs/model.md). The sample is the corpus's items in order, or their
+// first S seconds; its files and hashes are recorded in the adapted model's "edits".
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli/commands.h"
+#include "synth/model/adapt.h"
+#include "synth/model/corpus.h"
+#include "synth/model/folds.h"
+#include "synth/model/template_model.h"
+
+namespace headwarp::cli {
+namespace {
+
+struct AdaptArgs {
+  std::string model;
+  std::string corpus;
+  std::string output;
+  double sample_seconds = 0;  // 0: all of the corpus
+  std::vector<double> relevance = {1, 2, 4, 8, 16, 32, 64, 128, 256};
+  int threads = 2;
+};
+
+Status RunAdapt(const AdaptArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  HW_ASSIGN_OR_RETURN(const model::TemplateModel m, model::TemplateModel::Load(a.model));
+  if (!(a.sample_seconds >= 0) || !std::isfinite(a.sample_seconds)) {
+    return InvalidInput("--sample-seconds", "must be >= 0");
+  }
+  features::FeatureOptions fo;
+  HW_ASSIGN_OR_RETURN(fo.tracker, features::ParsePitchTracker(m.options().feature_tracker));
+  HW_ASSIGN_OR_RETURN(const model::Corpus corpus, model::LoadCorpus(a.corpus));
+  HW_ASSIGN_OR_RETURN(std::vector<model::LoadedClip> loaded,
+                      model::LoadClips(corpus, fo, a.threads));
+  std::vector<model::TrainingClip> sample;
+  std::vector<model::SampleItem> items;
+  double left_s = a.sample_seconds > 0 ? a.sample_seconds : 1e300;
+  for (model::LoadedClip& lc : loaded) {
+    if (left_s <= 0) break;
+    const int64_t n = std::min(lc.clip.features.size(), lc.clip.motion.size());
+    const double rate = lc.clip.features.rate_hz;
+    const int64_t take = std::min<int64_t>(n, static_cast<int64_t>(std::llround(left_s * rate)));
+    model::SampleItem it;
+    it.id = lc.provenance.id;
+    it.audio = lc.provenance.audio;
+    it.audio_sha256 = lc.provenance.audio_sha256;
+    it.motion = lc.provenance.motion;
+    it.motion_sha256 = lc.provenance.motion_sha256;
+    it.end_s = static_cast<double>(take) / rate;
+    items.push_back(it);
+    sample.push_back(take == n ? std::move(lc.clip) : model::SliceClip(lc.clip, 0, take));
+    left_s -= it.end_s;
+  }
+  model::AdaptationOptions ao;
+  ao.relevance_candidates = a.relevance;
+  HW_ASSIGN_OR_RETURN(model::TemplateModel adapted,
+                      model::AdaptTemplateModel(m, sample, items, ao));
+  HW_RETURN_IF_ERROR(adapted.Save(a.output));
+  const auto t1 = std::chrono::steady_clock::now();
+  double seconds = 0;
+  for (const model::SampleItem& it : items) seconds += it.end_s - it.start_s;
+  std::fprintf(stderr, "adapted %s to %.1f s of %zu item(s) of %s in %.1f s -> %s\n",
+               a.model.c_str(), seconds, items.size(), a.corpus.c_str(),
+               std::chrono::duration<double>(t1 - t0).count(), a.output.c_str());
+  return Status::Ok();
+}
+
+}  // namespace
+
+void AddAdaptCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "adapt",
+      "Adapt a template model to a short sample (20 s or more) of one speaker's speech and "
+      "motion: MAP adaptation of its mixtures, state priors and position range");
+  static AdaptArgs args;
+  cmd->add_option("MODEL", args.model, "Template model to adapt (e.g. models/default.json)")
+      ->required();
+  cmd->add_option("--corpus", args.corpus,
+                  "Corpus file listing the speaker's recordings (docs/model.md)")
+      ->required();
+  cmd->add_option("-o,--output", args.output, "Adapted model file (atomic)")->required();
+  cmd->add_option("--sample-seconds", args.sample_seconds,
+                  "Use only the first S seconds of the corpus's items, in order (0: all)")
+      ->capture_default_str();
+  cmd->add_option("--relevance", args.relevance,
+                  "Relevance factors to choose from by held-out likelihood (events)")
+      ->delimiter(',');
+  cmd->add_option("--threads", args.threads, "Threads for decoding the corpus")
+      ->capture_default_str();
+  cmd->callback([] { SetAction([] { return RunAdapt(args); }); });
+}
+
+}  // namespace headwarp::cli

@@ -1,0 +1,124 @@
+#include "synth/model/folds.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace headwarp::model {
+namespace {
+
+template <typename T>
+std::vector<T> SliceVector(const std::vector<T>& v, int64_t begin, int64_t end) {
+  if (v.empty()) return {};
+  const auto n = static_cast<int64_t>(v.size());
+  const int64_t b = std::clamp<int64_t>(begin, 0, n), e = std::clamp<int64_t>(end, b, n);
+  return std::vector<T>(v.begin() + b, v.begin() + e);
+}
+
+int64_t CommonFrames(const TrainingClip& c) {
+  return std::min<int64_t>(c.features.size(), c.motion.size());
+}
+
+}  // namespace
+
+std::string_view FoldKindName(FoldKind kind) {
+  return kind == FoldKind::kSpeaker ? "speaker" : "clip";
+}
+
+Result<FoldKind> ParseFoldKind(std::string_view name) {
+  if (name == "clip") return FoldKind::kClip;
+  if (name == "speaker") return FoldKind::kSpeaker;
+  return InvalidInput("--folds", "unknown fold kind '" + std::string(name) + "'",
+                      "use clip or speaker");
+}
+
+TrainingClip SliceClip(const TrainingClip& clip, int64_t begin, int64_t end) {
+  end = std::min(end, CommonFrames(clip));
+  TrainingClip out;
+  const features::FeatureTrack& f = clip.features;
+  features::FeatureTrack& g = out.features;
+  g.rate_hz = f.rate_hz;
+  g.f0_hz = SliceVector(f.f0_hz, begin, end);
+  g.voicing_prob = SliceVector(f.voicing_prob, begin, end);
+  g.log_energy = SliceVector(f.log_energy, begin, end);
+  g.d_log_energy = SliceVector(f.d_log_energy, begin, end);
+  g.loudness = SliceVector(f.loudness, begin, end);
+  g.log_energy_smooth = SliceVector(f.log_energy_smooth, begin, end);
+  g.d_log_energy_smooth = SliceVector(f.d_log_energy_smooth, begin, end);
+  g.loudness_smooth = SliceVector(f.loudness_smooth, begin, end);
+  g.log_f0_interp = SliceVector(f.log_f0_interp, begin, end);
+  g.voiced = SliceVector(f.voiced, begin, end);
+  out.motion.rate_hz = clip.motion.rate_hz;
+  out.motion.r = SliceVector(clip.motion.r, begin, end);
+  char span[64];
+  std::snprintf(span, sizeof span, "[%.2f-%.2f s]", static_cast<double>(begin) / f.rate_hz,
+                static_cast<double>(end) / f.rate_hz);
+  out.id = clip.id + span;
+  return out;
+}
+
+Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
+                                    const std::vector<std::string>& speakers, FoldKind kind,
+                                    double adaptation_fraction) {
+  if (!(adaptation_fraction >= 0.0 && adaptation_fraction < 1.0)) {
+    return InvalidInput("--adapt-fraction",
+                        "must be in [0, 1), got " + std::to_string(adaptation_fraction));
+  }
+  std::vector<std::string> group(clips.size());
+  for (size_t c = 0; c < clips.size(); ++c) {
+    if (kind == FoldKind::kClip) {
+      group[c] = clips[c].id;
+      continue;
+    }
+    if (c >= speakers.size() || speakers[c].empty()) {
+      return InvalidInput(clips[c].id, "has no speaker, which --folds speaker needs",
+                          "give every corpus item a \"speaker\"");
+    }
+    group[c] = speakers[c];
+  }
+  std::vector<Fold> folds;
+  for (size_t c = 0; c < clips.size(); ++c) {
+    auto it =
+        std::find_if(folds.begin(), folds.end(), [&](const Fold& f) { return f.name == group[c]; });
+    if (it == folds.end()) {
+      folds.push_back(Fold{});
+      folds.back().kind = kind;
+      folds.back().name = group[c];
+      it = folds.end() - 1;
+    }
+    it->held_out.push_back(static_cast<int>(c));
+  }
+  if (folds.size() < 2) {
+    return InvalidInput("", "leave one " + std::string(FoldKindName(kind)) +
+                                " out needs at least 2 " + std::string(FoldKindName(kind)) +
+                                "s, got " + std::to_string(folds.size()));
+  }
+  for (Fold& f : folds) {
+    for (size_t c = 0; c < clips.size(); ++c) {
+      if (group[c] != f.name) f.train.push_back(static_cast<int>(c));
+    }
+    int64_t total = 0;
+    for (int c : f.held_out) total += CommonFrames(clips[static_cast<size_t>(c)]);
+    const auto cut = static_cast<int64_t>(std::floor(adaptation_fraction * total));
+    int64_t start = 0;  // frames of the held-out clips before this one
+    for (int c : f.held_out) {
+      const TrainingClip& clip = clips[static_cast<size_t>(c)];
+      const int64_t n = CommonFrames(clip);
+      int64_t local = std::clamp<int64_t>(cut - start, 0, n);
+      if (local < kMinPieceFrames) local = 0;
+      if (n - local < kMinPieceFrames) local = n;
+      if (local > 0) f.adaptation.push_back(local == n ? clip : SliceClip(clip, 0, local));
+      if (local < n) f.scored.push_back(local == 0 ? clip : SliceClip(clip, local, n));
+      start += n;
+    }
+    if (f.scored.empty()) {
+      return InvalidInput(f.name, "nothing left to score after the adaptation sample",
+                          "use a smaller --adapt-fraction");
+    }
+    for (const TrainingClip& a : f.adaptation) f.adaptation_seconds += a.features.duration_s();
+    for (const TrainingClip& s : f.scored) f.scored_seconds += s.features.duration_s();
+  }
+  return folds;
+}
+
+}  // namespace headwarp::model
