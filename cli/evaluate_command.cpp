@@ -40,6 +40,7 @@ struct EvaluateArgs {
   std::string plot_script;
   std::string folds = "clip";
   double adapt_fraction = 0.0;
+  double adapt_seconds = 0.0;
 };
 
 void PrintConfusion(const char* title, const model::ConfusionMatrix& c) {
@@ -125,7 +126,13 @@ Status RunEvaluate(const EvaluateArgs& a) {
       eo.training = m.options();
       eo.synthesis_seed = a.seed;
       eo.threads = a.threads;
-      if (a.adapt_fraction > 0) eo.adaptation = model::AdaptationOptions{};
+      if (a.adapt_fraction > 0 || a.adapt_seconds > 0) {
+        // The fraction decides the sample's length here: a held-out speaker with 60 s gets
+        // 18 s at 0.3, below `headwarp adapt`'s 20 s floor, and is still scored.
+        model::AdaptationOptions ao;
+        ao.min_sample_seconds = 5.0;
+        eo.adaptation = ao;
+      }
       so.template_evaluation = eo;
     }
   }
@@ -151,7 +158,7 @@ Status RunEvaluate(const EvaluateArgs& a) {
   }
   HW_ASSIGN_OR_RETURN(const model::FoldKind kind, model::ParseFoldKind(a.folds));
   HW_ASSIGN_OR_RETURN(const std::vector<model::Fold> folds,
-                      model::MakeFolds(clips, speakers, kind, a.adapt_fraction));
+                      model::MakeFolds(clips, speakers, kind, a.adapt_fraction, a.adapt_seconds));
   HW_ASSIGN_OR_RETURN(const eval::SystemsEvaluation ev, eval::EvaluateSystems(clips, folds, so));
   if (ev.template_result) {
     HW_RETURN_IF_ERROR(model::WriteEvaluation(*ev.template_result, a.output, a.plot_script));
@@ -233,6 +240,10 @@ void AddEvaluateCommand(CLI::App& app) {
                   "Adapt the template model to the first FRACTION of each fold's held-out "
                   "material (headwarp adapt) and score every system on the rest, the adapted "
                   "model as 'template_adapted' beside the unadapted one (0: no adaptation)")
+      ->capture_default_str();
+  cmd->add_option("--adapt-seconds", args.adapt_seconds,
+                  "As --adapt-fraction, with the first SECONDS of each fold's held-out material "
+                  "as the sample (e.g. 30: a new speaker's 30 s sample)")
       ->capture_default_str();
   cmd->add_option("--plot-script", args.plot_script,
                   "Table 1 / Fig. 3 figure script (default: synth/model/plot_evaluation.py)");

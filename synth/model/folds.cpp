@@ -59,7 +59,10 @@ TrainingClip SliceClip(const TrainingClip& clip, int64_t begin, int64_t end) {
 
 Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
                                     const std::vector<std::string>& speakers, FoldKind kind,
-                                    double adaptation_fraction) {
+                                    double adaptation_fraction, double adaptation_seconds) {
+  if (!(adaptation_seconds >= 0.0) || !std::isfinite(adaptation_seconds)) {
+    return InvalidInput("--adapt-seconds", "must be >= 0");
+  }
   if (!(adaptation_fraction >= 0.0 && adaptation_fraction < 1.0)) {
     return InvalidInput("--adapt-fraction",
                         "must be in [0, 1), got " + std::to_string(adaptation_fraction));
@@ -99,7 +102,10 @@ Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
     }
     int64_t total = 0;
     for (int c : f.held_out) total += CommonFrames(clips[static_cast<size_t>(c)]);
-    const auto cut = static_cast<int64_t>(std::floor(adaptation_fraction * total));
+    const double rate = clips[static_cast<size_t>(f.held_out.front())].features.rate_hz;
+    const auto cut = adaptation_seconds > 0
+                         ? static_cast<int64_t>(std::llround(adaptation_seconds * rate))
+                         : static_cast<int64_t>(std::floor(adaptation_fraction * total));
     int64_t start = 0;  // frames of the held-out clips before this one
     for (int c : f.held_out) {
       const TrainingClip& clip = clips[static_cast<size_t>(c)];
@@ -113,7 +119,7 @@ Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
     }
     if (f.scored.empty()) {
       return InvalidInput(f.name, "nothing left to score after the adaptation sample",
-                          "use a smaller --adapt-fraction");
+                          "use a smaller --adapt-fraction or --adapt-seconds");
     }
     for (const TrainingClip& a : f.adaptation) f.adaptation_seconds += a.features.duration_s();
     for (const TrainingClip& s : f.scored) f.scored_seconds += s.features.duration_s();

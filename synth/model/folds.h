@@ -5,8 +5,9 @@
 //   FoldKind::kSpeaker  one fold per speaker: train on the clips of every OTHER speaker, so no
 //                       clip of the held-out speaker's style leaks into training (leave one
 //                       speaker out). Speakers come from the corpus (CorpusItem::speaker).
-// With an adaptation fraction f > 0 the held-out clips of a fold (in corpus order) are cut
-// in two by time: the first f of their frames are the adaptation sample (the speaker's
+// With an adaptation fraction f > 0 (or a length in seconds) the held-out clips of a fold (in
+// corpus order) are cut in two by time: the first f of their frames (or seconds) are the
+// adaptation sample (the speaker's
 // "short sample of speech and motion", AdaptTemplateModel), the rest is what every system is
 // scored on. The cut falls inside a clip when it must; a piece shorter than
 // kMinPieceFrames goes to the other side, so no system is scored on, or adapted to, a
@@ -40,11 +41,13 @@ struct Fold {
 };
 
 // `speakers` has one entry per clip (needed for kSpeaker, where every entry must be non-empty;
-// ignored for kClip). adaptation_fraction in [0, 1). Errors: fewer than 2 folds, a fold whose
-// training set is empty, a missing speaker.
+// ignored for kClip). adaptation_fraction in [0, 1); adaptation_seconds > 0 replaces it by a
+// fixed length. Errors: fewer than 2 folds, a fold whose training set is empty, a missing
+// speaker, a fold with nothing left to score.
 Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
                                     const std::vector<std::string>& speakers, FoldKind kind,
-                                    double adaptation_fraction = 0.0);
+                                    double adaptation_fraction = 0.0,
+                                    double adaptation_seconds = 0.0);
 
 // Frames [begin, end) of a clip (features and motion), re-timed to start at 0; the id gets
 // the time span ("id[12.30-40.00 s]"). end is clamped to the clip's common length.
