@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/log.h"
+
 namespace headwarp::model {
 namespace {
 
@@ -96,6 +98,7 @@ Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
                                 " out needs at least 2 " + std::string(FoldKindName(kind)) +
                                 "s, got " + std::to_string(folds.size()));
   }
+  std::vector<Fold> kept;
   for (Fold& f : folds) {
     for (size_t c = 0; c < clips.size(); ++c) {
       if (group[c] != f.name) f.train.push_back(static_cast<int>(c));
@@ -117,14 +120,23 @@ Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
       if (local < n) f.scored.push_back(local == 0 ? clip : SliceClip(clip, local, n));
       start += n;
     }
+    if (f.scored.empty() && adaptation_seconds > 0) {
+      // A fixed-length sample longer than a speaker's recording: that speaker is not scored.
+      LogWarning(f.name + ": " + std::to_string(static_cast<double>(total) / rate) +
+                 " s held out, not more than the " + std::to_string(adaptation_seconds) +
+                 " s adaptation sample; fold left out");
+      continue;
+    }
     if (f.scored.empty()) {
       return InvalidInput(f.name, "nothing left to score after the adaptation sample",
                           "use a smaller --adapt-fraction or --adapt-seconds");
     }
     for (const TrainingClip& a : f.adaptation) f.adaptation_seconds += a.features.duration_s();
     for (const TrainingClip& s : f.scored) f.scored_seconds += s.features.duration_s();
+    kept.push_back(std::move(f));
   }
-  return folds;
+  if (kept.size() < 2) return InvalidInput("", "fewer than 2 folds left to score");
+  return kept;
 }
 
 }  // namespace headwarp::model
