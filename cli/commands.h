@@ -4,7 +4,6 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
-#include <Eigen/Core>
 #include <functional>
 #include <string>
 
@@ -39,16 +38,14 @@ void AddRenderCompareOptions(CLI::App& cmd);
 
 void AddConvertMotionCommand(CLI::App& app);
 void AddAnalyzeMotionCommand(CLI::App& app);
-// The motion-import options (joints, rate, CSV Euler order, markers, low-pass) on a command.
-void AddMotionReadOptions(CLI::App& cmd, motion::MotionReadOptions& options);
+// The motion-import options (joints, rate, CSV Euler order, markers, low-pass) on a command;
+// without `with_rate` the rate is the caller's (render-compare resamples to its own clock).
+void AddMotionReadOptions(CLI::App& cmd, motion::MotionReadOptions& options, bool with_rate = true);
 
 // The frame-wise baseline (synth/baseline, cli/framewise_command.cpp): train-framewise,
 // evaluate-motion (one recording's natural and synthesised curves through the side-by-side
-// measures of `evaluate`, synth/eval/systems.h), and the body of
-// `synth --system framewise`. start_pose_rad: pitch, yaw, roll rotation-vector components.
+// measures of `evaluate`, synth/eval/systems.h).
 void AddTrainFramewiseCommand(CLI::App& app);
 void AddEvaluateMotionCommand(CLI::App& app);
-Status RunSynthFramewise(const std::string& input, const std::string& model_path,
-                         const std::string& output, const Eigen::Vector3d& start_pose_rad);
 
 }  // namespace headwarp::cli

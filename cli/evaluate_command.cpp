@@ -14,6 +14,7 @@
 
 #include "cli/commands.h"
 #include "core/log.h"
+#include "core/system.h"
 #include "synth/baseline/framewise.h"
 #include "synth/eval/systems.h"
 #include "synth/model/adapt.h"
@@ -59,7 +60,7 @@ void PrintConfusion(const char* title, const model::ConfusionMatrix& c) {
 // system needs its model file.
 Result<std::vector<std::string>> SelectSystems(const EvaluateArgs& a) {
   const std::vector<std::pair<std::string, const std::string*>> known = {
-      {"natural", nullptr},
+      {std::string(kNaturalSystem), nullptr},
       {"template", &a.model},
       {"framewise", &a.baseline_model},
       {"le2012", &a.le2012_model},
@@ -81,7 +82,9 @@ Result<std::vector<std::string>> SelectSystems(const EvaluateArgs& a) {
                             "use natural, template, framewise, le2012, framewise_gv");
       }
     }
-    if (out.empty() || out.front() != "natural") out.insert(out.begin(), "natural");
+    if (out.empty() || out.front() != kNaturalSystem) {
+      out.insert(out.begin(), std::string(kNaturalSystem));
+    }
   }
   for (const auto& [name, path] : known) {
     if (path && path->empty() && std::find(out.begin(), out.end(), name) != out.end()) {

@@ -1,6 +1,5 @@
 // The frame-wise baseline and the shared motion measures on the command line:
 //   headwarp train-framewise CORPUS.json -o models/framewise.json [--variant joint|le2012]
-//   headwarp synth IN.wav --system framewise --model models/framewise.json -o curve.csv
 //   headwarp evaluate-motion IN.wav --natural NAT.bvh --curve framewise=curve.csv -o DIR
 // evaluate-motion is the per-recording form of `headwarp evaluate` (which retrains every
 // system leave-one-clip-out on a corpus): the natural motion and the given curves through the
@@ -16,8 +15,8 @@
 
 #include "cli/commands.h"
 #include "core/file_util.h"
+#include "core/system.h"
 #include "core/version.h"
-#include "synth/baseline/framewise.h"
 #include "synth/baseline/framewise_train.h"
 #include "synth/eval/systems.h"
 #include "synth/features/extract.h"
@@ -129,7 +128,8 @@ Status RunEvaluateMotion(const EvalMotionArgs& a) {
   std::vector<std::pair<std::string, std::string>> named;
   for (const std::string& c : a.curves) {
     const size_t eq = c.find('=');
-    if (eq == std::string::npos || eq == 0 || eq + 1 == c.size() || c.substr(0, eq) == "natural") {
+    if (eq == std::string::npos || eq == 0 || eq + 1 == c.size() ||
+        c.substr(0, eq) == kNaturalSystem) {
       return InvalidInput(c, "--curve takes NAME=FILE with a name other than 'natural'",
                           "e.g. --curve framewise=fw.csv");
     }
@@ -139,7 +139,7 @@ Status RunEvaluateMotion(const EvalMotionArgs& a) {
   motion::MotionReadOptions natural_read = a.read;
   natural_read.rate_hz = 100.0;
   HW_ASSIGN_OR_RETURN(RotationCurve natural, motion::ReadMotion(a.natural, natural_read));
-  clip.curves.push_back({"natural", std::move(natural)});
+  clip.curves.push_back({std::string(kNaturalSystem), std::move(natural)});
   for (const auto& [name, file] : named) {
     motion::MotionReadOptions r;
     r.rate_hz = 100.0;
@@ -153,29 +153,6 @@ Status RunEvaluateMotion(const EvalMotionArgs& a) {
 }
 
 }  // namespace
-
-Status RunSynthFramewise(const std::string& input, const std::string& model_path,
-                         const std::string& output, const Vec3& start_pose_rad) {
-  HW_ASSIGN_OR_RETURN(const baseline::FramewiseModel m, baseline::FramewiseModel::Load(model_path));
-  HW_ASSIGN_OR_RETURN(const features::FeatureTrack track,
-                      features::ExtractFromFile(input, features::FeatureOptions{}));
-  if (track.size() == 0) {
-    return InvalidInput(input, "is too short to synthesise (no 10 ms feature frame)");
-  }
-  baseline::FramewiseSynthOptions so;
-  so.start_pose_rad = start_pose_rad;
-  const auto t0 = std::chrono::steady_clock::now();
-  baseline::FramewiseSynthStats stats;
-  HW_ASSIGN_OR_RETURN(const RotationCurve curve, m.Synthesize(track, so, &stats));
-  const auto t1 = std::chrono::steady_clock::now();
-  HW_RETURN_IF_ERROR(motion::WriteMotion(output, curve));
-  std::fprintf(stderr,
-               "%s: %lld frames (%.2f s, %lld voiced) synthesised frame-wise in %.3f s -> %s\n",
-               input.c_str(), static_cast<long long>(curve.size()), curve.duration_s(),
-               static_cast<long long>(stats.voiced_frames),
-               std::chrono::duration<double>(t1 - t0).count(), output.c_str());
-  return Status::Ok();
-}
 
 void AddTrainFramewiseCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("train-framewise",

@@ -1,7 +1,9 @@
 // headwarp render: draws a head pose or a rotation curve as PNG frames.
 //
-//   headwarp render --scene scenes/default.json --pose-deg 0,20,0 -o still.png
+//   headwarp render --pose-deg 0,20,0 -o still.png
 //   headwarp render --scene scenes/default.json --curve curve.csv --fps 25 -o frames/
+// Without --scene the shipped scene is used (scenes/default.json under the resource root,
+// core/resources.h).
 //
 // The curve CSV has columns time_s, rx, ry, rz (a rotation vector in radians, head relative
 // to torso, glTF axes) on a uniform grid starting at 0; it is resampled to --fps by slerp
@@ -15,6 +17,7 @@
 #include "core/curve.h"
 #include "core/log.h"
 #include "core/progress.h"
+#include "core/resources.h"
 #include "render/image_io.h"
 #include "render/renderer.h"
 #include "render/scene_config.h"
@@ -102,7 +105,9 @@ Status RunRender(const RenderArgs& a) {
   if (a.out.empty()) return InvalidInput("", "-o is required");
   const int sources = int(!a.curve.empty()) + int(!a.pose.empty()) + int(!a.pose_deg.empty());
   if (sources != 1) return InvalidInput("", "give exactly one of --curve, --pose or --pose-deg");
-  HW_ASSIGN_OR_RETURN(render::SceneConfig config, render::LoadSceneConfig(a.scene));
+  HW_ASSIGN_OR_RETURN(
+      render::SceneConfig config,
+      render::LoadSceneConfig(a.scene.empty() ? DefaultScenePath() : fs::path(a.scene)));
   render::RenderOptions opt;
   opt.width_px = a.width;
   opt.height_px = a.height;
@@ -155,7 +160,8 @@ Status RunRender(const RenderArgs& a) {
 void AddRenderCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("render", "Render a head pose or a rotation curve to PNG frames");
   static RenderArgs args;
-  cmd->add_option("--scene", args.scene, "Scene config (scenes/*.json)")->required();
+  cmd->add_option("--scene", args.scene,
+                  "Scene config (scenes/*.json; default: the shipped scenes/default.json)");
   cmd->add_option("--curve", args.curve, "Rotation curve CSV: time_s,rx,ry,rz (radians)");
   cmd->add_option("--fps", args.fps, "Frame rate for --curve (default 25)");
   cmd->add_option("--pose", args.pose, "One still: rx,ry,rz rotation vector in radians");

@@ -7,6 +7,7 @@
 #include "cli/commands.h"
 #include "core/log.h"
 #include "pipeline/render_compare.h"
+#include "synth/motion/motion_io.h"
 
 namespace headwarp::cli {
 namespace {
@@ -20,6 +21,8 @@ struct RenderCompareArgs {
   int crf = pipeline::RenderCompareOptions{}.crf;
   std::string x264_preset = pipeline::RenderCompareOptions{}.x264_preset;
   int x264_threads = pipeline::RenderCompareOptions{}.x264_threads;
+  std::vector<std::string> motions;  // NAME=FILE
+  motion::MotionReadOptions motion_read;
   bool labels = false, force = false, pad = false;
 };
 
@@ -39,6 +42,11 @@ Status Run(const RenderCompareArgs& a) {
   o.story = a.story;
   o.mocap = a.mocap;
   HW_ASSIGN_OR_RETURN(o.systems, pipeline::ParseSystemList(a.systems));
+  for (const std::string& m : a.motions) {
+    HW_ASSIGN_OR_RETURN(System s, pipeline::ParseMotionSystem(m));
+    o.systems.push_back(std::move(s));
+  }
+  o.motion_read = a.motion_read;
   o.segment_s = a.segment_s;
   o.start_s = a.start_s;
   o.out_dir = a.out;
@@ -83,8 +91,13 @@ void AddRenderCompareOptions(CLI::App& cmd) {
   cmd.add_option("--mocap", args->mocap,
                  "Natural head motion aligned with the audio (CSV, BVH, SMPL-X npz, markers)");
   cmd.add_option("--systems", args->systems,
-                 "Comma-separated systems: template, framewise, natural")
+                 "Comma-separated built-in systems: template, framewise, natural")
       ->capture_default_str();
+  cmd.add_option("--motion", args->motions,
+                 "NAME=FILE: one more system whose head motion is read from FILE (any format "
+                 "convert-motion reads, with the same options; resampled to 100 Hz); repeatable")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   cmd.add_option("--segment-s", args->segment_s, "Segment length in seconds")
       ->capture_default_str();
   cmd.add_option("--start-s", args->start_s, "Start of the first segment in seconds")
@@ -110,7 +123,9 @@ void AddRenderCompareOptions(CLI::App& cmd) {
   cmd.add_option("--threads", args->threads, "Renderer threads (0: all cores)");
   cmd.add_flag("--labels", args->labels, "Burn the system names into the videos (not blind)");
   cmd.add_flag("--force", args->force, "Re-make files that already exist");
-  cmd.add_flag("--pad", args->pad, "Hold the last natural pose when --mocap ends early");
+  cmd.add_flag("--pad", args->pad,
+               "Hold the last pose when --mocap or a --motion file ends before the audio");
+  AddMotionReadOptions(cmd, args->motion_read, /*with_rate=*/false);
   cmd.callback([args] { SetAction([args] { return Run(*args); }); });
 }
 

@@ -1,13 +1,19 @@
 // headwarp stimuli plan STUDY.json -o PLAN_DIR     balanced A/B plan, key, page, Slurm script
 // headwarp stimuli render PLAN_DIR [--jobs N] [--job K]   render the plan's videos (docs/study.md)
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
 #include <thread>
 
 #include "cli/commands.h"
+#include "core/csv.h"
 #include "core/log.h"
+#include "core/resources.h"
 #include "pipeline/render_compare.h"
 #include "study/plan.h"
 #include "study/preview_render.h"
 #include "study/render_jobs.h"
+#include "synth/motion/motion_io.h"
 
 namespace headwarp::cli {
 
@@ -16,6 +22,8 @@ namespace {
 struct PlanArgs {
   std::string study;
   std::string out;
+  int max_array_size = 0;  // 0: the cluster's (scontrol), else Slurm's default 1001
+  int cpus_per_task = study::SlurmScriptOptions{}.cpus_per_task;
   bool force = false;
 };
 
@@ -28,39 +36,106 @@ struct RenderArgs {
   bool preview = false;
 };
 
+// MaxArraySize of the Slurm cluster this machine submits to (`scontrol show config`), or
+// Slurm's default when there is none.
+int ClusterMaxArraySize() {
+  constexpr int kSlurmDefault = 1001;
+  FILE* p = ::popen("scontrol show config 2>/dev/null", "r");
+  if (p == nullptr) return kSlurmDefault;
+  int found = kSlurmDefault;
+  char line[512];
+  while (std::fgets(line, sizeof line, p) != nullptr) {
+    int v = 0;
+    if (std::sscanf(line, "MaxArraySize = %d", &v) == 1 && v > 0) found = v;
+  }
+  ::pclose(p);
+  return found;
+}
+
+// Every files system's motion file must read and cover the story's last segment, unless the
+// study holds the last pose ("pad"). Checked before the plan is written. (Natural motion is
+// checked by the renderer, as render-compare does.)
+Status CheckStudyMotion(const study::StudySpec& spec) {
+  for (const auto& st : spec.stories) {
+    double end_s = 0;
+    for (const double start : st.segment_starts_s) {
+      end_s = std::max(end_s, start + spec.segment_duration_s);
+    }
+    for (const auto& [id, file] : st.motion) {
+      HW_ASSIGN_OR_RETURN(const RotationCurve curve, motion::ReadMotion(file));
+      if (spec.pad || curve.duration_s() + 1.0 / spec.fps >= end_s) continue;
+      return InvalidInput(file.string(),
+                          "the motion of system '" + id + "' in story '" + st.id + "' lasts " +
+                              FormatDouble(curve.duration_s()) + " s but its segments end at " +
+                              FormatDouble(end_s) + " s",
+                          "give motion covering the segments, or set \"pad\": true in the "
+                          "study to hold the last pose");
+    }
+  }
+  return Status::Ok();
+}
+
 Status RunPlan(const PlanArgs& a) {
   HW_ASSIGN_OR_RETURN(const study::StudySpec spec, study::LoadStudySpec(a.study));
+  HW_RETURN_IF_ERROR(CheckStudyMotion(spec));
   HW_ASSIGN_OR_RETURN(const study::StudyPlan plan, study::MakePlan(spec));
-  HW_RETURN_IF_ERROR(study::WritePlan(plan, a.out, a.force));
+  study::SlurmScriptOptions slurm;
+  slurm.headwarp = CurrentExecutable();
+  slurm.max_array_size = a.max_array_size > 0 ? a.max_array_size : ClusterMaxArraySize();
+  slurm.cpus_per_task = a.cpus_per_task;
+  HW_RETURN_IF_ERROR(study::WritePlan(plan, a.out, slurm, a.force));
   size_t trials = 0;
   for (const auto& p : plan.participants) trials += p.trials.size();
   LogInfo("planned study '" + spec.name + "': " + std::to_string(plan.participants.size()) +
           " participants, " + std::to_string(trials) + " trials, " +
           std::to_string(plan.jobs.size()) + " videos to render -> " + a.out);
-  LogInfo("next: headwarp stimuli render " + a.out + "   (or sbatch " + a.out +
-          "/render_array.sbatch " + a.out + ")");
+  const std::string dir = std::filesystem::absolute(a.out).lexically_normal().string();
+  LogInfo("next: headwarp stimuli render " + dir + "   (or on Slurm: sbatch " + dir +
+          "/render_array.sbatch)");
   return Status::Ok();
 }
 
 Status RunRender(const RenderArgs& a) {
   HW_ASSIGN_OR_RETURN(const std::vector<study::StimulusJob> jobs, study::LoadJobs(a.plan_dir));
   study::StimulusJobFn fn;
+  study::RenderJobsOptions options;
   if (a.preview) {
     fn = study::RenderPreviewStimulus;
+    options.renderer_id = study::kPreviewRendererId;
   } else {
     // The real stimulus: the same stages as render-compare (pipeline/render_compare.h).
-    fn = [](const study::StimulusJob& job) {
+    fn = [](const study::StimulusJob& job) -> Status {
       pipeline::StimulusRequest r;
       r.story = job.audio_path;
       r.mocap = job.mocap_path;
       r.start_s = job.start_s;
       r.duration_s = job.duration_s;
-      // The study's system ids name researchers' systems; the renderer takes their source
-      // and model (study/plan.h).
-      r.left_system = job.left_source;
-      r.right_system = job.right_source;
-      r.left_model = job.left_model;
-      r.right_model = job.right_model;
+      // The study's system ids name researchers' systems; the renderer takes their source,
+      // model and motion file as the plan resolved them (study/plan.h).
+      const auto side = [](const std::string& id, const std::string& source,
+                           const std::filesystem::path& model,
+                           const std::filesystem::path& motion) -> Result<System> {
+        System s;
+        HW_ASSIGN_OR_RETURN(s.source, ParseSource(source));
+        s.name = s.source == SystemSource::kFiles ? id : std::string(SourceName(s.source));
+        s.model = model;
+        if (s.source == SystemSource::kFiles) s.motion = motion;
+        return s;
+      };
+      HW_ASSIGN_OR_RETURN(System left,
+                          side(job.left_system, job.left_source, job.left_model, job.left_motion));
+      r.systems.push_back(std::move(left));
+      if (!job.right_system.empty()) {
+        HW_ASSIGN_OR_RETURN(System right, side(job.right_system, job.right_source, job.right_model,
+                                               job.right_motion));
+        // Two systems of one source in one composite: names must differ in the renderer.
+        if (right.name == r.systems[0].name) right.name += "_right";
+        r.systems.push_back(std::move(right));
+      }
+      r.scene = job.scene;
+      r.width_px = job.width_px;
+      r.height_px = job.height_px;
+      r.pad = job.pad;
       r.overlay_text = job.overlay_text;
       r.output = job.output_path;
       r.seed = job.seed;
@@ -68,8 +143,8 @@ Status RunRender(const RenderArgs& a) {
       r.threads = job.threads;
       return pipeline::RenderStimulus(r);
     };
+    options.renderer_id = pipeline::StimulusRendererId();
   }
-  study::RenderJobsOptions options;
   options.jobs = a.jobs;
   options.only_job = a.job;
   options.threads_total = a.threads;
@@ -82,8 +157,9 @@ Status RunRender(const RenderArgs& a) {
     rate = ", " + std::to_string(static_cast<long>(report.rendered / hours + 0.5)) + " videos/hour";
   }
   LogInfo("stimuli: " + std::to_string(report.rendered) + " rendered, " +
-          std::to_string(report.skipped) + " already finished, " + std::to_string(report.failed) +
-          " failed (" + std::to_string(report.workers) + " jobs at a time x " +
+          std::to_string(report.skipped) + " already finished, " + std::to_string(report.busy) +
+          " being rendered by another worker, " + std::to_string(report.failed) + " failed (" +
+          std::to_string(report.workers) + " jobs at a time x " +
           std::to_string(report.threads_per_job) + " threads, " + std::to_string(report.elapsed_s) +
           " s" + rate + ")");
   if (report.failed > 0) {
@@ -112,6 +188,14 @@ void AddStimuliCommand(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   p->add_option("-o,--output", plan.out, "Plan folder to write")->required();
+  p->add_option("--max-array-size", plan.max_array_size,
+                "MaxArraySize of the Slurm cluster the array is for (default: the one "
+                "`scontrol show config` reports, else Slurm's default 1001)")
+      ->check(CLI::PositiveNumber);
+  p->add_option("--cpus-per-task", plan.cpus_per_task,
+                "CPUs (renderer threads) of each Slurm array task")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   p->add_flag("--force", plan.force, "Replace a different plan already in the folder");
   p->callback([] { SetAction([] { return RunPlan(plan); }); });
 

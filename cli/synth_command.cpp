@@ -1,22 +1,17 @@
-// headwarp synth IN.wav --model M --seed S -o curve.csv|curve.bvh: speech -> features ->
-// head rotation curve (100 Hz, radians; CSV time_s,rx,ry,rz as convert-motion writes, or BVH).
-// --system template (default) runs the template-warping model (synth/model); the frame-wise
-// baseline plugs in as --system framewise. --speed-scale and --amplitude-scale set the
-// template model's motion level through its distributions (model::ScaleMotionLevel); the
-// curve's record OUT.json names the model (SHA-256), seed, scales and every edit of the model
-// (adaptation, scaling).
-#include <chrono>
+// headwarp synth IN.wav [--system template|framewise] [--model M] --seed S -o curve.csv|.bvh:
+// speech -> features -> head rotation curve (100 Hz, radians; CSV time_s,rx,ry,rz as
+// convert-motion writes, or BVH), through pipeline::SynthesizeFile. Without --model the
+// system's shipped model is used (models/default.json or models/framewise.json under the
+// resource root, core/resources.h). --speed-scale and --amplitude-scale set the template
+// model's motion level through its distributions (model::ScaleMotionLevel); the curve's
+// record OUT.json names the model (SHA-256), seed, scales and every edit of the model.
 #include <cstdio>
 #include <string>
 #include <vector>
 
 #include "cli/commands.h"
-#include "core/file_util.h"
 #include "core/rotation.h"
-#include "synth/features/extract.h"
-#include "synth/model/adapt.h"
-#include "synth/model/template_model.h"
-#include "synth/motion/motion_io.h"
+#include "pipeline/synthesis.h"
 
 namespace headwarp::cli {
 namespace {
@@ -34,42 +29,29 @@ struct SynthArgs {
 };
 
 Status RunSynth(const SynthArgs& a) {
-  if (a.system != "template" && a.system != "framewise") {
+  pipeline::SynthesizeFileRequest r;
+  const auto source = ParseSource(a.system);
+  if (!source.ok() || !SynthesisesFromModel(*source)) {
     return InvalidInput("", "--system '" + a.system + "' is not available",
                         "use --system template or --system framewise");
   }
   if (a.start_pose_deg.size() != 3) {
     return InvalidInput("", "--start-pose-deg needs three values: pitch,yaw,roll");
   }
-  if (a.system == "framewise") {
-    const Eigen::Vector3d start(DegToRad(a.start_pose_deg[0]), DegToRad(a.start_pose_deg[1]),
-                                DegToRad(a.start_pose_deg[2]));
-    return RunSynthFramewise(a.input, a.model, a.output, start);
-  }
-  HW_ASSIGN_OR_RETURN(const model::TemplateModel loaded, model::TemplateModel::Load(a.model));
-  HW_ASSIGN_OR_RETURN(const model::TemplateModel m,
-                      model::ScaleMotionLevel(loaded, a.speed_scale, a.amplitude_scale));
-  features::FeatureOptions fo;
-  HW_ASSIGN_OR_RETURN(fo.tracker, features::ParsePitchTracker(m.options().feature_tracker));
-  HW_ASSIGN_OR_RETURN(const features::FeatureTrack track, features::ExtractFromFile(a.input, fo));
-  if (track.size() == 0) {
-    return InvalidInput(a.input, "is too short to synthesise (no 10 ms feature frame)");
-  }
-  model::SynthesisOptions so;
-  so.seed = a.seed;
-  for (int i = 0; i < 3; ++i) so.start_pose_rad[i] = DegToRad(a.start_pose_deg[i]);
-  so.state_selection =
-      a.most_likely ? model::StateSelection::kMostLikely : model::StateSelection::kSample;
-  const auto t0 = std::chrono::steady_clock::now();
-  HW_ASSIGN_OR_RETURN(const RotationCurve curve, m.Synthesize(track, so));
-  const auto t1 = std::chrono::steady_clock::now();
-  HW_RETURN_IF_ERROR(motion::WriteMotion(a.output, curve));
-  HW_ASSIGN_OR_RETURN(const std::string model_sha256, Sha256File(a.model));
-  HW_RETURN_IF_ERROR(
-      model::WriteSynthesisRecord(a.output + ".json", m, a.model, model_sha256, a.input, so));
-  std::fprintf(stderr, "%s: %lld frames at %g Hz (%.2f s) synthesised in %.3f s -> %s\n",
-               a.input.c_str(), static_cast<long long>(curve.size()), curve.rate_hz,
-               curve.duration_s(), std::chrono::duration<double>(t1 - t0).count(),
+  r.source = *source;
+  r.audio = a.input;
+  r.model = a.model;
+  r.output = a.output;
+  r.settings.seed = a.seed;
+  r.settings.amplitude_scale = a.amplitude_scale;
+  r.settings.speed_scale = a.speed_scale;
+  r.settings.start_pose_rad = Vec3(DegToRad(a.start_pose_deg[0]), DegToRad(a.start_pose_deg[1]),
+                                   DegToRad(a.start_pose_deg[2]));
+  r.settings.most_likely_state = a.most_likely;
+  HW_ASSIGN_OR_RETURN(const pipeline::SynthesizeFileReport report, pipeline::SynthesizeFile(r));
+  std::fprintf(stderr, "%s: %lld frames at %g Hz (%.2f s) synthesised by %s (%s) in %.3f s -> %s\n",
+               a.input.c_str(), static_cast<long long>(report.frames), report.rate_hz,
+               report.duration_s, a.system.c_str(), report.model_path.c_str(), report.synthesis_s,
                a.output.c_str());
   return Status::Ok();
 }
@@ -81,8 +63,9 @@ void AddSynthCommand(CLI::App& app) {
       "synth", "Synthesise head motion for speech (CSV time_s,rx,ry,rz radians, or BVH)");
   static SynthArgs args;
   cmd->add_option("IN", args.input, "Speech audio (any format FFmpeg decodes)")->required();
-  cmd->add_option("--model", args.model, "Model file (headwarp train; models/default.json)")
-      ->required();
+  cmd->add_option("--model", args.model,
+                  "Model file (headwarp train / train-framewise; default: the system's shipped "
+                  "model, models/default.json or models/framewise.json)");
   cmd->add_option("-o,--output", args.output, "Output curve, .csv or .bvh (atomic)")->required();
   cmd->add_option("--seed", args.seed, "Random seed (same seed, same curve)")
       ->capture_default_str();

@@ -9,8 +9,11 @@ endif()
 configure_file(version.h.in "${PROJECT_BINARY_DIR}/generated/core/version.h" @ONLY)
 
 headwarp_add_library(core
-  SOURCES clock.cpp csv.cpp curve.cpp file_util.cpp image.cpp log.cpp progress.cpp rotation.cpp
-          status.cpp
+  SOURCES clock.cpp csv.cpp curve.cpp file_util.cpp image.cpp log.cpp progress.cpp resources.cpp
+          rotation.cpp status.cpp system.cpp
   PUBLIC_DEPS Eigen3::Eigen Threads::Threads
   PRIVATE_DEPS OpenSSL::Crypto)
 target_include_directories(headwarp_core PUBLIC "${PROJECT_BINARY_DIR}/generated")
+# The source tree, the last place ResourceRoot() looks for models/ and scenes/ (core/resources.h).
+set_source_files_properties(resources.cpp PROPERTIES
+  COMPILE_DEFINITIONS "HEADWARP_SOURCE_ROOT=\"${PROJECT_SOURCE_DIR}\"")

@@ -23,17 +23,17 @@
 #include "core/file_util.h"
 #include "core/log.h"
 #include "core/progress.h"
+#include "core/resources.h"
 #include "core/version.h"
 #include "core/waveform.h"
 #include "media/audio.h"
 #include "media/mp4_writer.h"
 #include "media/yuv.h"
+#include "pipeline/synthesis.h"
 #include "render/compose.h"
 #include "render/renderer.h"
 #include "render/scene_config.h"
-#include "synth/baseline/framewise.h"
 #include "synth/features/extract.h"
-#include "synth/model/template_model.h"
 #include "synth/motion/motion_io.h"
 
 namespace headwarp::pipeline {
@@ -78,50 +78,43 @@ void ReleaseFreeHeap() {
 void RequestCancel() { g_cancel = true; }
 bool CancelRequested() { return g_cancel; }
 
-std::string_view SystemName(System s) {
-  switch (s) {
-    case System::kTemplate:
-      return "template";
-    case System::kFramewise:
-      return "framewise";
-    case System::kNatural:
-      return "natural";
-  }
-  return "?";
-}
-
-Result<System> ParseSystem(std::string_view name) {
-  for (System s : {System::kTemplate, System::kFramewise, System::kNatural}) {
-    if (name == SystemName(s)) return s;
-  }
-  return InvalidInput({}, "unknown system '" + std::string(name) + "'",
-                      "use template, framewise or natural");
-}
-
 Result<std::vector<System>> ParseSystemList(std::string_view text) {
   std::vector<System> out;
   size_t pos = 0;
   while (pos <= text.size()) {
     size_t comma = text.find(',', pos);
     if (comma == std::string_view::npos) comma = text.size();
-    HW_ASSIGN_OR_RETURN(System s, ParseSystem(text.substr(pos, comma - pos)));
-    for (System seen : out) {
-      if (seen == s) {
-        return InvalidInput({}, "system '" + std::string(SystemName(s)) + "' is listed twice");
+    const std::string_view name = text.substr(pos, comma - pos);
+    const Result<SystemSource> source = ParseSource(name);
+    if (!source.ok() || *source == SystemSource::kFiles || name == "mocap") {
+      return InvalidInput({}, "unknown system '" + std::string(name) + "'",
+                          "use template, framewise or natural (and --motion NAME=FILE for "
+                          "systems read from files)");
+    }
+    for (const System& seen : out) {
+      if (seen.source == *source) {
+        return InvalidInput({}, "system '" + seen.name + "' is listed twice");
       }
     }
-    out.push_back(s);
+    out.push_back(BuiltinSystem(*source));
     pos = comma + 1;
   }
   if (out.empty()) return InvalidInput({}, "no systems given");
   return out;
 }
 
-fs::path ResourceRoot() {
-  if (const char* home = std::getenv("HEADWARP_HOME"); home != nullptr && *home != '\0') {
-    return home;
+Result<System> ParseMotionSystem(std::string_view text) {
+  const size_t eq = text.find('=');
+  if (eq == std::string_view::npos || eq + 1 == text.size()) {
+    return InvalidInput({}, "--motion '" + std::string(text) + "' is not NAME=FILE",
+                        "e.g. --motion mysys=stories/s01_mysys.bvh");
   }
-  return HEADWARP_SOURCE_ROOT;
+  System s;
+  s.name = std::string(text.substr(0, eq));
+  HW_RETURN_IF_ERROR(CheckFilesSystemName(s.name).WithContext("--motion"));
+  s.source = SystemSource::kFiles;
+  s.motion = std::string(text.substr(eq + 1));
+  return s;
 }
 
 std::vector<SegmentPlan> PlanSegments(int64_t total_samples, double sample_rate_hz, double start_s,
@@ -168,22 +161,35 @@ struct Inputs {
   Waveform speech;
   std::string story_sha256;
   render::SceneConfig scene;
-  fs::path scene_path, model_path, baseline_path;
-  std::string scene_sha256, model_sha256, baseline_sha256, mocap_sha256;
-  std::optional<model::TemplateModel> template_model;
-  std::optional<baseline::FramewiseModel> framewise_model;
-  std::optional<RotationCurve> natural;
+  fs::path scene_path;
+  std::string scene_sha256, mocap_sha256;
+  // By system name: the loaded model of each synthesising system, the curve of each system
+  // that reads motion (natural, files) with its file and that file's SHA-256.
+  std::map<std::string, Synthesizer> synthesizers;
+  std::map<std::string, RotationCurve> motions;
+  std::map<std::string, std::pair<fs::path, std::string>> motion_files;
 };
 
-bool Uses(const std::vector<System>& systems, System s) {
-  for (System x : systems) {
-    if (x == s) return true;
+const System* Find(const std::vector<System>& systems, SystemSource source) {
+  for (const System& s : systems) {
+    if (s.source == source) return &s;
   }
-  return false;
+  return nullptr;
 }
 
 Status CheckOptions(const RenderCompareOptions& o) {
   if (o.systems.empty()) return InvalidInput({}, "no systems to render", "name at least one");
+  std::set<std::string> names;
+  for (const System& s : o.systems) {
+    if (!names.insert(s.name).second) {
+      return InvalidInput({}, "two systems are named '" + s.name + "'",
+                          "give every --motion system its own name");
+    }
+    if (s.source == SystemSource::kFiles) {
+      HW_RETURN_IF_ERROR(CheckFilesSystemName(s.name));
+      if (s.motion.empty()) return InvalidInput({}, "system '" + s.name + "' has no motion file");
+    }
+  }
   if (!(o.segment_s > 0) || !std::isfinite(o.segment_s)) {
     return InvalidInput({}, "--segment-s must be a positive number of seconds");
   }
@@ -195,7 +201,7 @@ Status CheckOptions(const RenderCompareOptions& o) {
     return InvalidInput({}, "--size must be two positive even numbers, e.g. 640x720",
                         "H.264 in yuv420p needs even sizes");
   }
-  if (Uses(o.systems, System::kNatural) && o.mocap.empty()) {
+  if (Find(o.systems, SystemSource::kNatural) && o.mocap.empty()) {
     return InvalidInput({}, "system 'natural' needs --mocap with motion aligned with the audio");
   }
   if (!o.make_single && !o.make_pairs) return InvalidInput({}, "nothing to make");
@@ -207,6 +213,15 @@ Status CheckOptions(const RenderCompareOptions& o) {
 }
 
 Result<std::string> Hash(const fs::path& p) { return Sha256File(p); }
+
+// A motion file on the 100 Hz clock, read with the command's motion options.
+Result<RotationCurve> ReadMotionCurve(const fs::path& path, const RenderCompareOptions& o) {
+  motion::MotionReadOptions read = o.motion_read;
+  read.rate_hz = 100.0;
+  HW_ASSIGN_OR_RETURN(RotationCurve curve, motion::ReadMotion(path, read));
+  if (curve.empty()) return InvalidInput(path.string(), "has no motion frames");
+  return curve;
+}
 
 Result<Inputs> LoadInputs(const RenderCompareOptions& o, RenderCompareReport& report) {
   Inputs in;
@@ -226,30 +241,57 @@ Result<Inputs> LoadInputs(const RenderCompareOptions& o, RenderCompareReport& re
   }
   HW_ASSIGN_OR_RETURN(in.story_sha256, Hash(o.story));
 
-  const fs::path root = ResourceRoot();
-  in.scene_path = o.scene.empty() ? root / "scenes/default.json" : o.scene;
+  in.scene_path = o.scene.empty() ? DefaultScenePath() : o.scene;
   HW_ASSIGN_OR_RETURN(in.scene, render::LoadSceneConfig(in.scene_path));
   HW_ASSIGN_OR_RETURN(in.scene_sha256, Hash(in.scene_path));
 
-  if (Uses(o.systems, System::kTemplate)) {
-    in.model_path = o.model.empty() ? root / "models/default.json" : o.model;
-    HW_ASSIGN_OR_RETURN(auto m, model::TemplateModel::Load(in.model_path));
-    in.template_model = std::move(m);
-    HW_ASSIGN_OR_RETURN(in.model_sha256, Hash(in.model_path));
-  }
-  if (Uses(o.systems, System::kFramewise)) {
-    in.baseline_path = o.baseline_model.empty() ? root / "models/framewise.json" : o.baseline_model;
-    HW_ASSIGN_OR_RETURN(auto m, baseline::FramewiseModel::Load(in.baseline_path));
-    in.framewise_model = std::move(m);
-    HW_ASSIGN_OR_RETURN(in.baseline_sha256, Hash(in.baseline_path));
-  }
-  if (Uses(o.systems, System::kNatural)) {
-    HW_ASSIGN_OR_RETURN(auto curve, motion::ReadMotion(o.mocap));
-    if (curve.empty()) return InvalidInput(o.mocap.string(), "has no motion frames");
-    in.natural = std::move(curve);
-    HW_ASSIGN_OR_RETURN(in.mocap_sha256, Hash(o.mocap));
+  for (const System& s : o.systems) {
+    switch (s.source) {
+      case SystemSource::kTemplate:
+      case SystemSource::kFramewise: {
+        fs::path model = s.model;
+        if (model.empty()) model = s.source == SystemSource::kTemplate ? o.model : o.baseline_model;
+        HW_ASSIGN_OR_RETURN(Synthesizer synth, Synthesizer::Load(s.source, model));
+        in.synthesizers.emplace(s.name, std::move(synth));
+        break;
+      }
+      case SystemSource::kNatural: {
+        HW_ASSIGN_OR_RETURN(in.motions[s.name], ReadMotionCurve(o.mocap, o));
+        HW_ASSIGN_OR_RETURN(in.mocap_sha256, Hash(o.mocap));
+        break;
+      }
+      case SystemSource::kFiles: {
+        HW_ASSIGN_OR_RETURN(in.motions[s.name], ReadMotionCurve(s.motion, o));
+        HW_ASSIGN_OR_RETURN(std::string sha, Hash(s.motion));
+        in.motion_files[s.name] = {s.motion, sha};
+        break;
+      }
+    }
   }
   return in;
+}
+
+// Motion that reads from files must cover the segments to render, unless held (--pad).
+Status CheckMotionCovers(const RenderCompareOptions& o, const Inputs& in, double end_s) {
+  if (o.pad) return Status::Ok();
+  for (const System& s : o.systems) {
+    const auto it = in.motions.find(s.name);
+    if (it == in.motions.end() || it->second.duration_s() + 1.0 / o.fps >= end_s) continue;
+    const fs::path& file = s.source == SystemSource::kNatural ? o.mocap : s.motion;
+    return InvalidInput(file.string(),
+                        "the motion of system '" + s.name + "' lasts " +
+                            FormatDouble(it->second.duration_s()) +
+                            " s but the segments to render end at " + FormatDouble(end_s) + " s",
+                        "give motion covering the audio, a shorter --segment-s, or --pad to "
+                        "hold the last pose");
+  }
+  return Status::Ok();
+}
+
+// The SHA-256 of the model of the system of `source`, or "" when there is none.
+std::string ModelSha256(const RenderCompareOptions& o, const Inputs& in, SystemSource source) {
+  const System* s = Find(o.systems, source);
+  return s == nullptr ? "" : in.synthesizers.at(s->name).model_sha256();
 }
 
 // The settings that make a segment's files what they are; a re-run must match them.
@@ -265,9 +307,14 @@ Json Settings(const RenderCompareOptions& o, const Inputs& in) {
   s["x264_preset"] = o.x264_preset;
   s["x264_threads"] = o.x264_threads;
   s["scene_sha256"] = in.scene_sha256;
-  s["model_sha256"] = in.model_sha256;
-  s["baseline_model_sha256"] = in.baseline_sha256;
+  s["model_sha256"] = ModelSha256(o, in, SystemSource::kTemplate);
+  s["baseline_model_sha256"] = ModelSha256(o, in, SystemSource::kFramewise);
   s["mocap_sha256"] = in.mocap_sha256;
+  if (!in.motion_files.empty()) {
+    Json files = Json::object();
+    for (const auto& [name, file] : in.motion_files) files[name] = file.second;
+    s["motion_sha256"] = files;
+  }
   s["pad"] = o.pad;
   return s;
 }
@@ -276,32 +323,31 @@ Json Settings(const RenderCompareOptions& o, const Inputs& in) {
 // orders), then curves.
 struct PlannedFile {
   OutputFile file;
-  std::vector<System> shows;  // 1 (single) or 2 (left, right)
+  std::vector<std::string> shows;  // system names: 1 (single) or 2 (left, right)
 };
 
 std::vector<PlannedFile> PlanFiles(const RenderCompareOptions& o, const SegmentPlan& seg) {
   std::vector<PlannedFile> files;
   const std::string dir = seg.name + "/";
   if (o.make_single) {
-    for (System s : o.systems) {
+    for (const System& s : o.systems) {
       PlannedFile f;
-      f.file.path = dir + std::string(SystemName(s)) + ".mp4";
+      f.file.path = dir + s.name + ".mp4";
       f.file.kind = "single";
-      f.file.systems = {std::string(SystemName(s))};
-      f.shows = {s};
+      f.file.systems = {s.name};
+      f.shows = {s.name};
       files.push_back(f);
     }
   }
   if (o.make_pairs) {
     for (size_t a = 0; a < o.systems.size(); ++a) {
       for (size_t b = a + 1; b < o.systems.size(); ++b) {
-        for (const auto& [l, r] :
-             {std::pair{o.systems[a], o.systems[b]}, std::pair{o.systems[b], o.systems[a]}}) {
+        for (const auto& [l, r] : {std::pair{o.systems[a].name, o.systems[b].name},
+                                   std::pair{o.systems[b].name, o.systems[a].name}}) {
           PlannedFile f;
-          f.file.path =
-              dir + std::string(SystemName(l)) + "_vs_" + std::string(SystemName(r)) + ".mp4";
+          f.file.path = dir + l + "_vs_" + r + ".mp4";
           f.file.kind = "side_by_side";
-          f.file.systems = {std::string(SystemName(l)), std::string(SystemName(r))};
+          f.file.systems = {l, r};
           f.shows = {l, r};
           files.push_back(f);
         }
@@ -361,38 +407,47 @@ Status WriteCurveCsv(const fs::path& path, const RotationCurve& curve) {
 
 // Stage 3: features of the whole story and one curve per system, each computed once. The
 // 16 kHz story is consumed (freed) here, before the renderers are created.
-Result<std::map<System, RotationCurve>> ComputeCurves(const RenderCompareOptions& o, Inputs& in,
-                                                      RenderCompareReport& report) {
-  features::FeatureTrack track;
+using Curves = std::map<std::string, RotationCurve>;  // by system name
+
+Result<Curves> ComputeCurves(const RenderCompareOptions& o, Inputs& in,
+                             RenderCompareReport& report) {
+  // One feature track per pitch tracker the models ask for (one with the shipped models).
+  std::map<features::PitchTracker, features::FeatureTrack> tracks;
   {
     StageTimer t(&report.features_s);
-    features::FeatureOptions fo;
-    fo.source_name = o.story.string();
-    HW_ASSIGN_OR_RETURN(track, features::Extract(std::move(in.speech), fo));
-  }
-  if (track.size() == 0) {
-    return InvalidInput(o.story.string(),
-                        "is too short to analyse (shorter than one 25 ms window)");
-  }
-  std::map<System, RotationCurve> curves;
-  StageTimer t(&report.synthesis_s);
-  for (System s : o.systems) {
-    switch (s) {
-      case System::kTemplate: {
-        model::SynthesisOptions so;
-        so.seed = o.seed;
-        HW_ASSIGN_OR_RETURN(curves[s], in.template_model->Synthesize(track, so));
-        break;
-      }
-      case System::kFramewise: {
-        HW_ASSIGN_OR_RETURN(curves[s], in.framewise_model->Synthesize(track));
-        break;
-      }
-      case System::kNatural:
-        curves[s] = *in.natural;  // At() holds the last pose beyond its end (--pad)
-        break;
+    std::vector<features::FeatureOptions> wanted;
+    for (const auto& [name, synth] : in.synthesizers) {
+      features::FeatureOptions fo = synth.feature_options();
+      if (tracks.emplace(fo.tracker, features::FeatureTrack{}).second) wanted.push_back(fo);
     }
-    HW_RETURN_IF_ERROR(ValidateCurve(curves[s], std::string(SystemName(s)) + " curve"));
+    for (size_t k = 0; k < wanted.size(); ++k) {
+      features::FeatureOptions fo = wanted[k];
+      fo.source_name = o.story.string();
+      features::FeatureTrack& track = tracks[fo.tracker];
+      if (k + 1 == wanted.size()) {
+        HW_ASSIGN_OR_RETURN(track, features::Extract(std::move(in.speech), fo));
+      } else {
+        HW_ASSIGN_OR_RETURN(track, features::Extract(in.speech, fo));
+      }
+      if (track.size() == 0) {
+        return InvalidInput(o.story.string(),
+                            "is too short to analyse (shorter than one 25 ms window)");
+      }
+    }
+  }
+  Curves curves;
+  StageTimer t(&report.synthesis_s);
+  SynthesisSettings settings;
+  settings.seed = o.seed;
+  for (const System& s : o.systems) {
+    if (const auto it = in.synthesizers.find(s.name); it != in.synthesizers.end()) {
+      HW_ASSIGN_OR_RETURN(
+          curves[s.name],
+          it->second.Synthesize(tracks.at(it->second.feature_options().tracker), settings));
+    } else {
+      curves[s.name] = in.motions.at(s.name);  // At() holds the last pose beyond its end (--pad)
+    }
+    HW_RETURN_IF_ERROR(ValidateCurve(curves[s.name], s.name + " curve"));
   }
   return curves;
 }
@@ -400,7 +455,7 @@ Result<std::map<System, RotationCurve>> ComputeCurves(const RenderCompareOptions
 // One renderer per system: each follows its own curve from frame to frame, so an incremental
 // frame only restores and retraces what that head moved since its previous frame (one shared
 // renderer would alternate between two heads' regions every frame).
-using Renderers = std::map<System, std::unique_ptr<render::Renderer>>;
+using Renderers = std::map<std::string, std::unique_ptr<render::Renderer>>;
 
 Result<Renderers> CreateRenderers(const RenderCompareOptions& o, const Inputs& in) {
   render::RenderOptions ro;
@@ -408,8 +463,8 @@ Result<Renderers> CreateRenderers(const RenderCompareOptions& o, const Inputs& i
   ro.height_px = o.height_px;
   ro.threads = o.threads;
   Renderers renderers;
-  for (System s : o.systems) {
-    HW_ASSIGN_OR_RETURN(renderers[s], render::Renderer::Create(in.scene, ro));
+  for (const System& s : o.systems) {
+    HW_ASSIGN_OR_RETURN(renderers[s.name], render::Renderer::Create(in.scene, ro));
   }
   return renderers;
 }
@@ -417,13 +472,12 @@ Result<Renderers> CreateRenderers(const RenderCompareOptions& o, const Inputs& i
 // Stage 4 for one segment: the files of `files` whose `made` is set, under `out_dir`. Each
 // system they show is rendered once per frame; every writer that shows it gets the frame.
 Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Renderers& renderers,
-                    std::map<System, RotationCurve>& curves, const SegmentPlan& seg,
-                    const std::vector<PlannedFile>& files, const fs::path& out_dir,
-                    const std::string& overlay, ProgressReporter& progress,
+                    Curves& curves, const SegmentPlan& seg, const std::vector<PlannedFile>& files,
+                    const fs::path& out_dir, const std::string& overlay, ProgressReporter& progress,
                     RenderCompareReport& report) {
   render::LabelStyle label_style;
 
-  std::set<System> needed;
+  std::set<std::string> needed;
   std::vector<std::pair<const PlannedFile*, std::unique_ptr<media::Mp4Writer>>> writers;
   // The segment's audio is encoded to AAC once for all its files (the same packets in each).
   std::shared_ptr<media::AacTrack> track;
@@ -446,18 +500,18 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Re
     HW_ASSIGN_OR_RETURN(auto writer,
                         media::Mp4Writer::CreateWithTrack(out_dir / f.file.path, mo, track));
     writers.emplace_back(&f, std::move(writer));
-    for (System s : f.shows) needed.insert(s);
+    for (const std::string& s : f.shows) needed.insert(s);
   }
 
   // Each shown system: its rendered frame and, without an overlay, that frame converted to
   // yuv420p once for every file that shows it (the side-by-side files tile the planes).
-  const std::vector<System> shown(needed.begin(), needed.end());
+  const std::vector<std::string> shown(needed.begin(), needed.end());
   const bool tiles = overlay.empty();
   std::vector<ImageU8> frames(shown.size());
   std::vector<media::Yuv420Frame> yuv(shown.size());
   std::vector<media::YuvConverter> converters(shown.size());
   std::vector<Status> converted(shown.size());
-  auto slot = [&](System s) {
+  auto slot = [&](const std::string& s) {
     return static_cast<size_t>(std::find(shown.begin(), shown.end(), s) - shown.begin());
   };
   ImageU8 pair_frame;
@@ -471,10 +525,9 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Re
     {
       StageTimer timer(&report.render_s);
       for (size_t k = 0; k < shown.size(); ++k) {
-        const System s = shown[k];
-        HW_RETURN_IF_ERROR(renderers.at(s)->Render(curves.at(s).At(t), &frames[k]));
+        const std::string& name = shown[k];
+        HW_RETURN_IF_ERROR(renderers.at(name)->Render(curves.at(name).At(t), &frames[k]));
         if (o.labels) {
-          const std::string name(SystemName(s));
           render::DrawLabel(frames[k], name,
                             (o.width_px - render::LabelWidthPx(name, label_style)) / 2,
                             o.height_px - 2 * render::LabelHeightPx(label_style), label_style);
@@ -490,7 +543,7 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Re
     }
     StageTimer timer(&report.encode_wait_s);
     for (auto& [file, writer] : writers) {
-      const std::vector<System>& sides = file->shows;
+      const std::vector<std::string>& sides = file->shows;
       if (tiles) {
         HW_RETURN_IF_ERROR(sides.size() == 1 ? writer->AddFrameTiles({&yuv[slot(sides[0])]})
                                              : writer->AddFrameTiles(
@@ -501,9 +554,7 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Re
       pair_frame = sides.size() == 1
                        ? frames[slot(sides[0])]
                        : render::SideBySide(frames[slot(sides[0])], frames[slot(sides[1])]);
-      render::DrawLabel(pair_frame, overlay,
-                        (pair_frame.width - render::LabelWidthPx(overlay, label_style)) / 2,
-                        render::LabelHeightPx(label_style), label_style);
+      render::DrawFittedLabel(pair_frame, overlay, render::LabelHeightPx(label_style), label_style);
       HW_RETURN_IF_ERROR(writer->AddFrame(pair_frame));
     }
     progress.Add(1);
@@ -554,13 +605,7 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
                         "choose an earlier start");
   }
   const double end_s = report.segments.back().start_s + report.segments.back().duration_s;
-  if (in.natural && !o.pad && in.natural->duration_s() + 1.0 / o.fps < end_s) {
-    return InvalidInput(o.mocap.string(),
-                        "the motion lasts " + FormatDouble(in.natural->duration_s()) +
-                            " s but the segments to render end at " + FormatDouble(end_s) + " s",
-                        "give motion covering the audio, a shorter --segment-s, or --pad to "
-                        "hold the last pose");
-  }
+  HW_RETURN_IF_ERROR(CheckMotionCovers(o, in, end_s));
   HW_RETURN_IF_ERROR(CheckWritableDir(o.out_dir));
   const Json settings = Settings(o, in);
 
@@ -615,11 +660,11 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
 
     // Curves and the manifest last: a manifest means the segment is complete.
     Json files = Json::array();
-    for (System s : o.systems) {
-      const std::string rel = seg.name + "/curves/" + std::string(SystemName(s)) + ".csv";
+    for (const System& s : o.systems) {
+      const std::string rel = seg.name + "/curves/" + s.name + ".csv";
       HW_RETURN_IF_ERROR(
-          WriteCurveCsv(o.out_dir / rel, Slice(curves[s], seg.start_s, seg.duration_s)));
-      OutputFile cf{rel, "curve", {std::string(SystemName(s))}, true};
+          WriteCurveCsv(o.out_dir / rel, Slice(curves[s.name], seg.start_s, seg.duration_s)));
+      OutputFile cf{rel, "curve", {s.name}, true};
       report.files.push_back(cf);
     }
     for (const PlannedFile& f : w.files) {
@@ -636,11 +681,11 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
       jf["height_px"] = o.height_px;
       files.push_back(jf);
     }
-    for (System s : o.systems) {
-      files.push_back({{"file", "curves/" + std::string(SystemName(s)) + ".csv"},
+    for (const System& s : o.systems) {
+      files.push_back({{"file", "curves/" + s.name + ".csv"},
                        {"kind", "curve"},
-                       {"system", SystemName(s)},
-                       {"rate_hz", curves[s].rate_hz},
+                       {"system", s.name},
+                       {"rate_hz", curves[s.name].rate_hz},
                        {"columns", "time_s,rx,ry,rz (radians, head relative to torso)"}});
     }
     Json m;
@@ -659,17 +704,24 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
                     {"video_frames", seg.num_frames},
                     {"video_duration_s", static_cast<double>(seg.num_frames) / o.fps}};
     Json systems = Json::array();
-    for (System s : o.systems) systems.push_back(SystemName(s));
+    for (const System& s : o.systems) systems.push_back(s.name);
     m["systems"] = systems;
     m["seed"] = o.seed;
     m["scene"] = {{"path", in.scene_path.string()}, {"sha256", in.scene_sha256}};
-    if (in.template_model) {
-      m["template_model"] = {{"path", in.model_path.string()}, {"sha256", in.model_sha256}};
+    for (const auto& [name, synth] : in.synthesizers) {
+      m[std::string(SourceName(synth.source())) + "_model"] = {
+          {"path", synth.model_path().string()}, {"sha256", synth.model_sha256()}};
     }
-    if (in.framewise_model) {
-      m["framewise_model"] = {{"path", in.baseline_path.string()}, {"sha256", in.baseline_sha256}};
+    if (Find(o.systems, SystemSource::kNatural)) {
+      m["mocap"] = {{"path", o.mocap.string()}, {"sha256", in.mocap_sha256}};
     }
-    if (in.natural) m["mocap"] = {{"path", o.mocap.string()}, {"sha256", in.mocap_sha256}};
+    if (!in.motion_files.empty()) {
+      Json motion = Json::object();
+      for (const auto& [name, file] : in.motion_files) {
+        motion[name] = {{"path", file.first.string()}, {"sha256", file.second}};
+      }
+      m["motion_files"] = motion;
+    }
     m["files"] = files;
     HW_RETURN_IF_ERROR(WriteFileAtomic(seg_dir / "manifest.json", m.dump(2) + "\n"));
     OutputFile mf{seg.name + "/manifest.json", "manifest", {}, true};
@@ -680,29 +732,28 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
   return report;
 }
 
+std::string StimulusRendererId() {
+  const RenderCompareOptions d;
+  return "headwarp-renderer|crf=" + std::to_string(d.crf) + "|preset=" + d.x264_preset +
+         "|x264_threads=" + std::to_string(d.x264_threads);
+}
+
 Status RenderStimulus(const StimulusRequest& r) {
   RenderCompareOptions o;
   o.story = r.story;
   o.mocap = r.mocap;
-  HW_ASSIGN_OR_RETURN(System left, ParseSystem(r.left_system));
-  o.systems = {left};
-  if (!r.right_system.empty()) {
-    HW_ASSIGN_OR_RETURN(System right, ParseSystem(r.right_system));
-    if (right == left) return InvalidInput({}, "a pair needs two different systems");
-    o.systems.push_back(right);
+  if (r.systems.empty() || r.systems.size() > 2) {
+    return InvalidInput({}, "a stimulus shows one or two systems");
   }
-  for (size_t k = 0; k < o.systems.size(); ++k) {
-    const fs::path& model = k == 0 ? r.left_model : r.right_model;
-    if (model.empty()) continue;
-    if (o.systems[k] == System::kNatural) {
-      return InvalidInput(model.string(), "a model was given for the natural (mocap) system");
-    }
-    (o.systems[k] == System::kTemplate ? o.model : o.baseline_model) = model;
-  }
+  o.systems = r.systems;
+  o.scene = r.scene;
   o.start_s = r.start_s;
   o.segment_s = r.duration_s;
   o.seed = r.seed;
   o.fps = r.fps;
+  o.width_px = r.width_px;
+  o.height_px = r.height_px;
+  o.pad = r.pad;
   o.threads = r.threads;
   o.out_dir = r.output.parent_path().empty() ? fs::path(".") : r.output.parent_path();
   HW_RETURN_IF_ERROR(CheckOptions(o));
@@ -714,9 +765,7 @@ Status RenderStimulus(const StimulusRequest& r) {
                         "is shorter than the stimulus start " + FormatDouble(o.start_s) + " s");
   }
   const SegmentPlan seg = segments.front();
-  if (in.natural && in.natural->duration_s() + 1.0 / o.fps < seg.start_s + seg.duration_s) {
-    return InvalidInput(o.mocap.string(), "the motion ends before the stimulus does");
-  }
+  HW_RETURN_IF_ERROR(CheckMotionCovers(o, in, seg.start_s + seg.duration_s));
   HW_RETURN_IF_ERROR(CheckWritableDir(o.out_dir));
   HW_ASSIGN_OR_RETURN(auto curves, ComputeCurves(o, in, report));
   ReleaseFreeHeap();
@@ -725,7 +774,7 @@ Status RenderStimulus(const StimulusRequest& r) {
   f.file.path = r.output.filename().string();
   f.file.kind = o.systems.size() == 1 ? "single" : "side_by_side";
   f.file.made = true;
-  f.shows = o.systems;
+  for (const System& s : o.systems) f.shows.push_back(s.name);
   ProgressReporter progress(r.output.filename().string(), seg.num_frames, "frames");
   progress.set_enabled(false);  // the job pool reports overall progress
   HW_ASSIGN_OR_RETURN(const Waveform seg_audio, SegmentAudio(o, *in.story_audio, seg));

@@ -33,27 +33,31 @@
 #include <vector>
 
 #include "core/status.h"
+#include "core/system.h"
+#include "synth/motion/motion_io.h"
 
 namespace headwarp::pipeline {
 
-enum class System { kTemplate, kFramewise, kNatural };
-std::string_view SystemName(System s);  // "template", "framewise", "natural"
-Result<System> ParseSystem(std::string_view name);
-// "template,framewise" -> systems, in order, no duplicates.
+// Built-in systems by name: "template,framewise" -> systems, in order, no duplicates.
 Result<std::vector<System>> ParseSystemList(std::string_view comma_separated);
-
-// Where the committed resources (models/, scenes/) are: $HEADWARP_HOME when set, else the
-// source tree this binary was built from.
-std::filesystem::path ResourceRoot();
+// "NAME=FILE" (render-compare --motion): a `files` system named NAME, its curve read from FILE.
+Result<System> ParseMotionSystem(std::string_view name_equals_file);
 
 struct RenderCompareOptions {
   std::filesystem::path story;  // audio, any format FFmpeg decodes
   std::filesystem::path mocap;  // natural motion aligned with the audio; empty: none
-  std::vector<System> systems{System::kTemplate, System::kFramewise};
+  // Built-in systems and `files` systems (whose `motion` is read like --mocap), in order;
+  // names unique. Template / framewise systems without a model use `model` / `baseline_model`.
+  std::vector<System> systems{BuiltinSystem(SystemSource::kTemplate),
+                              BuiltinSystem(SystemSource::kFramewise)};
+  // How --mocap and the files systems' motion files are read (format, joints, axes, ...,
+  // as convert-motion); the rate is always the 100 Hz clock.
+  motion::MotionReadOptions motion_read;
   double segment_s = 60.0;
   double start_s = 0.0;
   std::filesystem::path out_dir;  // empty: out/<story file stem>
   uint64_t seed = 1;
+  // Empty: the shipped defaults under ResourceRoot() (core/resources.h).
   std::filesystem::path scene;           // empty: scenes/default.json
   std::filesystem::path model;           // empty: models/default.json
   std::filesystem::path baseline_model;  // empty: models/framewise.json
@@ -62,9 +66,11 @@ struct RenderCompareOptions {
   int height_px = 720;
   bool labels = false;  // burn the system name into each head (the test is blind by default)
   bool force = false;   // re-make files that exist
-  bool pad = false;     // hold the last natural pose when the mocap ends before a segment
-  int threads = 0;      // renderer threads; 0 = all cores
-  int crf = 18;         // H.264 quality of the stimuli
+  // Hold the last pose when the mocap or a files system's motion ends before a segment;
+  // without it, motion that does not cover the segments is an error before anything is written.
+  bool pad = false;
+  int threads = 0;  // renderer threads; 0 = all cores
+  int crf = 18;     // H.264 quality of the stimuli
   // libx264 preset. superfast: a quarter less encoder CPU than veryfast at the same CRF, at
   // about three times the bitrate (a one-minute pair ~5 MB) and no lower fidelity (SSIM to
   // the rendered frames 0.9992 vs 0.9988; docs/render_compare.md).
@@ -120,24 +126,27 @@ bool CancelRequested();
 Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options);
 
 // One video of a study plan: the segment [start_s, start_s + duration_s) of `story`, either
-// a single system (right empty) or `left` and `right` side by side, written to `output`.
+// a single system or two side by side (left first), written to `output`. Everything is given
+// explicitly (a plan resolves the models and the scene when it is made).
 struct StimulusRequest {
   std::filesystem::path story;
-  std::filesystem::path mocap;
+  std::filesystem::path mocap;  // the story's motion capture, for a natural system
   double start_s = 0;
   double duration_s = 60;
-  std::string left_system;   // SystemName: "template", "framewise" or "natural"
-  std::string right_system;  // empty: single head
-  // Model of each side's synthesising system; empty: models/default.json (template) or
-  // models/framewise.json (framewise). A model for "natural" is an error.
-  std::filesystem::path left_model;
-  std::filesystem::path right_model;
-  std::string overlay_text;  // burnt in (attention checks); empty: none
+  std::vector<System> systems;  // 1 or 2; template / framewise with their model (empty: default)
+  std::filesystem::path scene;  // empty: scenes/default.json
+  std::string overlay_text;     // burnt in (attention checks); empty: none
   std::filesystem::path output;
   uint64_t seed = 1;
   double fps = 25;
+  int width_px = 640;  // one head
+  int height_px = 720;
+  bool pad = false;  // hold the last pose of motion that ends before the segment does
   int threads = 0;
 };
+// What RenderStimulus's files depend on besides the request: the encoder settings, as one
+// line for a job fingerprint ("headwarp-renderer|crf=18|preset=superfast|x264_threads=1").
+std::string StimulusRendererId();
 Status RenderStimulus(const StimulusRequest& request);
 
 }  // namespace headwarp::pipeline

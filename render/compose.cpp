@@ -113,4 +113,80 @@ void DrawLabel(ImageU8& image, std::string_view text, int x0, int y0, const Labe
   }
 }
 
+namespace {
+
+// Greedy word wrap at `scale`; false when some word alone is wider than `max_width_px`
+// (unless `break_words`, which then splits it).
+bool WrapAt(std::string_view text, int max_width_px, int scale, bool break_words,
+            std::vector<std::string>* lines) {
+  LabelStyle st;
+  st.scale = scale;
+  const auto fits = [&](const std::string& line) {
+    return LabelWidthPx(line, st) + scale <= max_width_px;  // + the shadow's offset
+  };
+  lines->clear();
+  std::string line;
+  size_t pos = 0;
+  while (pos < text.size()) {
+    while (pos < text.size() && text[pos] == ' ') ++pos;
+    if (pos >= text.size()) break;
+    size_t end = text.find(' ', pos);
+    if (end == std::string_view::npos) end = text.size();
+    std::string word(text.substr(pos, end - pos));
+    pos = end;
+    const std::string joined = line.empty() ? word : line + " " + word;
+    if (fits(joined)) {
+      line = joined;
+      continue;
+    }
+    if (!line.empty()) lines->push_back(line);
+    line.clear();
+    while (!fits(word)) {
+      if (!break_words) return false;
+      size_t n = 1;
+      while (n + 1 < word.size() && fits(word.substr(0, n + 1))) ++n;
+      lines->push_back(word.substr(0, n));
+      word = word.substr(n);
+    }
+    line = word;
+  }
+  if (!line.empty()) lines->push_back(line);
+  return true;
+}
+
+}  // namespace
+
+LabelLayout FitLabel(std::string_view text, int max_width_px, const LabelStyle& style) {
+  LabelLayout layout;
+  const int start = std::max(1, style.scale);
+  for (int scale = start; scale >= 1; --scale) {
+    if (WrapAt(text, max_width_px, scale, /*break_words=*/scale == 1, &layout.lines)) {
+      layout.scale = scale;
+      break;
+    }
+  }
+  LabelStyle st = style;
+  st.scale = layout.scale;
+  for (const std::string& line : layout.lines) {
+    layout.width_px = std::max(layout.width_px, LabelWidthPx(line, st) + layout.scale);
+  }
+  const int n = static_cast<int>(layout.lines.size());
+  layout.height_px = n == 0 ? 0 : n * LabelHeightPx(st) + (n - 1) * 3 * layout.scale;
+  return layout;
+}
+
+LabelLayout DrawFittedLabel(ImageU8& image, std::string_view text, int y0,
+                            const LabelStyle& style) {
+  const int margin = 2 * std::max(1, style.scale);
+  const LabelLayout layout = FitLabel(text, image.width - 2 * margin, style);
+  LabelStyle st = style;
+  st.scale = layout.scale;
+  int y = y0;
+  for (const std::string& line : layout.lines) {
+    DrawLabel(image, line, (image.width - LabelWidthPx(line, st)) / 2, y, st);
+    y += LabelHeightPx(st) + 3 * layout.scale;
+  }
+  return layout;
+}
+
 }  // namespace headwarp::render

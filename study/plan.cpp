@@ -9,6 +9,7 @@
 #include "core/csv.h"
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/resources.h"
 #include "study/page_assets.h"
 #include "study/random.h"
 
@@ -116,7 +117,9 @@ std::string ParticipantId(int p, int total) {
 
 class JobTable {
  public:
-  explicit JobTable(const StudySpec& spec) : spec_(spec) {}
+  // `motion_sha256`: the SHA-256 of every motion file of the study, by path.
+  JobTable(const StudySpec& spec, std::map<fs::path, std::string> motion_sha256)
+      : spec_(spec), motion_sha256_(std::move(motion_sha256)) {}
 
   // The job for this content, created on first use; returns its video file name.
   std::string Video(const Item& item, const std::string& left, const std::string& right,
@@ -135,16 +138,27 @@ class JobTable {
     job.duration_s = spec_.segment_duration_s;
     job.left_system = left;
     job.right_system = right;
-    const auto render_side = [&](const std::string& id, std::string& source,
-                                 std::filesystem::path& model, std::string& sha256) {
+    const auto render_side = [&](const std::string& id, std::string& source, fs::path& model,
+                                 std::string& model_sha256, fs::path& motion,
+                                 std::string& motion_sha256) {
       if (id.empty()) return;
       const SystemSpec& sys = spec_.systems[static_cast<size_t>(SystemIndex(spec_, id))];
-      source = RenderSystemName(sys);
+      source = std::string(SourceName(sys.source));
       model = sys.model;
-      sha256 = sys.model_sha256;
+      model_sha256 = sys.model_sha256;
+      if (sys.source == SystemSource::kNatural) motion = story.mocap;
+      if (sys.source == SystemSource::kFiles) motion = story.motion.at(sys.id);
+      if (!motion.empty()) motion_sha256 = motion_sha256_.at(motion);
     };
-    render_side(left, job.left_source, job.left_model, job.left_model_sha256);
-    render_side(right, job.right_source, job.right_model, job.right_model_sha256);
+    render_side(left, job.left_source, job.left_model, job.left_model_sha256, job.left_motion,
+                job.left_motion_sha256);
+    render_side(right, job.right_source, job.right_model, job.right_model_sha256, job.right_motion,
+                job.right_motion_sha256);
+    job.scene = spec_.scene;
+    job.scene_sha256 = spec_.scene_sha256;
+    job.width_px = spec_.width_px;
+    job.height_px = spec_.height_px;
+    job.pad = spec_.pad;
     job.overlay_text = overlay;
     job.seed = DeriveSeed(spec_.seed, "synth/" + story.id + "/" + std::to_string(item.segment));
     job.fps = spec_.fps;
@@ -162,6 +176,7 @@ class JobTable {
 
  private:
   const StudySpec& spec_;
+  std::map<fs::path, std::string> motion_sha256_;
   std::map<std::string, size_t> by_key_;
   std::vector<StimulusJob> jobs_;
 };
@@ -198,11 +213,28 @@ Result<StudyPlan> MakePlan(const StudySpec& spec) {
   HW_RETURN_IF_ERROR(ValidateStudySpec(spec, spec.name));
   StudyPlan plan;
   plan.spec = spec;
-  // The models' hashes go into the plan, the key and every job's fingerprint, so a video
-  // rendered with another model is never taken for a finished one.
+  // Every file a video depends on is resolved now (the shipped model and scene when the study
+  // names none) and its hash goes into the plan, the key and every job's fingerprint, so a
+  // video rendered from another file is never taken for a finished one, and rendering never
+  // depends on the environment of the machine that renders.
   for (SystemSpec& sys : plan.spec.systems) {
-    if (sys.model.empty()) continue;
+    if (!SynthesisesFromModel(sys.source)) continue;
+    if (sys.model.empty())
+      sys.model = fs::absolute(DefaultModelPath(sys.source)).lexically_normal();
     HW_ASSIGN_OR_RETURN(sys.model_sha256, Sha256File(sys.model));
+  }
+  if (plan.spec.scene.empty())
+    plan.spec.scene = fs::absolute(DefaultScenePath()).lexically_normal();
+  HW_ASSIGN_OR_RETURN(plan.spec.scene_sha256, Sha256File(plan.spec.scene));
+  std::map<fs::path, std::string> motion_sha256;
+  for (const StorySpec& st : spec.stories) {
+    std::vector<fs::path> files;
+    if (!st.mocap.empty()) files.push_back(st.mocap);
+    for (const auto& [id, file] : st.motion) files.push_back(file);
+    for (const fs::path& f : files) {
+      if (motion_sha256.count(f)) continue;
+      HW_ASSIGN_OR_RETURN(motion_sha256[f], Sha256File(f));
+    }
   }
   const std::vector<Item> items = InterleavedItems(spec);
   const int n = spec.comparisons_per_participant;
@@ -210,7 +242,7 @@ Result<StudyPlan> MakePlan(const StudySpec& spec) {
   const size_t num_items = items.size();
   const std::vector<Condition> ordered = AllOrderedConditions(m);
   const size_t num_conditions = ordered.size();
-  JobTable jobs(plan.spec);
+  JobTable jobs(plan.spec, std::move(motion_sha256));
   std::set<std::string> trial_ids;
 
   for (int p = 0; p < spec.participants; ++p) {
@@ -356,7 +388,7 @@ std::string KeyJson(const StudyPlan& plan) {
   for (const auto& s : plan.spec.systems) {
     systems.push_back({{"id", s.id},
                        {"label", s.label},
-                       {"source", s.source},
+                       {"source", std::string(SourceName(s.source))},
                        {"model", s.model.string()},
                        {"model_sha256", s.model_sha256}});
   }
@@ -383,12 +415,17 @@ std::string PlanJson(const StudyPlan& plan) {
                 {"attention_checks", s.attention_checks},
                 {"segment_duration_s", s.segment_duration_s},
                 {"allow_equal", s.allow_equal},
-                {"fps", s.fps}};
+                {"fps", s.fps},
+                {"width_px", s.width_px},
+                {"height_px", s.height_px},
+                {"scene", s.scene.string()},
+                {"scene_sha256", s.scene_sha256},
+                {"pad", s.pad}};
   ojson systems = ojson::array();
   for (const auto& sys : s.systems) {
     systems.push_back({{"id", sys.id},
                        {"label", sys.label},
-                       {"source", sys.source},
+                       {"source", std::string(SourceName(sys.source))},
                        {"model", sys.model.string()},
                        {"model_sha256", sys.model_sha256}});
   }
@@ -409,6 +446,15 @@ std::string PlanJson(const StudyPlan& plan) {
                     {"right_model", job.right_model.string()},
                     {"left_model_sha256", job.left_model_sha256},
                     {"right_model_sha256", job.right_model_sha256},
+                    {"left_motion", job.left_motion.string()},
+                    {"right_motion", job.right_motion.string()},
+                    {"left_motion_sha256", job.left_motion_sha256},
+                    {"right_motion_sha256", job.right_motion_sha256},
+                    {"scene", job.scene.string()},
+                    {"scene_sha256", job.scene_sha256},
+                    {"width_px", job.width_px},
+                    {"height_px", job.height_px},
+                    {"pad", job.pad},
                     {"overlay_text", job.overlay_text},
                     {"output", job.output_path.generic_string()},
                     {"seed", job.seed},
@@ -487,32 +533,67 @@ std::string HemvipConfigJson(const StudyPlan& plan, const ParticipantPlan& parti
   return j.dump(1) + "\n";
 }
 
-std::string SlurmArrayScript(const StudyPlan& plan) {
+namespace {
+
+// 'text' for bash: single quotes, each ' written as '\''.
+std::string ShellQuote(const std::string& text) {
+  std::string q = "'";
+  for (const char c : text) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+}  // namespace
+
+std::string SlurmArrayScript(const StudyPlan& plan, const SlurmScriptOptions& options) {
+  // Written into the plan folder by WritePlan, which knows the folder; PLAN_DIR is filled in
+  // there (the placeholder keeps this text independent of where the plan is written).
   const size_t n = plan.jobs.size();
+  const size_t tasks =
+      std::max<size_t>(1, std::min(n, static_cast<size_t>(std::max(1, options.max_array_size))));
+  const size_t per_task = n == 0 ? 1 : (n + tasks - 1) / tasks;
+  const std::string headwarp =
+      options.headwarp.empty() ? std::string("headwarp") : options.headwarp.string();
   std::string s;
   s += "#!/bin/bash\n";
   s += "# Renders the " + std::to_string(n) + " videos of study '" + plan.spec.name +
-       "' as a Slurm job array:\n";
-  s += "# task K runs job K of plan.json, exactly as `headwarp stimuli render PLAN_DIR --job K`\n";
-  s += "# does locally. Finished, verified videos are skipped, so resubmitting is safe.\n";
-  s += "#   sbatch render_array.sbatch PLAN_DIR      (PLAN_DIR defaults to the submit folder)\n";
-  s += "# Set HEADWARP to the headwarp executable if it is not on PATH. Clusters limit array\n";
-  s += "# sizes (MaxArraySize, often 1001); split with --array=0-999 and --array=1000-... .\n";
+       "' as a Slurm job array of " + std::to_string(tasks) + " tasks:\n";
+  s += "#   sbatch @PLAN_DIR@/render_array.sbatch\n";
+  s += "# Task T runs `headwarp stimuli render PLAN_DIR --job K` for K = T, T + " +
+       std::to_string(tasks) + ", ... below " + std::to_string(n) + "\n";
+  s += "# (" + std::to_string(per_task) + " at most), so the array fits MaxArraySize " +
+       std::to_string(options.max_array_size) +
+       " (re-plan with --max-array-size for another cluster).\n";
+  s += "# Finished, verified videos are skipped and a video being rendered by another worker is\n";
+  s += "# left to it, so resubmitting is safe. HEADWARP overrides the executable, the first\n";
+  s += "# argument the plan folder. Logs: @PLAN_DIR@/slurm/.\n";
   s += "#SBATCH --job-name=headwarp-" + plan.spec.name + "\n";
-  s += "#SBATCH --array=0-" + std::to_string(n == 0 ? 0 : n - 1) + "\n";
-  s += "#SBATCH --cpus-per-task=2\n";
+  s += "#SBATCH --array=0-" + std::to_string(tasks - 1) + "\n";
+  s += "#SBATCH --cpus-per-task=" + std::to_string(std::max(1, options.cpus_per_task)) + "\n";
   s += "#SBATCH --mem=4G\n";
-  s += "#SBATCH --time=02:00:00\n";
-  s += "#SBATCH --output=slurm-%A_%a.out\n";
-  s += "set -euo pipefail\n";
-  s += "PLAN_DIR=\"${1:-${SLURM_SUBMIT_DIR:-.}}\"\n";
-  s += "HEADWARP=\"${HEADWARP:-headwarp}\"\n";
-  s += "exec \"$HEADWARP\" stimuli render \"$PLAN_DIR\" --job \"$SLURM_ARRAY_TASK_ID\" \\\n";
-  s += "  --threads \"${SLURM_CPUS_PER_TASK:-1}\"\n";
+  s += "#SBATCH --time=" + std::to_string(2 * per_task) + ":00:00\n";
+  s += "#SBATCH --output=@PLAN_DIR@/slurm/%A_%a.out\n";
+  s += "set -uo pipefail\n";
+  s += "PLAN_DIR=@PLAN_DIR_QUOTED@\n";
+  s += "if [ $# -ge 1 ]; then PLAN_DIR=\"$1\"; fi\n";
+  s += "if [ -z \"${HEADWARP:-}\" ]; then HEADWARP=" + ShellQuote(headwarp) + "; fi\n";
+  s += "status=0\n";
+  s += "for ((K = SLURM_ARRAY_TASK_ID; K < " + std::to_string(n) +
+       "; K += " + std::to_string(tasks) + ")); do\n";
+  s += "  \"$HEADWARP\" stimuli render \"$PLAN_DIR\" --job \"$K\" \\\n";
+  s += "    --threads \"${SLURM_CPUS_PER_TASK:-1}\" || status=$?\n";
+  s += "done\n";
+  s += "exit \"$status\"\n";
   return s;
 }
 
+std::string SlurmArrayScript(const StudyPlan& plan) { return SlurmArrayScript(plan, {}); }
+
 Status WritePlan(const StudyPlan& plan, const fs::path& dir, bool overwrite) {
+  return WritePlan(plan, dir, SlurmScriptOptions{}, overwrite);
+}
+
+Status WritePlan(const StudyPlan& plan, const fs::path& dir, const SlurmScriptOptions& slurm,
+                 bool overwrite) {
   const std::string plan_json = PlanJson(plan);
   const fs::path plan_path = dir / "plan.json";
   if (fs::exists(plan_path) && !overwrite) {
@@ -525,6 +606,7 @@ Status WritePlan(const StudyPlan& plan, const fs::path& dir, bool overwrite) {
   }
   std::error_code ec;
   fs::create_directories(dir / "videos", ec);
+  if (!ec) fs::create_directories(dir / "slurm", ec);
   if (ec) return IoError(dir.string(), "cannot create the plan folder: " + ec.message());
   HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "key.json", KeyJson(plan)));
   HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "key.csv", KeyCsv(plan)));
@@ -544,7 +626,17 @@ Status WritePlan(const StudyPlan& plan, const fs::path& dir, bool overwrite) {
     HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "page" / asset.name, asset.content));
   }
   HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "page" / "study_data.js", PageDataJs(plan)));
-  HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "render_array.sbatch", SlurmArrayScript(plan)));
+  std::string script = SlurmArrayScript(plan, slurm);
+  const std::string abs_dir = fs::absolute(dir).lexically_normal().string();
+  for (const auto& [placeholder, value] :
+       {std::pair<std::string, std::string>{"@PLAN_DIR_QUOTED@", ShellQuote(abs_dir)},
+        std::pair<std::string, std::string>{"@PLAN_DIR@", abs_dir}}) {
+    for (size_t at = script.find(placeholder); at != std::string::npos;
+         at = script.find(placeholder, at + value.size())) {
+      script.replace(at, placeholder.size(), value);
+    }
+  }
+  HW_RETURN_IF_ERROR(WriteFileAtomic(dir / "render_array.sbatch", script));
   fs::permissions(dir / "render_array.sbatch", fs::perms::owner_exec | fs::perms::group_exec,
                   fs::perm_options::add, ec);
   // plan.json last: its presence marks a complete plan folder.
@@ -577,6 +669,15 @@ Result<std::vector<StimulusJob>> LoadJobs(const fs::path& plan_dir) {
       job.right_model = e.at("right_model").get<std::string>();
       job.left_model_sha256 = e.at("left_model_sha256").get<std::string>();
       job.right_model_sha256 = e.at("right_model_sha256").get<std::string>();
+      job.left_motion = e.at("left_motion").get<std::string>();
+      job.right_motion = e.at("right_motion").get<std::string>();
+      job.left_motion_sha256 = e.at("left_motion_sha256").get<std::string>();
+      job.right_motion_sha256 = e.at("right_motion_sha256").get<std::string>();
+      job.scene = e.at("scene").get<std::string>();
+      job.scene_sha256 = e.at("scene_sha256").get<std::string>();
+      job.width_px = e.at("width_px").get<int>();
+      job.height_px = e.at("height_px").get<int>();
+      job.pad = e.at("pad").get<bool>();
       job.overlay_text = e.at("overlay_text").get<std::string>();
       job.output_path = plan_dir / e.at("output").get<std::string>();
       job.seed = e.at("seed").get<uint64_t>();
@@ -629,7 +730,7 @@ Result<StudyKey> ReadKey(const fs::path& path) {
     std::set<std::string> seen;
     for (const auto& t : trials) {
       for (const auto* id : {&t.left_system, &t.right_system}) {
-        if (seen.insert(*id).second) key.systems.push_back({*id, *id, "", {}, {}});
+        if (seen.insert(*id).second) key.systems.push_back({*id, *id, {}, {}, {}});
       }
     }
     key.study = path.stem().string();
@@ -645,9 +746,13 @@ Result<StudyKey> ReadKey(const fs::path& path) {
     key.allow_equal = j.at("allow_equal").get<bool>();
     key.max_failed_attention_checks = j.at("max_failed_attention_checks").get<int>();
     for (const auto& s : j.at("systems")) {
-      key.systems.push_back({s.at("id").get<std::string>(), s.at("label").get<std::string>(),
-                             s.at("source").get<std::string>(), s.value("model", std::string()),
-                             s.value("model_sha256", std::string())});
+      SystemSpec sys;
+      sys.id = s.at("id").get<std::string>();
+      sys.label = s.at("label").get<std::string>();
+      HW_ASSIGN_OR_RETURN(sys.source, ParseSource(s.at("source").get<std::string>()));
+      sys.model = s.value("model", std::string());
+      sys.model_sha256 = s.value("model_sha256", std::string());
+      key.systems.push_back(std::move(sys));
     }
     for (const auto& e : j.at("trials")) {
       Trial t;

@@ -15,8 +15,10 @@
 //     shuffled per participant from DeriveSeed(study seed, "order/<participant>").
 //  5. Jobs: one per distinct video (layout "separate": per segment × system; "side_by_side":
 //     per segment × ordered pairing), named by opaque ids (a keyed hash of the content, so the
-//     system cannot be read from a file name or URL). Each job carries what renders its
-//     sides: the renderer's system and the system's model file with its SHA-256.
+//     system cannot be read from a file name or URL). Each job carries everything that renders
+//     it, resolved when the plan is made: each side's source, model file (the shipped default
+//     when the study names none) and motion file (natural: the story's mocap; files: the
+//     story's file of that system) with their SHA-256, the scene with its SHA-256, the size.
 //
 // PLAN_DIR after WritePlan:
 //   plan.json                 the study, the systems and every render job
@@ -24,7 +26,8 @@
 //   participants/<P>.csv      participant-facing page order (opaque ids only)
 //   page/index.html ...       the test page (works from file://; docs/study.md)
 //   hemvip/<P>.json           the same pages as a HEMVIP config
-//   render_array.sbatch       a Slurm job array running `headwarp stimuli render --job K`
+//   render_array.sbatch       a Slurm job array running `headwarp stimuli render --job K` with
+//                             the absolute path of the headwarp that made the plan
 //   videos/                   where `stimuli render` writes <job id>.mp4
 #pragma once
 
@@ -49,12 +52,20 @@ struct StimulusJob {
   double duration_s = 60;            // segment length
   std::string left_system;           // system id (StudyPlan::spec.systems)
   std::string right_system;          // empty: a single-system video (layout "separate")
-  // How each side renders (from the system): the renderer's system name (RenderSystemName:
-  // "natural", "template", "framewise") and the model file (empty: the renderer's default)
-  // with its SHA-256 at plan time. The right_* fields are empty for single-system videos.
+  // How each side renders (from the system): its source (SourceName: "natural", "template",
+  // "framewise", "files"), its model file (synthesising sources) and its motion file (natural:
+  // the story's mocap; files: the story's file of that system), absolute, with their SHA-256
+  // at plan time. The right_* fields are empty for single-system videos.
   std::string left_source, right_source;
   std::filesystem::path left_model, right_model;
   std::string left_model_sha256, right_model_sha256;
+  std::filesystem::path left_motion, right_motion;
+  std::string left_motion_sha256, right_motion_sha256;
+  std::filesystem::path scene;  // absolute
+  std::string scene_sha256;
+  int width_px = 640;  // one head
+  int height_px = 720;
+  bool pad = false;                   // hold the last pose of motion that ends early
   std::string overlay_text;           // attention checks: text to burn into the video
   std::filesystem::path output_path;  // PLAN_DIR/videos/<id>.mp4 once loaded
   uint64_t seed = 0;                  // synthesis seed: same for every video of one segment
@@ -118,6 +129,20 @@ std::string KeyJson(const StudyPlan& plan);
 std::string PlanJson(const StudyPlan& plan);
 std::string PageDataJs(const StudyPlan& plan);
 std::string HemvipConfigJson(const StudyPlan& plan, const ParticipantPlan& participant);
+
+// The Slurm array script. `headwarp` is the absolute path of the executable that renders
+// (the one making the plan; $HEADWARP overrides it when the script runs). At most
+// `max_array_size` array tasks (Slurm's MaxArraySize caps the task index at
+// max_array_size - 1): with more jobs, task T renders jobs T, T + n, T + 2n, ... for n tasks.
+struct SlurmScriptOptions {
+  std::filesystem::path headwarp;
+  int max_array_size = 1001;  // Slurm's default
+  int cpus_per_task = 2;      // each task's renderer threads
+};
+// PLAN_DIR stands for the plan folder, filled in by WritePlan.
+std::string SlurmArrayScript(const StudyPlan& plan, const SlurmScriptOptions& options);
 std::string SlurmArrayScript(const StudyPlan& plan);
+Status WritePlan(const StudyPlan& plan, const std::filesystem::path& dir,
+                 const SlurmScriptOptions& slurm, bool overwrite);
 
 }  // namespace headwarp::study

@@ -15,6 +15,9 @@
 
 namespace headwarp::study {
 
+// The renderer id of preview videos in job fingerprints (RenderJobsOptions::renderer_id): a
+// preview is never taken for a real video, nor a real one for a preview.
+inline constexpr const char* kPreviewRendererId = "preview|testsrc2|ultrafast|aac-64k";
 Status RenderPreviewStimulus(const StimulusJob& job);
 
 }  // namespace headwarp::study

@@ -81,14 +81,6 @@ Result<bool> GetBool(const json& obj, const char* key, const std::string& path,
   return v.get<bool>();
 }
 
-bool ValidId(const std::string& id) {
-  if (id.empty() || id.size() > 64) return false;
-  for (const char c : id) {
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
-  }
-  return true;
-}
-
 fs::path Resolve(const fs::path& base, const std::string& p) {
   const fs::path path(p);
   return path.is_absolute() ? path : (base / path).lexically_normal();
@@ -103,13 +95,21 @@ Result<SystemSpec> ParseSystem(const json& j, const std::string& path, const std
   if (j.contains("label")) {
     HW_ASSIGN_OR_RETURN(s.label, GetString(j, "label", path, where));
   }
-  if (j.contains("source")) {
-    HW_ASSIGN_OR_RETURN(s.source, GetString(j, "source", path, where));
-  } else if (s.id == "natural" || s.id == "mocap") {
-    s.source = "mocap";
-  } else {
-    s.source = s.id;
+  // Without "source", a system named like a source (natural, mocap, template, framewise)
+  // has that source.
+  const std::string source =
+      j.contains("source") ? j.at("source").is_string() ? j.at("source").get<std::string>() : ""
+                           : s.id;
+  if (j.contains("source") && !j.at("source").is_string()) {
+    return InvalidInput(path, where + ".source must be a string, not " + j.at("source").dump());
   }
+  const Result<SystemSource> parsed = ParseSource(source);
+  if (!parsed.ok()) {
+    return InvalidInput(path, "system '" + s.id + "' has unknown source '" + source + "'",
+                        "use \"source\": \"natural\" (or \"mocap\"), \"template\", "
+                        "\"framewise\" or \"files\"");
+  }
+  s.source = *parsed;
   if (j.contains("model")) {
     HW_ASSIGN_OR_RETURN(const std::string m, GetString(j, "model", path, where));
     s.model = m;
@@ -120,7 +120,7 @@ Result<SystemSpec> ParseSystem(const json& j, const std::string& path, const std
 Result<StorySpec> ParseStory(const json& j, const std::string& path, const fs::path& base,
                              const std::string& where, double segment_duration_s) {
   HW_RETURN_IF_ERROR(
-      CheckKeys(j, {"id", "audio", "mocap", "segments_s", "duration_s"}, path, where));
+      CheckKeys(j, {"id", "audio", "mocap", "motion", "segments_s", "duration_s"}, path, where));
   if (!j.contains("id")) return InvalidInput(path, where + " has no \"id\"");
   if (!j.contains("audio")) return InvalidInput(path, where + " has no \"audio\" file");
   StorySpec s;
@@ -130,6 +130,18 @@ Result<StorySpec> ParseStory(const json& j, const std::string& path, const fs::p
   if (j.contains("mocap")) {
     HW_ASSIGN_OR_RETURN(const std::string mocap, GetString(j, "mocap", path, where));
     s.mocap = Resolve(base, mocap);
+  }
+  if (j.contains("motion")) {
+    const json& motion = j.at("motion");
+    if (!motion.is_object()) {
+      return InvalidInput(path, where + ".motion must be an object: system id -> motion file",
+                          "e.g. \"motion\": {\"mysys\": \"stories/s01_mysys.bvh\"}");
+    }
+    for (const auto& [id, file] : motion.items()) {
+      HW_ASSIGN_OR_RETURN(const std::string f,
+                          GetString(motion, id.c_str(), path, where + ".motion"));
+      s.motion[id] = Resolve(base, f);
+    }
   }
   if (j.contains("segments_s") && j.contains("duration_s")) {
     return InvalidInput(path, where + " has both \"segments_s\" and \"duration_s\"",
@@ -166,10 +178,15 @@ Result<StorySpec> ParseStory(const json& j, const std::string& path, const fs::p
 // loads it fully; this catches a wrong or missing path at plan time.)
 Status CheckModelFile(const SystemSpec& s, const std::string& path) {
   const std::string what = "system '" + s.id + "': model file " + s.model.string();
-  if (s.source == "mocap") {
-    return InvalidInput(path, "system '" + s.id + "' has source \"mocap\" and a \"model\"",
-                        "natural motion comes from each story's \"mocap\" file; remove "
-                        "\"model\"");
+  if (!SynthesisesFromModel(s.source)) {
+    return InvalidInput(path,
+                        "system '" + s.id + "' has source \"" + std::string(SourceName(s.source)) +
+                            "\" and a \"model\"",
+                        s.source == SystemSource::kNatural
+                            ? "natural motion comes from each story's \"mocap\" file; remove "
+                              "\"model\""
+                            : "a files system's motion comes from each story's \"motion\"; "
+                              "remove \"model\"");
   }
   const Status readable = CheckReadableFile(s.model);
   if (!readable.ok()) {
@@ -179,31 +196,27 @@ Status CheckModelFile(const SystemSpec& s, const std::string& path) {
   }
   HW_ASSIGN_OR_RETURN(const std::string text, ReadFile(s.model));
   const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  const std::string want =
-      s.source == "template" ? "headwarp-template-model" : "headwarp-framewise-model";
+  const bool is_template = s.source == SystemSource::kTemplate;
+  const std::string want = is_template ? "headwarp-template-model" : "headwarp-framewise-model";
   const std::string got = j.is_object() && j.contains("format") && j["format"].is_string()
                               ? j["format"].get<std::string>()
                               : "";
   if (got != want) {
-    return InvalidInput(path,
-                        what + (j.is_discarded() ? " is not JSON"
-                                                 : " is not a " + s.source + " model (format '" +
-                                                       got + "', expected '" + want + "')"),
-                        s.source == "template"
-                            ? "give a file written by `headwarp train`"
-                            : "give a file written by `headwarp train-framewise`");
+    return InvalidInput(
+        path,
+        what + (j.is_discarded() ? " is not JSON"
+                                 : " is not a " + std::string(SourceName(s.source)) +
+                                       " model (format '" + got + "', expected '" + want + "')"),
+        is_template ? "give a file written by `headwarp train`"
+                    : "give a file written by `headwarp train-framewise`");
   }
   return Status::Ok();
 }
 
 }  // namespace
 
-std::string RenderSystemName(const SystemSpec& system) {
-  return system.source == "mocap" ? "natural" : system.source;
-}
-
 Status ValidateStudySpec(const StudySpec& spec, const std::string& path) {
-  if (!ValidId(spec.name)) {
+  if (!IsValidId(spec.name)) {
     return InvalidInput(path, "study name '" + spec.name + "' is not a valid id",
                         "use letters, digits, '_' and '-' only");
   }
@@ -213,41 +226,26 @@ Status ValidateStudySpec(const StudySpec& spec, const std::string& path) {
   }
   std::set<std::string> ids;
   bool needs_mocap = false;
+  std::set<std::string> files_systems;
   for (const auto& s : spec.systems) {
-    if (!ValidId(s.id)) {
+    if (!IsValidId(s.id)) {
       return InvalidInput(path, "system id '" + s.id + "' is not a valid id",
                           "use letters, digits, '_' and '-' only (at most 64)");
     }
     if (!ids.insert(s.id).second)
       return InvalidInput(path, "system '" + s.id + "' is listed twice");
-    if (s.source != "mocap" && s.source != "template" && s.source != "framewise") {
-      return InvalidInput(path, "system '" + s.id + "' has unknown source '" + s.source + "'",
-                          "use \"source\": \"mocap\", \"template\" or \"framewise\"");
-    }
     if (!s.model.empty()) HW_RETURN_IF_ERROR(CheckModelFile(s, path));
-    needs_mocap = needs_mocap || s.source == "mocap";
-  }
-  if (spec.layout == Layout::kSideBySide) {
-    // One composite video renders both sides in one pass of the renderer, which holds one
-    // model per source.
-    for (size_t a = 0; a < spec.systems.size(); ++a) {
-      for (size_t b = a + 1; b < spec.systems.size(); ++b) {
-        if (spec.systems[a].source == spec.systems[b].source) {
-          return InvalidInput(path,
-                              "systems '" + spec.systems[a].id + "' and '" + spec.systems[b].id +
-                                  "' both have source '" + spec.systems[a].source +
-                                  "', which layout \"side_by_side\" cannot put in one video",
-                              "use \"layout\": \"separate\" (the page shows the two videos "
-                              "side by side)");
-        }
-      }
+    needs_mocap = needs_mocap || s.source == SystemSource::kNatural;
+    if (s.source == SystemSource::kFiles) {
+      HW_RETURN_IF_ERROR(CheckFilesSystemName(s.id).WithContext(path + ": system '" + s.id + "'"));
+      files_systems.insert(s.id);
     }
   }
   if (spec.stories.empty()) return InvalidInput(path, "the study lists no stories");
   std::set<std::string> story_ids;
   size_t items = 0;
   for (const auto& st : spec.stories) {
-    if (!ValidId(st.id)) return InvalidInput(path, "story id '" + st.id + "' is not a valid id");
+    if (!IsValidId(st.id)) return InvalidInput(path, "story id '" + st.id + "' is not a valid id");
     if (!story_ids.insert(st.id).second) {
       return InvalidInput(path, "story '" + st.id + "' is listed twice");
     }
@@ -270,6 +268,34 @@ Status ValidateStudySpec(const StudySpec& spec, const std::string& path) {
       return InvalidInput(path, "story '" + st.id + "' has no \"mocap\" file",
                           "a system with source \"mocap\" (natural motion) needs one per story");
     }
+    for (const std::string& id : files_systems) {
+      const auto it = st.motion.find(id);
+      if (it == st.motion.end()) {
+        return InvalidInput(path,
+                            "story '" + st.id + "' has no motion file for system '" + id + "'",
+                            "a system with source \"files\" needs one per story: \"motion\": "
+                            "{\"" +
+                                id + "\": \"stories/" + st.id + "_" + id + ".bvh\"}");
+      }
+      if (Status m = CheckReadableFile(it->second); !m.ok()) {
+        return NotFound(path,
+                        "story '" + st.id + "': motion file " + it->second.string() +
+                            " of system '" + id + "' is missing or unreadable (" + m.message() +
+                            ")",
+                        "fix the path in the story's \"motion\" (relative paths start at the "
+                        "study file's folder)");
+      }
+    }
+    for (const auto& [id, file] : st.motion) {
+      if (!files_systems.count(id)) {
+        return InvalidInput(path,
+                            "story '" + st.id + "' has a motion file for '" + id +
+                                "', which is no system with source \"files\"",
+                            "add {\"id\": \"" + id +
+                                "\", \"source\": \"files\"} to \"systems\" "
+                                "or remove the entry");
+      }
+    }
     if (st.segment_starts_s.empty()) {
       return InvalidInput(path, "story '" + st.id + "' has no segments");
     }
@@ -283,6 +309,20 @@ Status ValidateStudySpec(const StudySpec& spec, const std::string& path) {
     return InvalidInput(path, "segment_duration_s must be positive");
   }
   if (!(spec.fps > 0)) return InvalidInput(path, "fps must be positive");
+  if (spec.width_px < 2 || spec.height_px < 2 || spec.width_px % 2 != 0 ||
+      spec.height_px % 2 != 0 || spec.width_px > 8192 || spec.height_px > 8192) {
+    return InvalidInput(path,
+                        "width_px and height_px must be even numbers of pixels (2..8192), not " +
+                            std::to_string(spec.width_px) + "x" + std::to_string(spec.height_px),
+                        "H.264 in yuv420p needs even sizes; e.g. 640 x 720");
+  }
+  if (!spec.scene.empty()) {
+    if (Status sc = CheckReadableFile(spec.scene); !sc.ok()) {
+      return NotFound(path, "scene file " + spec.scene.string() + " is missing or unreadable",
+                      "fix \"scene\" (relative paths start at the study file's folder) or "
+                      "remove it for the shipped scene");
+    }
+  }
   if (spec.participants < 1) {
     return InvalidInput(path, "\"participants\" must be at least 1",
                         "give the number of participants to plan for");
@@ -360,13 +400,30 @@ Result<StudySpec> ParseStudySpec(std::string_view json_text, const std::string& 
   } catch (const json::parse_error& e) {
     return InvalidInput(path, std::string("not valid JSON: ") + e.what());
   }
-  HW_RETURN_IF_ERROR(
-      CheckKeys(j,
-                {"name", "seed", "design", "layout", "systems", "stories", "segment_duration_s",
-                 "participants", "comparisons_per_participant", "attention_checks", "allow_equal",
-                 "allow_repeat_segments", "strict_balance", "paper_extra_pair",
-                 "max_failed_attention_checks", "question", "fps", "comment"},
-                path, "the study"));
+  HW_RETURN_IF_ERROR(CheckKeys(j,
+                               {"name",
+                                "seed",
+                                "design",
+                                "layout",
+                                "systems",
+                                "stories",
+                                "segment_duration_s",
+                                "participants",
+                                "comparisons_per_participant",
+                                "attention_checks",
+                                "allow_equal",
+                                "allow_repeat_segments",
+                                "strict_balance",
+                                "paper_extra_pair",
+                                "max_failed_attention_checks",
+                                "question",
+                                "fps",
+                                "width_px",
+                                "height_px",
+                                "scene",
+                                "pad",
+                                "comment"},
+                               path, "the study"));
   StudySpec s;
   const std::string w = "study";
   if (j.contains("name")) {
@@ -405,6 +462,19 @@ Result<StudySpec> ParseStudySpec(std::string_view json_text, const std::string& 
   }
   if (j.contains("fps")) {
     HW_ASSIGN_OR_RETURN(s.fps, GetNumber(j, "fps", path, w));
+  }
+  if (j.contains("width_px")) {
+    HW_ASSIGN_OR_RETURN(s.width_px, GetInt(j, "width_px", path, w));
+  }
+  if (j.contains("height_px")) {
+    HW_ASSIGN_OR_RETURN(s.height_px, GetInt(j, "height_px", path, w));
+  }
+  if (j.contains("scene")) {
+    HW_ASSIGN_OR_RETURN(const std::string scene, GetString(j, "scene", path, w));
+    s.scene = Resolve(base_dir, scene);
+  }
+  if (j.contains("pad")) {
+    HW_ASSIGN_OR_RETURN(s.pad, GetBool(j, "pad", path, w));
   }
   if (!j.contains("participants")) {
     return InvalidInput(path, "the study has no \"participants\"",

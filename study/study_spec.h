@@ -9,26 +9,31 @@
 //   {
 //     "name": "braude2013", "seed": 7, "design": "paper",
 //     "participants": 14, "comparisons_per_participant": 10, "segment_duration_s": 60,
-//     "systems": [{"id": "natural", "source": "mocap"}, {"id": "template"}, {"id": "framewise"}],
+//     "systems": [{"id": "natural", "source": "natural"}, {"id": "template"}, {"id": "framewise"},
+//                 {"id": "mysys", "source": "files"}],
 //     "paper_extra_pair": ["natural", "template"],
-//     "stories": [{"id": "s01", "audio": "s01.wav", "mocap": "s01.bvh", "duration_s": 600}]
+//     "stories": [{"id": "s01", "audio": "s01.wav", "mocap": "s01.bvh", "duration_s": 600,
+//                  "motion": {"mysys": "s01_mysys.bvh"}}]
 //   }
 //
 // Designs (docs/study.md has the reasoning):
 //  - "paper" (§3.3 of the paper): three systems; each participant makes 3k+1 comparisons, the
 //    `paper_extra_pair` once more than each of the other two pairings (k = 3: 4 + 3 + 3 = 10);
 //    both orders of every pairing and every system's sides balanced over pairs of participants.
+// (That example has four systems, so it would need "all_pairs".)
 //  - "all_pairs": every pairing of two systems in both orders, assigned to segments by a
 //    cyclic Latin square so that each participant sees each story once where possible.
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "core/status.h"
+#include "core/system.h"
 
 namespace headwarp::study {
 
@@ -42,23 +47,23 @@ enum class Layout { kSeparate, kSideBySide };
 std::string_view LayoutName(Layout l);
 
 struct SystemSpec {
-  std::string id;      // [A-Za-z0-9_-]+, unique; never shown to participants
-  std::string label;   // for figures and tables (default: id)
-  std::string source;  // "mocap" (natural motion), "template", "framewise"
-  // Optional model file of a synthesising system (absolute after loading; empty: the
-  // renderer's default for the source, models/default.json or models/framewise.json). Checked
-  // when the study is loaded: readable, JSON, and a model of the source's kind.
+  std::string id;     // [A-Za-z0-9_-]+, unique; never shown to participants
+  std::string label;  // for figures and tables (default: id)
+  // natural (the study file may say "mocap"), template, framewise or files (core/system.h).
+  SystemSource source = SystemSource::kTemplate;
+  // Model file of a synthesising system (absolute after loading; empty in the study file: the
+  // shipped default for the source, resolved by MakePlan). Checked when the study is loaded:
+  // readable, JSON, and a model of the source's kind.
   std::filesystem::path model;
-  std::string model_sha256;  // of `model`, filled by MakePlan; empty without a model
+  std::string model_sha256;  // of `model`, filled by MakePlan
 };
-
-// The renderer's name for a system's source: "natural" for "mocap", else the source itself.
-std::string RenderSystemName(const SystemSpec& system);
 
 struct StorySpec {
   std::string id;
   std::filesystem::path audio;  // absolute after loading
   std::filesystem::path mocap;  // absolute after loading; empty when none
+  // The motion file of every `files` system for this story: system id -> file (absolute).
+  std::map<std::string, std::filesystem::path> motion;
   // Start times of the segments to use, seconds. From "segments_s", or cut from "duration_s"
   // into floor(duration_s / segment_duration_s) consecutive segments.
   std::vector<double> segment_starts_s;
@@ -83,7 +88,16 @@ struct StudySpec {
   std::vector<std::string> paper_extra_pair;  // design "paper": the pairing shown once more
   int max_failed_attention_checks = 0;        // analysis: more failures exclude a participant
   std::string question = "In which video does the head motion look more natural?";
-  double fps = 25.0;  // passed to the renderer
+  double fps = 25.0;   // passed to the renderer
+  int width_px = 640;  // one head's video (even); side-by-side videos are twice as wide
+  int height_px = 720;
+  // Scene of every video (absolute after loading; empty in the file: the shipped default,
+  // resolved by MakePlan).
+  std::filesystem::path scene;
+  std::string scene_sha256;  // filled by MakePlan
+  // Hold the last pose of motion (mocap or files) that ends before a segment does; without
+  // it such motion is an error when the plan is made.
+  bool pad = false;
 };
 
 // Parses and validates a study file's text. `path` is used in messages; relative paths in the

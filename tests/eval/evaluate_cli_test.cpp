@@ -105,6 +105,31 @@ TEST(EvaluateCliTest, EverySystemSideBySideOnASmallCorpus) {
   EXPECT_NE(ts.str().find("\nle2012,"), std::string::npos);
 }
 
+// `synth` without --model uses the system's shipped model: the same curve as naming it.
+TEST(EvaluateCliTest, SynthDefaultsToTheShippedModels) {
+  TempDir tmp;
+  const std::string wav = (tmp / "speech.wav").string();
+  ASSERT_EQ(
+      RunCommand("espeak-ng -s 160 -w " + wav + " 'a short sentence for the models'").exit_code, 0);
+  for (const auto& [system, model] :
+       {std::pair{"template", "default.json"}, std::pair{"framewise", "framewise.json"}}) {
+    const std::string named = (tmp / (std::string(system) + "_named.csv")).string();
+    const std::string implicit = (tmp / (std::string(system) + "_implicit.csv")).string();
+    auto r = RunCommand(Cli() + " synth " + wav + " --system " + system + " --model " +
+                        ModelPath(model) + " -o " + named);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    r = RunCommand(Cli() + " synth " + wav + " --system " + system + " -o " + implicit);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find(model), std::string::npos) << "names the model used: " << r.output;
+    std::ifstream fa(named), fb(implicit);
+    std::stringstream sa, sb;
+    sa << fa.rdbuf();
+    sb << fb.rdbuf();
+    EXPECT_GT(sa.str().size(), 100u);
+    EXPECT_EQ(sa.str(), sb.str()) << system;
+  }
+}
+
 TEST(EvaluateCliTest, BadArgumentsFailBeforeWritingAnything) {
   HW_REQUIRE_DATA("talking_head_pose_styletalk/pose_csv/KristiNoem.csv");
   TempDir tmp;

@@ -9,6 +9,7 @@
 #include "core/clock.h"
 #include "core/csv.h"
 #include "core/file_util.h"
+#include "core/resources.h"
 #include "core/rotation.h"
 #include "media/audio.h"
 #include "media/video_reader.h"
@@ -97,7 +98,8 @@ TEST_F(RenderCompareE2ETest, MakesEveryFileWithMatchingStreamsAndFrames) {
 
   RenderCompareOptions o = Options(dir, story);
   o.mocap = mocap;
-  o.systems = {System::kTemplate, System::kFramewise, System::kNatural};
+  o.systems = {BuiltinSystem(SystemSource::kTemplate), BuiltinSystem(SystemSource::kFramewise),
+               BuiltinSystem(SystemSource::kNatural)};
   auto report = RenderCompare(o);
   ASSERT_TRUE(report.ok()) << report.status().ToString();
   ASSERT_EQ(report->segments.size(), 1u);
@@ -143,7 +145,7 @@ TEST_F(RenderCompareE2ETest, MakesEveryFileWithMatchingStreamsAndFrames) {
 
   // Natural: the head turns as the curve says. Each decoded frame is closer to the still
   // rendered at its own pose than to the still of the opposite pose.
-  auto scene = render::LoadSceneConfig(ResourceRoot() / "scenes/default.json");
+  auto scene = render::LoadSceneConfig(DefaultScenePath());
   ASSERT_TRUE(scene.ok());
   render::RenderOptions ro;
   ro.width_px = kW;
@@ -238,7 +240,7 @@ TEST_F(RenderCompareE2ETest, EachSegmentCarriesItsOwnSliceOfTheStory) {
   ASSERT_GT(wave.duration_s(), 3.0);
 
   RenderCompareOptions o = Options(dir, story);
-  o.systems = {System::kTemplate};
+  o.systems = {BuiltinSystem(SystemSource::kTemplate)};
   o.segment_s = 1.0;
   o.start_s = 0.7;
   auto report = RenderCompare(o);
@@ -291,6 +293,70 @@ TEST_F(RenderCompareE2ETest, ReRunsKeepFilesAndRefuseOtherSettings) {
   EXPECT_NE(fs::last_write_time(file), mtime);
 }
 
+// Systems from files (--motion NAME=FILE): a BVH and a CSV as another generator would write
+// them, through the CLI. Their curves are the files' own (resampled to 100 Hz), their
+// hashes in the manifest; motion ending before the audio is refused before anything is
+// written, unless held with --pad.
+TEST_F(RenderCompareE2ETest, MotionFilesAreSystemsLikeAnyOther) {
+  TempDir dir;
+  const fs::path story = MakeSpeech(dir, "A story told by two other generators.");
+  const fs::path exe = testing::BinDir() / "cli" / "render-compare";
+  // The "other generators": the frame-wise baseline as BVH, the yaw steps as CSV at 50 Hz.
+  const fs::path bvh = dir / "other.bvh";
+  auto r = RunCommand((testing::BinDir() / "cli" / "headwarp").string() + " synth '" +
+                      story.string() + "' --system framewise -o '" + bvh.string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  auto audio = media::DecodeAudio(story, 0);
+  ASSERT_TRUE(audio.ok());
+  const double duration_s = audio->wave.duration_s();
+  std::string csv = "time_s,rx,ry,rz\n";
+  for (int i = 0; i <= static_cast<int>(duration_s * 50) + 5; ++i) {
+    csv += FormatDouble(i / 50.0) + ",0," + FormatDouble(DegToRad(i % 50 < 25 ? 20 : -20)) + ",0\n";
+  }
+  testing::WriteText(dir / "steps.csv", csv);
+  const std::string common = "'" + exe.string() + "' '" + story.string() +
+                             "' --size 96x108 --threads 2 --systems template --out '" +
+                             (dir / "out").string() + "'";
+  r = RunCommand(common + " --motion mybvh=" + bvh.string() +
+                 " --motion steps=" + (dir / "steps.csv").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const fs::path seg = dir / "out" / "segment_000";
+  for (const char* f : {"template.mp4", "mybvh.mp4", "steps.mp4", "mybvh_vs_steps.mp4",
+                        "steps_vs_template.mp4", "curves/mybvh.csv", "curves/steps.csv"}) {
+    EXPECT_TRUE(fs::exists(seg / f)) << f;
+  }
+  auto steps = ReadCsv(seg / "curves" / "steps.csv");
+  ASSERT_TRUE(steps.ok());
+  ASSERT_GT(steps->rows.size(), 60u);
+  EXPECT_NEAR(std::stod(steps->rows[10][2]), DegToRad(20), 1e-9) << "0.10 s: first step";
+  EXPECT_NEAR(std::stod(steps->rows[60][2]), DegToRad(-20), 1e-9) << "0.60 s: second step";
+  auto manifest = ReadFile(seg / "manifest.json");
+  ASSERT_TRUE(manifest.ok());
+  auto sha = Sha256File(bvh);
+  ASSERT_TRUE(sha.ok());
+  EXPECT_NE(manifest->find(*sha), std::string::npos) << "the BVH's SHA-256 in the manifest";
+  // The two files systems render different heads.
+  const auto a = DecodeAll(seg / "mybvh.mp4"), b = DecodeAll(seg / "steps.mp4");
+  ASSERT_FALSE(a.empty());
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_LT(Psnr(a[20], b[20]), 40.0);
+
+  // Motion shorter than the audio: exit 2, nothing written; --pad holds the last pose.
+  testing::WriteText(dir / "short.csv", "time_s,rx,ry,rz\n0,0,0,0\n0.01,0,0.1,0\n0.02,0,0.2,0\n");
+  const std::string short_out = (dir / "short_out").string();
+  const std::string short_cmd = "'" + exe.string() + "' '" + story.string() +
+                                "' --size 96x108 --threads 2 --systems template --out '" +
+                                short_out + "' --motion short=" + (dir / "short.csv").string();
+  r = RunCommand(short_cmd);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("the motion of system 'short' lasts"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(fs::path(short_out) / "segment_000"));
+  r = RunCommand(short_cmd + " --pad");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  r = RunCommand(common + " --motion natural=" + bvh.string());
+  EXPECT_EQ(r.exit_code, 2) << "a built-in name: " << r.output;
+}
+
 TEST_F(RenderCompareE2ETest, CancelLeavesNoPartialFiles) {
   TempDir dir;
   const fs::path story = MakeSpeech(
@@ -336,7 +402,8 @@ TEST_F(RenderCompareE2ETest, BadInputFailsBeforeRendering) {
   expect_error(empty, "empty.wav");
 
   RenderCompareOptions short_mocap = o;
-  short_mocap.systems = {System::kTemplate, System::kNatural};
+  short_mocap.systems = {BuiltinSystem(SystemSource::kTemplate),
+                         BuiltinSystem(SystemSource::kNatural)};
   testing::WriteText(dir / "short.csv", "time_s,rx,ry,rz\n0,0,0,0\n0.1,0,0.1,0\n0.2,0,0.2,0\n");
   short_mocap.mocap = dir / "short.csv";
   expect_error(short_mocap, "--pad");

@@ -39,6 +39,25 @@ TEST(ParseSystemListTest, AcceptsKnownSystemsOnce) {
   EXPECT_FALSE(ParseSystemList("template,template").ok());
   EXPECT_FALSE(ParseSystemList("template,magic").ok());
   EXPECT_FALSE(ParseSystemList("").ok());
+  EXPECT_FALSE(ParseSystemList("files").ok()) << "files systems come from --motion";
+  EXPECT_EQ((*s)[2].name, "natural");
+  EXPECT_EQ((*s)[2].source, SystemSource::kNatural);
+}
+
+TEST(ParseMotionSystemTest, NamesAFilesSystem) {
+  auto s = ParseMotionSystem("mysys=stories/s01_mysys.bvh");
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->name, "mysys");
+  EXPECT_EQ(s->source, SystemSource::kFiles);
+  EXPECT_EQ(s->motion, "stories/s01_mysys.bvh");
+  EXPECT_FALSE(ParseMotionSystem("mysys").ok());
+  EXPECT_FALSE(ParseMotionSystem("=x.bvh").ok());
+  EXPECT_FALSE(ParseMotionSystem("mysys=").ok());
+  EXPECT_FALSE(ParseMotionSystem("my sys=x.bvh").ok());
+  const auto builtin = ParseMotionSystem("natural=x.bvh");
+  ASSERT_FALSE(builtin.ok());
+  EXPECT_NE(builtin.status().message().find("built-in"), std::string::npos)
+      << builtin.status().message();
 }
 
 }  // namespace

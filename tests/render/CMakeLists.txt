@@ -9,3 +9,4 @@ headwarp_add_test(render_cli_test SOURCES render_cli_test.cpp DEPS headwarp::ren
 headwarp_add_test(skin_test SOURCES skin_test.cpp DEPS headwarp::render nlohmann_json::nlohmann_json LABELS unit)
 headwarp_add_test(skin_data_test SOURCES skin_data_test.cpp DEPS headwarp::render nlohmann_json::nlohmann_json LABELS data)
 headwarp_add_test(avatar_render_test SOURCES avatar_render_test.cpp DEPS headwarp::render PkgConfig::OIIO LABELS data)
+headwarp_add_test(label_golden_test SOURCES label_golden_test.cpp DEPS headwarp::render LABELS golden unit)

@@ -33,6 +33,21 @@ TEST(RenderCli, WritesAStill) {
   EXPECT_FALSE(fs::exists(dir / "still.png.part"));
 }
 
+// Without --scene: the shipped scene (core/resources.h), the same still as naming it.
+TEST(RenderCli, DefaultsToTheShippedScene) {
+  TempDir dir;
+  const auto named = dir / "named.png", implicit = dir / "implicit.png";
+  auto r = RunCommand(Cli() + " render --scene " + Scene() +
+                      " --pose-deg 0,20,0 --width 64 --height 72 -o " + named.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = RunCommand(Cli() + " render --pose-deg 0,20,0 --width 64 --height 72 -o " +
+                 implicit.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  auto a = ReadImage(named), b = ReadImage(implicit);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->data, b->data);
+}
+
 TEST(RenderCli, WritesOneFramePerVideoFrameOfTheCurve) {
   TempDir dir;
   std::string csv = "time_s,rx,ry,rz\n";

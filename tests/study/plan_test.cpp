@@ -7,6 +7,7 @@
 
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/resources.h"
 #include "study/render_jobs.h"
 #include "tests/common/test_support.h"
 #include "tests/study/study_test_util.h"
@@ -271,7 +272,7 @@ TEST(PlanTest, WritePlanOutputsAndKeyRoundTrip) {
   const std::string slurm = SlurmArrayScript(*plan);
   EXPECT_NE(slurm.find("#SBATCH --array=0-" + std::to_string(plan->jobs.size() - 1)),
             std::string::npos);
-  EXPECT_NE(slurm.find("--job \"$SLURM_ARRAY_TASK_ID\""), std::string::npos);
+  EXPECT_NE(slurm.find("--job \"$K\""), std::string::npos);
   // Same plan again: fine. A different plan into the same folder: refused.
   EXPECT_TRUE(WritePlan(*plan, out).ok());
   spec.seed = 99;
@@ -299,7 +300,13 @@ TEST(PlanTest, SystemModelsReachJobsPlanKeyAndFingerprint) {
   auto sha = Sha256File(dir / "mine.json");
   ASSERT_TRUE(sha.ok());
   EXPECT_EQ(plan->spec.systems[2].model_sha256, *sha);
-  EXPECT_TRUE(plan->spec.systems[1].model_sha256.empty());
+  // A system without "model" gets the shipped default, resolved and hashed at plan time.
+  const std::filesystem::path default_model =
+      std::filesystem::absolute(DefaultModelPath(SystemSource::kTemplate));
+  auto default_sha = Sha256File(default_model);
+  ASSERT_TRUE(default_sha.ok());
+  EXPECT_EQ(plan->spec.systems[1].model.lexically_normal(), default_model.lexically_normal());
+  EXPECT_EQ(plan->spec.systems[1].model_sha256, *default_sha);
   std::map<std::string, int> seen;
   for (const auto& j : plan->jobs) {
     ASSERT_TRUE(j.right_system.empty()) << "layout separate: one system per video";
@@ -309,8 +316,8 @@ TEST(PlanTest, SystemModelsReachJobsPlanKeyAndFingerprint) {
       EXPECT_TRUE(j.left_model.empty());
     } else if (j.left_system == "tpl") {
       EXPECT_EQ(j.left_source, "template");
-      EXPECT_TRUE(j.left_model.empty());
-      EXPECT_TRUE(j.left_model_sha256.empty());
+      EXPECT_EQ(j.left_model.lexically_normal(), default_model.lexically_normal());
+      EXPECT_EQ(j.left_model_sha256, *default_sha);
     } else {
       EXPECT_EQ(j.left_source, "template");
       EXPECT_EQ(j.left_model, dir.path() / "mine.json");
@@ -337,12 +344,40 @@ TEST(PlanTest, SystemModelsReachJobsPlanKeyAndFingerprint) {
 
   // The fingerprint follows the model's content, not only its path.
   StimulusJob job = plan->jobs[0];
-  const std::string before = JobFingerprint(job);
+  const std::string before = JobFingerprint(job, "real");
   job.left_model_sha256 = "0" + job.left_model_sha256;
-  EXPECT_NE(JobFingerprint(job), before);
+  EXPECT_NE(JobFingerprint(job, "real"), before);
   job = plan->jobs[0];
   job.left_source = job.left_source == "template" ? "framewise" : "template";
-  EXPECT_NE(JobFingerprint(job), before);
+  EXPECT_NE(JobFingerprint(job, "real"), before);
+  // Everything else that changes pixels or sound: the renderer, scene, size, motion, overlay.
+  job = plan->jobs[0];
+  EXPECT_EQ(JobFingerprint(job, "real"), before);
+  EXPECT_NE(JobFingerprint(job, "preview"), before);
+  for (int field = 0; field < 6; ++field) {
+    job = plan->jobs[0];
+    switch (field) {
+      case 0:
+        job.scene_sha256 += "0";
+        break;
+      case 1:
+        job.width_px += 2;
+        break;
+      case 2:
+        job.height_px += 2;
+        break;
+      case 3:
+        job.left_motion_sha256 += "0";
+        break;
+      case 4:
+        job.overlay_text = "x";
+        break;
+      case 5:
+        job.pad = !job.pad;
+        break;
+    }
+    EXPECT_NE(JobFingerprint(job, "real"), before) << "field " << field;
+  }
 }
 
 TEST(PlanTest, SideBySideLayoutMakesOneCompositePerTrial) {
@@ -362,6 +397,128 @@ TEST(PlanTest, SideBySideLayoutMakesOneCompositePerTrial) {
       }
     }
   }
+}
+
+// A GENEA-style evaluation: natural motion, the two built-in systems and seven submitted
+// systems read from files, every ordered pairing of the ten shown equally often.
+TEST(PlanTest, TenSystemsWithFilesBalanceInAllPairs) {
+  TempDir dir;
+  std::string systems = "[{\"id\":\"natural\"},{\"id\":\"template\"},{\"id\":\"framewise\"}";
+  std::vector<std::string> submitted;
+  for (int k = 0; k < 7; ++k) {
+    submitted.push_back("S" + std::to_string(k));
+    systems += ",{\"id\":\"" + submitted.back() + "\",\"source\":\"files\"}";
+  }
+  systems += "]";
+  std::string stories = "[";
+  for (int st = 0; st < 10; ++st) {
+    const std::string id = "s" + std::to_string(st);
+    headwarp::testing::WriteText(dir / (id + ".wav"), "RIFF");
+    headwarp::testing::WriteText(dir / (id + ".bvh"), "HIERARCHY " + id);
+    std::string motion;
+    for (const std::string& sys : submitted) {
+      headwarp::testing::WriteText(dir / (id + "_" + sys + ".bvh"), "HIERARCHY " + id + sys);
+      motion +=
+          std::string(motion.empty() ? "" : ",") + "\"" + sys + "\":\"" + id + "_" + sys + ".bvh\"";
+    }
+    stories += std::string(st ? "," : "") + "{\"id\":\"" + id + "\",\"audio\":\"" + id +
+               ".wav\",\"mocap\":\"" + id + ".bvh\",\"motion\":{" + motion + "}}";
+  }
+  stories += "]";
+  // 9 participants x 10 comparisons = 90 = 10 x 9 ordered pairings, each once.
+  const std::string json =
+      "{\"name\":\"genea\",\"design\":\"all_pairs\",\"participants\":9,"
+      "\"comparisons_per_participant\":10,\"attention_checks\":1,\"systems\":" +
+      systems + ",\"stories\":" + stories + "}";
+  auto spec = ParseStudySpec(json, "study.json", dir.path());
+  ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+  auto plan = MakePlan(*spec);
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  std::map<std::pair<std::string, std::string>, int> pairings;
+  std::map<std::string, int> left, right;
+  for (const auto& p : plan->participants) {
+    for (const auto& t : p.trials) {
+      if (!t.attention_check.empty()) continue;
+      ++pairings[{t.left_system, t.right_system}];
+      ++left[t.left_system];
+      ++right[t.right_system];
+    }
+  }
+  EXPECT_EQ(pairings.size(), 90u);
+  for (const auto& [pair, count] : pairings) {
+    EXPECT_EQ(count, 1) << pair.first << " vs " << pair.second;
+  }
+  for (const auto& sys : spec->systems) {
+    EXPECT_EQ(left[sys.id], 9) << sys.id;
+    EXPECT_EQ(right[sys.id], 9) << sys.id;
+  }
+  // Each files system's videos read that story's file, hashed at plan time.
+  int files_jobs = 0;
+  for (const auto& j : plan->jobs) {
+    if (j.left_source != "files") continue;
+    ++files_jobs;
+    const std::filesystem::path expected = dir / (j.story_id + "_" + j.left_system + ".bvh");
+    EXPECT_EQ(j.left_motion, expected);
+    auto sha = Sha256File(expected);
+    ASSERT_TRUE(sha.ok());
+    EXPECT_EQ(j.left_motion_sha256, *sha);
+    EXPECT_TRUE(j.left_model.empty());
+  }
+  EXPECT_GT(files_jobs, 0);
+  // The written plan: LoadJobs gives the files back; HEMVIP pages name opaque videos only.
+  const auto out = dir / "plan";
+  ASSERT_TRUE(WritePlan(*plan, out).ok());
+  auto jobs = LoadJobs(out);
+  ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
+  for (size_t i = 0; i < jobs->size(); ++i) {
+    EXPECT_EQ((*jobs)[i].left_motion, plan->jobs[i].left_motion);
+    EXPECT_EQ((*jobs)[i].left_motion_sha256, plan->jobs[i].left_motion_sha256);
+    EXPECT_EQ((*jobs)[i].scene_sha256, plan->jobs[i].scene_sha256);
+  }
+  for (const auto& p : plan->participants) {
+    const std::string hemvip = HemvipConfigJson(*plan, p);
+    for (const std::string& sys : submitted) {
+      EXPECT_EQ(hemvip.find("\"" + sys), std::string::npos) << "system name in " << p.id;
+    }
+  }
+  auto key = ReadKey(out / "key.json");
+  ASSERT_TRUE(key.ok()) << key.status().ToString();
+  ASSERT_EQ(key->systems.size(), 10u);
+  EXPECT_EQ(key->systems[5].source, SystemSource::kFiles);
+}
+
+// More jobs than MaxArraySize: the array has max_array_size tasks, each striding the plan.
+TEST(PlanTest, SlurmArrayFitsAnyMaxArraySize) {
+  TempDir dir;
+  auto parsed =
+      ParseStudySpec(std::string("{\"name\":\"big\",\"design\":\"all_pairs\",\"participants\":6,") +
+                         "\"comparisons_per_participant\":4,\"systems\":" + testing::kThreeSystems +
+                         ",\"stories\":" + WriteStories(dir.path(), 4, 3) + "}",
+                     "study.json", dir.path());
+  ASSERT_TRUE(parsed.ok()) << parsed.status().ToString();
+  auto plan = MakePlan(*parsed);
+  ASSERT_TRUE(plan.ok());
+  const size_t n = plan->jobs.size();
+  ASSERT_GT(n, 5u);
+  SlurmScriptOptions o;
+  o.headwarp = "/opt/hw dir/bin/headwarp";
+  o.max_array_size = 5;
+  const std::string script = SlurmArrayScript(*plan, o);
+  EXPECT_NE(script.find("#SBATCH --array=0-4\n"), std::string::npos) << script;
+  EXPECT_NE(script.find("K < " + std::to_string(n) + "; K += 5"), std::string::npos) << script;
+  EXPECT_NE(script.find("then HEADWARP='/opt/hw dir/bin/headwarp'; fi"), std::string::npos)
+      << script;
+  o.max_array_size = 100000;
+  EXPECT_NE(SlurmArrayScript(*plan, o).find("#SBATCH --array=0-" + std::to_string(n - 1) + "\n"),
+            std::string::npos);
+  // Written: the plan folder's absolute path replaces the placeholder.
+  ASSERT_TRUE(WritePlan(*plan, dir / "p", o, false).ok());
+  auto written = ReadFile(dir / "p" / "render_array.sbatch");
+  ASSERT_TRUE(written.ok());
+  EXPECT_EQ(written->find("@PLAN_DIR"), std::string::npos);
+  EXPECT_NE(written->find("#SBATCH --output=" + (dir / "p").string() + "/slurm/%A_%a.out"),
+            std::string::npos)
+      << *written;
 }
 
 }  // namespace

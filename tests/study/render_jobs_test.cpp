@@ -5,7 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <mutex>
 #include <set>
@@ -101,7 +106,7 @@ TEST(RenderJobsTest, RunsAllThenSkipsVerifiedOutputs) {
   EXPECT_LE(r.peak.load(), 2);
   EXPECT_EQ(r.ids.size(), 6u);
   for (const auto& j : jobs) {
-    EXPECT_TRUE(CheckFinishedOutput(j, 0.25).ok()) << j.id;
+    EXPECT_TRUE(CheckFinishedOutput(j, 0.25, "").ok()) << j.id;
     EXPECT_FALSE(fs::exists(headwarp::PartPath(j.output_path)));
   }
   // Second run: everything is checked and skipped; the job function is never called.
@@ -133,7 +138,7 @@ TEST(RenderJobsTest, RerendersDamagedWrongOrChangedOutputsOnly) {
   EXPECT_EQ(report->rendered, 3);
   EXPECT_EQ(report->skipped, 1);
   EXPECT_EQ(second.ids, (std::set<std::string>{jobs[0].id, jobs[1].id, jobs[2].id}));
-  for (const auto& j : jobs) EXPECT_TRUE(CheckFinishedOutput(j, 0.25).ok()) << j.id;
+  for (const auto& j : jobs) EXPECT_TRUE(CheckFinishedOutput(j, 0.25, "").ok()) << j.id;
   // --force renders everything again.
   CountingRenderer forced;
   auto all = RunStimulusJobs(jobs, forced.Fn(), {.jobs = 2, .threads_total = 2, .force = true});
@@ -178,7 +183,7 @@ TEST(RenderJobsTest, FailuresAreReportedAndOthersFinish) {
   EXPECT_NE(all.find("simulated crash"), std::string::npos) << all;
   EXPECT_NE(all.find("wrote no file"), std::string::npos) << all;
   EXPECT_NE(all.find(jobs[3].id + ": "), std::string::npos) << all;
-  EXPECT_FALSE(CheckFinishedOutput(jobs[3], 0.25).ok());
+  EXPECT_FALSE(CheckFinishedOutput(jobs[3], 0.25, "").ok());
 }
 
 TEST(RenderJobsTest, ModelChangedSincePlanningIsNotRendered) {
@@ -192,7 +197,7 @@ TEST(RenderJobsTest, ModelChangedSincePlanningIsNotRendered) {
     j.left_model = dir / "model.json";
     j.left_model_sha256 = *sha;
   }
-  EXPECT_TRUE(CheckModelsUnchanged(jobs[0]).ok());
+  EXPECT_TRUE(CheckInputsUnchanged(jobs[0]).ok());
   headwarp::testing::WriteText(dir / "model.json", "{\"format\":\"headwarp-template-model\"} ");
   CountingRenderer r;
   auto report = RunStimulusJobs(jobs, r.Fn(), {.jobs = 1, .threads_total = 1});
@@ -200,7 +205,7 @@ TEST(RenderJobsTest, ModelChangedSincePlanningIsNotRendered) {
   EXPECT_EQ(r.calls, 0) << "nothing rendered with a model the plan does not describe";
   EXPECT_EQ(report->failed, 2);
   ASSERT_FALSE(report->failures.empty());
-  EXPECT_NE(report->failures[0].find("model.json: the model file changed since the plan was made"),
+  EXPECT_NE(report->failures[0].find("model.json: the file changed since the plan was made"),
             std::string::npos)
       << report->failures[0];
   // Restored: rendered.
@@ -221,6 +226,103 @@ TEST(RenderJobsTest, NoOversubscription) {
   EXPECT_EQ(report->workers, 2);
   EXPECT_LE(r.peak.load(), 2);
   EXPECT_TRUE(log.Contains(LogLevel::kWarning, "oversubscription"));
+}
+
+// Files in the videos folder other than finished videos and their .done records.
+std::vector<std::string> Leftovers(const fs::path& videos) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(videos)) {
+    const std::string name = e.path().filename().string();
+    const bool video = e.path().extension() == ".mp4" && name[0] != '.';
+    const bool done = name.size() > 9 && name.substr(name.size() - 9) == ".mp4.done";
+    if (!video && !done) out.push_back(name);
+  }
+  return out;
+}
+
+// Two pools on the same plan at once (as two array tasks or two submissions would be): each
+// job is rendered exactly once, by whichever worker holds its lock; every MP4 is complete and
+// its .done matches; no temporary or lock file is left behind.
+TEST(RenderJobsTest, OverlappingPoolsRenderEachJobOnce) {
+  TempDir dir;
+  const auto jobs = MakeJobs(dir.path(), 6);
+  CountingRenderer r;
+  const StimulusJobFn slow = [&](const StimulusJob& job) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));  // widen the overlap
+    return r.Fn()(job);
+  };
+  Result<RenderJobsReport> a = InvalidInput("", "not run"), b = InvalidInput("", "not run");
+  const RenderJobsOptions o{
+      .jobs = 2, .threads_total = 2, .show_progress = false, .renderer_id = "test"};
+  std::thread ta([&] { a = RunStimulusJobs(jobs, slow, o); });
+  std::thread tb([&] { b = RunStimulusJobs(jobs, slow, o); });
+  ta.join();
+  tb.join();
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->failed + b->failed, 0);
+  EXPECT_EQ(r.calls.load(), 6) << "every job rendered once";
+  EXPECT_EQ(a->rendered + b->rendered, 6);
+  EXPECT_EQ(a->rendered + a->skipped + a->busy, 6);
+  EXPECT_EQ(b->rendered + b->skipped + b->busy, 6);
+  for (const auto* rep : {&*a, &*b}) {
+    for (const std::string& note : rep->busy_jobs) {
+      EXPECT_NE(note.find("being rendered by another worker ("), std::string::npos) << note;
+      EXPECT_NE(note.find(", pid " + std::to_string(::getpid())), std::string::npos) << note;
+    }
+  }
+  for (const auto& j : jobs) EXPECT_TRUE(CheckFinishedOutput(j, 0.25, "test").ok()) << j.id;
+  EXPECT_EQ(Leftovers(dir / "videos"), std::vector<std::string>{});
+}
+
+// A lock held elsewhere is reported and left alone (not a failure); once its holder is gone
+// (the kernel releases a flock with the process) the lock is taken over.
+TEST(RenderJobsTest, HeldLockIsLeftAloneAndADeadHoldersLockTakenOver) {
+  TempDir dir;
+  const auto jobs = MakeJobs(dir.path(), 2);
+  fs::create_directories(dir / "videos");
+  const fs::path lock_path = dir / "videos" / (jobs[0].id + ".lock");
+  const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT, 0644);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  const std::string holder = "otherhost 4242\n";
+  ASSERT_EQ(::write(fd, holder.data(), holder.size()), static_cast<ssize_t>(holder.size()));
+  CountingRenderer r;
+  auto held = RunStimulusJobs(jobs, r.Fn(), {.jobs = 1, .threads_total = 1});
+  ASSERT_TRUE(held.ok());
+  EXPECT_EQ(held->failed, 0);
+  EXPECT_EQ(held->busy, 1);
+  EXPECT_EQ(held->rendered, 1);
+  ASSERT_EQ(held->busy_jobs.size(), 1u);
+  EXPECT_EQ(held->busy_jobs[0],
+            jobs[0].id + ": being rendered by another worker (otherhost, pid 4242)");
+  EXPECT_FALSE(fs::exists(jobs[0].output_path));
+  ::close(fd);  // the holder "dies": its lock file stays, its flock goes
+  ASSERT_TRUE(fs::exists(lock_path));
+  auto after = RunStimulusJobs(jobs, r.Fn(), {.jobs = 1, .threads_total = 1});
+  ASSERT_TRUE(after.ok());
+  EXPECT_EQ(after->rendered, 1);
+  EXPECT_EQ(after->skipped, 1);
+  EXPECT_TRUE(CheckFinishedOutput(jobs[0], 0.25, "").ok());
+  EXPECT_FALSE(fs::exists(lock_path));
+}
+
+// The renderer is part of the fingerprint: previews are never kept by the real renderer.
+TEST(RenderJobsTest, APreviewIsNeverKeptByTheRealRenderer) {
+  TempDir dir;
+  const auto jobs = MakeJobs(dir.path(), 2);
+  CountingRenderer r;
+  ASSERT_TRUE(
+      RunStimulusJobs(jobs, r.Fn(), {.jobs = 1, .threads_total = 1, .renderer_id = "preview"})
+          .ok());
+  EXPECT_FALSE(CheckFinishedOutput(jobs[0], 0.25, "real").ok());
+  auto real = RunStimulusJobs(jobs, r.Fn(), {.jobs = 1, .threads_total = 1, .renderer_id = "real"});
+  ASSERT_TRUE(real.ok());
+  EXPECT_EQ(real->rendered, 2);
+  auto again =
+      RunStimulusJobs(jobs, r.Fn(), {.jobs = 1, .threads_total = 1, .renderer_id = "real"});
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->skipped, 2);
+  EXPECT_EQ(r.calls.load(), 4);
 }
 
 }  // namespace

@@ -92,6 +92,41 @@ TEST(StudyCliTest, PlanRenderOneJobThenAllThenSkip) {
   EXPECT_NE(r.output.find("out of range"), std::string::npos) << r.output;
 }
 
+// Two `stimuli render` processes on one plan at once (a second run started while the first
+// still renders): every video is complete with its .done, each rendered by one of them.
+TEST(StudyCliTest, TwoOverlappingProcessesLeaveEveryVideoComplete) {
+  TempDir dir;
+  WriteStudy(dir);
+  const std::string plan = (dir / "plan").string();
+  ASSERT_EQ(RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " + plan)
+                .exit_code,
+            0);
+  const std::string render = Cli() + " stimuli render " + plan + " --preview --jobs 1";
+  const auto r = RunCommand("(" + render + " > " + (dir / "a.log").string() + " 2>&1 & " + render +
+                            " > " + (dir / "b.log").string() + " 2>&1 & wait)");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::string logs;
+  for (const char* name : {"a.log", "b.log"}) {
+    std::ifstream f(dir / name);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    logs += ss.str();
+    EXPECT_NE(ss.str().find(" 0 failed"), std::string::npos) << ss.str();
+  }
+  const auto check = RunCommand(Cli() + " stimuli render " + plan + " --preview");
+  ASSERT_EQ(check.exit_code, 0) << check.output;
+  const int total = CountVideos(dir / "plan" / "videos");
+  EXPECT_GT(total, 8);
+  EXPECT_NE(check.output.find("0 rendered, " + std::to_string(total) + " already finished"),
+            std::string::npos)
+      << check.output << "\n"
+      << logs;
+  for (const auto& e : fs::directory_iterator(dir / "plan" / "videos")) {
+    const std::string name = e.path().filename().string();
+    EXPECT_TRUE(e.path().extension() == ".mp4" || e.path().extension() == ".done") << name;
+  }
+}
+
 TEST(StudyCliTest, AnalyzeNamesRowsThatDoNotMatchTheKey) {
   TempDir dir;
   WriteStudy(dir);

@@ -27,8 +27,8 @@ TEST(StudySpecTest, ParsesPaperStudyAndResolvesPaths) {
   EXPECT_EQ(spec->design, Design::kPaper);
   EXPECT_EQ(spec->participants, 4);
   ASSERT_EQ(spec->systems.size(), 3u);
-  EXPECT_EQ(spec->systems[0].source, "mocap");
-  EXPECT_EQ(spec->systems[1].source, "template");
+  EXPECT_EQ(spec->systems[0].source, SystemSource::kNatural);  // "mocap" in the file
+  EXPECT_EQ(spec->systems[1].source, SystemSource::kTemplate);
   EXPECT_EQ(spec->systems[2].label, "Frame-wise");
   ASSERT_EQ(spec->stories.size(), 4u);
   EXPECT_EQ(spec->stories[1].audio, dir.path() / "s1.wav");
@@ -125,11 +125,14 @@ TEST(StudySpecTest, SystemModelIsResolvedAndChecked) {
           stories + "}",
       "study.json", dir.path());
   ASSERT_FALSE(natural.ok());
-  EXPECT_NE(natural.status().message().find("source \"mocap\" and a \"model\""), std::string::npos)
+  EXPECT_NE(natural.status().message().find("source \"natural\" and a \"model\""),
+            std::string::npos)
       << natural.status().message();
 }
 
-TEST(StudySpecTest, SideBySideCannotPairTwoSystemsOfOneSource) {
+// The renderer keeps one model per system (not per source), so a composite may show two
+// template systems with different models.
+TEST(StudySpecTest, SideBySideMayPairTwoSystemsOfOneSource) {
   TempDir dir;
   const std::string stories = WriteStories(dir.path(), 4, 3);
   headwarp::testing::WriteText(dir / "b.json", "{\"format\":\"headwarp-template-model\"}");
@@ -141,10 +144,8 @@ TEST(StudySpecTest, SideBySideCannotPairTwoSystemsOfOneSource) {
       stories;
   EXPECT_TRUE(ParseStudySpec(body + "}", "study.json", dir.path()).ok());
   auto spec = ParseStudySpec(body + ",\"layout\":\"side_by_side\"}", "study.json", dir.path());
-  ASSERT_FALSE(spec.ok());
-  EXPECT_NE(spec.status().message().find("systems 'a' and 'b' both have source 'template'"),
-            std::string::npos)
-      << spec.status().message();
+  ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+  EXPECT_EQ(spec->layout, Layout::kSideBySide);
 }
 
 TEST(StudySpecTest, ImpossibleBalanceIsRejectedBeforePlanning) {
@@ -205,6 +206,49 @@ TEST(StudySpecTest, TypeErrorsNameTheKey) {
   auto not_json = ParseStudySpec("{", "study.json", dir.path());
   ASSERT_FALSE(not_json.ok());
   EXPECT_NE(not_json.status().message().find("not valid JSON"), std::string::npos);
+}
+
+// Systems with source "files": one motion file per story, named in the story's "motion".
+std::string FilesStudy(const std::string& motion_of_s0, const std::string& system = "mysys") {
+  return std::string("{\"name\":\"f\",\"design\":\"all_pairs\",\"participants\":1,") +
+         "\"comparisons_per_participant\":2,\"systems\":[{\"id\":\"natural\"},{\"id\":\"" + system +
+         "\",\"source\":\"files\"}],\"stories\":[{\"id\":\"s0\",\"audio\":\"s0.wav\"," +
+         "\"mocap\":\"s0.bvh\",\"duration_s\":120" + motion_of_s0 + "}]}";
+}
+
+TEST(StudySpecTest, FilesSystemsNeedOneMotionFilePerStory) {
+  TempDir dir;
+  WriteStories(dir.path(), 1, 2);
+  headwarp::testing::WriteText(dir / "s0_mysys.bvh", "HIERARCHY");
+  auto ok = ParseStudySpec(FilesStudy(",\"motion\":{\"mysys\":\"s0_mysys.bvh\"}"), "study.json",
+                           dir.path());
+  ASSERT_TRUE(ok.ok()) << ok.status().ToString();
+  EXPECT_EQ(ok->systems[1].source, SystemSource::kFiles);
+  EXPECT_EQ(ok->stories[0].motion.at("mysys"), dir / "s0_mysys.bvh");
+
+  auto none = ParseStudySpec(FilesStudy(""), "study.json", dir.path());
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.status().message().find("story 's0' has no motion file for system 'mysys'"),
+            std::string::npos)
+      << none.status().message();
+  auto missing =
+      ParseStudySpec(FilesStudy(",\"motion\":{\"mysys\":\"gone.bvh\"}"), "study.json", dir.path());
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(missing.status().message().find("gone.bvh"), std::string::npos);
+  auto stray = ParseStudySpec(
+      FilesStudy(",\"motion\":{\"mysys\":\"s0_mysys.bvh\",\"other\":\"s0_mysys.bvh\"}"),
+      "study.json", dir.path());
+  ASSERT_FALSE(stray.ok());
+  EXPECT_NE(stray.status().message().find("'other', which is no system with source \"files\""),
+            std::string::npos)
+      << stray.status().message();
+  auto builtin_name =
+      ParseStudySpec(FilesStudy(",\"motion\":{\"template\":\"s0_mysys.bvh\"}", "template"),
+                     "study.json", dir.path());
+  ASSERT_FALSE(builtin_name.ok());
+  EXPECT_NE(builtin_name.status().message().find("built-in"), std::string::npos)
+      << builtin_name.status().message();
 }
 
 }  // namespace
