@@ -1,1 +1,6 @@
-# Tests of headwarp::cli. None yet.
+# Tests of the executables as installed: `cmake --install` into a temporary prefix, then the
+# installed headwarp finds its models and scenes and writes itself into the Slurm script.
+add_test(NAME cli_install
+         COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh" "${PROJECT_BINARY_DIR}"
+                 "${CMAKE_CURRENT_BINARY_DIR}/install_work")
+set_tests_properties(cli_install PROPERTIES LABELS e2e TIMEOUT 300)

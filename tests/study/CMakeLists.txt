@@ -26,3 +26,10 @@ headwarp_add_test(study_cli_test
   DEPS headwarp::core nlohmann_json::nlohmann_json
   LABELS e2e)
 add_dependencies(study_cli_test headwarp)
+# A study rendered on a real Slurm cluster (scripts/slurm-local.sh start; .ci/run starts it):
+# skips (77) when none answers.
+add_test(NAME study_slurm_e2e
+         COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/slurm_e2e_test.sh" "$<TARGET_FILE:headwarp>"
+                 "${CMAKE_CURRENT_BINARY_DIR}/slurm_work")
+set_tests_properties(study_slurm_e2e PROPERTIES LABELS "slurm;e2e" TIMEOUT 1200
+                     SKIP_RETURN_CODE 77)
