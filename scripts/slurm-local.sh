@@ -19,7 +19,7 @@ user="$(id -un)"
 install_packages() {
   local missing=()
   for p in slurm-wlm munge; do
-    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep >/dev/null "install ok installed"; then
       missing+=("$p")
     fi
   done
@@ -97,7 +97,7 @@ start() {
   # Wait until the node takes jobs.
   local i
   for i in $(seq 1 60); do
-    if sinfo -h -o %T 2>/dev/null | grep -Eq '^(idle|mixed|allocated)'; then
+    if sinfo -h -o %T 2>/dev/null | grep -E >/dev/null '^(idle|mixed|allocated)'; then
       echo "SLURM_CONF=$conf"
       return 0
     fi

@@ -11,7 +11,7 @@
 #   3. one video deleted and one truncated: those two rendered again, only those;
 #   4. scancel in the middle of the array, then resubmitted: complete;
 #   5. two submissions at once: no corrupt file, every .done valid;
-#   6. slurmctld restarted with MaxArraySize 4: the old plan's 9-task array is refused, a new
+#   6. slurmctld restarted with MaxArraySize 4: the old plan's 6-task array is refused, a new
 #      plan's printed line submits all of its videos (MaxArraySize restored afterwards).
 # Timings (per video and whole array, from the Slurm logs) are printed at the end.
 set -euo pipefail
@@ -19,7 +19,7 @@ headwarp="$1"
 work="$2"
 export SLURM_CONF="${SLURM_CONF:-${HEADWARP_SLURM_DIR:-/tmp/headwarp-slurm}/slurm.conf}"
 if ! command -v sbatch >/dev/null || [ ! -f "$SLURM_CONF" ] ||
-  ! sinfo -h -o %T 2>/dev/null | grep -Eq '^(idle|mixed|allocated)'; then
+  ! sinfo -h -o %T 2>/dev/null | grep -E >/dev/null '^(idle|mixed|allocated)'; then
   echo "slurm_e2e_test: SKIPPED: no local Slurm cluster answers (SLURM_CONF=$SLURM_CONF);" \
     "start one with scripts/slurm-local.sh start"
   exit 77
@@ -46,7 +46,7 @@ restart_slurmctld() {  # restart_slurmctld MAX_ARRAY_SIZE
   for i in $(seq 1 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.2; done
   slurmctld -f "$SLURM_CONF"
   for i in $(seq 1 60); do
-    sinfo -h -o %T 2>/dev/null | grep -Eq '^(idle|mixed|allocated)' && return 0
+    sinfo -h -o %T 2>/dev/null | grep -E >/dev/null '^(idle|mixed|allocated)' && return 0
     sleep 1
   done
   fail "slurmctld did not come back with MaxArraySize=$1"
@@ -190,7 +190,7 @@ id6=$(submit "$line")
 id7=$(submit "$line")
 wait_for "$id6" "$id7"
 check_videos plan || fail "videos after two overlapping submissions"
-busy=$(cat plan/slurm/"$id6"_*.out plan/slurm/"$id7"_*.out | grep -c "being rendered by another worker" || true)
+busy=$(cat plan/slurm/"$id6"_*.out plan/slurm/"$id7"_*.out | grep -c "being rendered by another worker (" || true)
 echo "overlapping submissions: $(rendered_in_logs plan "$id6") + $(rendered_in_logs plan "$id7") rendered, $busy left to the other worker"
 [ $(($(rendered_in_logs plan "$id6") + $(rendered_in_logs plan "$id7"))) -eq "$njobs" ] ||
   fail "overlapping submissions rendered some video twice or not at all"
@@ -198,9 +198,9 @@ ls -a plan/videos | grep -E '\.lock$|^\.v' && fail "lock or temporary files left
 
 # ---- 6. a plan larger than a lowered MaxArraySize ----
 restart_slurmctld 4
-scontrol show config | grep -Eq '^MaxArraySize += 4$' || fail "MaxArraySize did not become 4"
+scontrol show config | grep -E >/dev/null '^MaxArraySize += 4$' || fail "MaxArraySize did not become 4"
 # The old plan's array (9 tasks) is now refused, as on any cluster with a smaller limit.
-if eval "$line" 2>/dev/null; then fail "a 9-task array was accepted under MaxArraySize 4"; fi
+if eval "$line" 2>/dev/null; then fail "a 6-task array was accepted under MaxArraySize 4"; fi
 line_big=$(plan_study plan_small_array)
 grep -q '^#SBATCH --array=0-3$' plan_small_array/render_array.sbatch ||
   fail "the plan's array does not fit MaxArraySize 4: $(grep array plan_small_array/render_array.sbatch)"
