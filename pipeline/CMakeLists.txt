@@ -3,5 +3,5 @@
 headwarp_add_library(pipeline
   SOURCES render_compare.cpp synthesis.cpp
   PUBLIC_DEPS headwarp::core headwarp::features headwarp::motion
-  PRIVATE_DEPS headwarp::media headwarp::features headwarp::motion headwarp::model
-               headwarp::baseline headwarp::render nlohmann_json::nlohmann_json TBB::tbb)
+  PRIVATE_DEPS headwarp::media headwarp::model headwarp::baseline headwarp::render
+               nlohmann_json::nlohmann_json TBB::tbb)

@@ -2,8 +2,9 @@
 //
 //   story audio --AudioReader (original rate) -> Resampler (16 kHz)--> features::Extract
 //     (100 Hz track; Extract consumes the 16 kHz story, so it is freed before rendering)
-//     -> one RotationCurve per system over the whole story (template model, frame-wise
-//        baseline, natural motion from --mocap), each computed once
+//     -> one RotationCurve per system over the whole story, each computed once: template
+//        model and frame-wise baseline through pipeline::Synthesizer (synthesis.h), natural
+//        motion from --mocap, `files` systems from their motion files (--motion NAME=FILE)
 //     -> segments: the first `segment_s` from `start_s` and every later FULL one, cut at the
 //        same sample-exact boundaries for every system
 //     -> per segment and video frame j (t = start + j / fps, poses by slerp): each needed
