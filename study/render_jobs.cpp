@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <mutex>
@@ -75,14 +76,12 @@ class JobLock {
       }
       if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
         const int err = errno;
-        std::string holder;
-        char buf[300] = {};
-        const ssize_t got = ::pread(fd, buf, sizeof buf - 1, 0);
-        if (got > 0) holder.assign(buf, static_cast<size_t>(got));
-        ::close(fd);
         if (err != EWOULDBLOCK) {
+          ::close(fd);
           return IoError(path.string(), std::string("cannot lock: ") + std::strerror(err));
         }
+        std::string holder = ReadHolder(fd);
+        ::close(fd);
         while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) {
           holder.pop_back();
         }
@@ -110,6 +109,21 @@ class JobLock {
   }
 
  private:
+  // The holder's "host pid" line. The holder writes it just after taking the lock, so a
+  // worker that arrives in between sees an empty or partial file: wait briefly (up to
+  // 200 ms) for the line to end before calling the holder unknown.
+  static std::string ReadHolder(int fd) {
+    std::string line;
+    for (int tries = 0; tries < 40; ++tries) {
+      char buf[300] = {};
+      const ssize_t got = ::pread(fd, buf, sizeof buf - 1, 0);
+      line.assign(buf, got > 0 ? static_cast<size_t>(got) : 0);
+      if (!line.empty() && line.back() == '\n') return line;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return line;
+  }
+
   int fd_ = -1;
   fs::path path_;
 };
