@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "cli/commands.h"
 #include "core/csv.h"
@@ -52,16 +54,24 @@ int ClusterMaxArraySize() {
   return found;
 }
 
-// Every files system's motion file must read and cover the story's last segment, unless the
-// study holds the last pose ("pad"). Checked before the plan is written. (Natural motion is
-// checked by the renderer, as render-compare does.)
+// Every motion a video shows -- each files system's file and, when a system is natural, the
+// story's mocap -- must read and cover the story's last segment, unless the study holds the
+// last pose ("pad"). Checked before the plan is written, so a study never plans videos that
+// cannot be rendered.
 Status CheckStudyMotion(const study::StudySpec& spec) {
+  std::string natural;  // the id of a natural system, if the study has one
+  for (const auto& s : spec.systems) {
+    if (s.source == SystemSource::kNatural) natural = s.id;
+  }
   for (const auto& st : spec.stories) {
     double end_s = 0;
     for (const double start : st.segment_starts_s) {
       end_s = std::max(end_s, start + spec.segment_duration_s);
     }
-    for (const auto& [id, file] : st.motion) {
+    std::vector<std::pair<std::string, std::filesystem::path>> shown(st.motion.begin(),
+                                                                     st.motion.end());
+    if (!natural.empty() && !st.mocap.empty()) shown.emplace_back(natural, st.mocap);
+    for (const auto& [id, file] : shown) {
       HW_ASSIGN_OR_RETURN(const RotationCurve curve, motion::ReadMotion(file));
       if (spec.pad || curve.duration_s() + 1.0 / spec.fps >= end_s) continue;
       return InvalidInput(file.string(),

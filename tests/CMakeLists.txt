@@ -1,7 +1,7 @@
 # Tests mirror the modules. Labels: unit (fast, self-contained), golden (compares against
 # committed references), e2e (runs the CLI), data (reads ../shared/data; skips with a
 # message when it is absent).
-add_library(headwarp_test_support STATIC common/test_support.cpp)
+add_library(headwarp_test_support STATIC common/test_support.cpp common/motion_files.cpp)
 add_library(headwarp::test_support ALIAS headwarp_test_support)
 target_include_directories(headwarp_test_support PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(headwarp_test_support PUBLIC headwarp::core GTest::gtest)

@@ -1,6 +1,7 @@
 // `headwarp stimuli plan|render` and `headwarp analyze` as a user runs them (label e2e).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "core/file_util.h"
+#include "tests/common/motion_files.h"
 #include "tests/common/test_support.h"
 
 namespace headwarp::study {
@@ -32,7 +34,7 @@ void WriteStudy(const TempDir& dir, const std::string& extra = "") {
         "sine=frequency=300:sample_rate=16000:duration=2 " +
         (dir / (id + ".wav")).string());
     ASSERT_EQ(r.exit_code, 0) << r.output;
-    WriteText(dir / (id + ".bvh"), "HIERARCHY\n");
+    WriteText(dir / (id + ".bvh"), headwarp::testing::TinyBvh(2.0));
     stories += std::string(i ? "," : "") + "{\"id\":\"" + id + "\",\"audio\":\"" + id +
                ".wav\",\"mocap\":\"" + id + ".bvh\",\"duration_s\":2}";
   }
@@ -60,6 +62,35 @@ TEST(StudyCliTest, BadStudyFileFailsBeforeWritingAnything) {
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("unknown key 'participantz'"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "plan"));
+}
+
+// Natural motion is read and checked at plan time like a files system's: mocap that ends
+// before its story's last segment is refused before anything is written, "pad" holds it.
+TEST(StudyCliTest, ShortMocapIsRefusedWhenPlanning) {
+  TempDir dir;
+  WriteStudy(dir);
+  WriteText(dir / "st2.bvh", headwarp::testing::TinyBvh(1.2));
+  const auto plan = [&](const std::string& out) {
+    return RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " +
+                      (dir / out).string());
+  };
+  auto r = plan("plan");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find((dir / "st2.bvh").string() +
+                          ": the motion of system 'natural' in story 'st2' lasts 1.2 s but its "
+                          "segments end at 2 s"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir / "plan"));
+  WriteText(dir / "st2.bvh", "HIERARCHY\n");
+  r = plan("plan");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("st2.bvh"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "plan"));
+  WriteStudy(dir, ",\"pad\":true");
+  WriteText(dir / "st2.bvh", headwarp::testing::TinyBvh(1.2));
+  r = plan("padded");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
 }
 
 TEST(StudyCliTest, PlanRenderOneJobThenAllThenSkip) {
@@ -214,6 +245,144 @@ TEST(StudyCliTest, SystemModelsReachTheRenderer) {
   ASSERT_EQ(frames["template"].size(), 15u);
   EXPECT_EQ(frames["same"], frames["template"]) << "the same model renders the same frames";
   EXPECT_NE(frames["fast"], frames["template"]) << "the study's model was not used";
+}
+
+// A GENEA-style study: ten systems -- natural, template, frame-wise and seven submitted
+// systems read from files (BVH and CSV) -- all pairs, nine participants. Every ordered pairing
+// is planned once, every video renders with the real renderer, the HEMVIP configs carry no
+// system name and point at rendered videos, and `analyze` on answers that always pick one
+// submitted system ranks it first against each of the nine others.
+TEST(StudyCliTest, TenSystemsFromFilesRenderAndAnalyze) {
+  TempDir dir;
+  auto r = RunCommand("espeak-ng -s 160 -w " + (dir / "story.wav").string() +
+                      " 'The keeper climbed the steps and lit the lamp before the storm came in.'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  WriteText(dir / "mocap.bvh", headwarp::testing::TinyBvh(2.5));
+  nlohmann::json systems =
+      nlohmann::json::array({{{"id", "natural"}}, {{"id", "template"}}, {{"id", "framewise"}}});
+  nlohmann::json motion = nlohmann::json::object();
+  for (int k = 0; k < 7; ++k) {
+    const std::string id = "S" + std::to_string(k);
+    systems.push_back({{"id", id}, {"source", "files"}});
+    if (k < 4) {
+      WriteText(dir / (id + ".bvh"), headwarp::testing::TinyBvh(2.5, 3.0 + 4.0 * k));
+      motion[id] = id + ".bvh";
+    } else {  // a rotation CSV at 50 Hz, yaw swinging at a rate of its own
+      std::string csv = "time_s,rx,ry,rz\n";
+      for (int i = 0; i <= 125; ++i) {
+        const double t = i / 50.0;
+        csv += std::to_string(t) + ",0," + std::to_string(0.05 * k * std::sin(3.0 * t)) + ",0\n";
+      }
+      WriteText(dir / (id + ".csv"), csv);
+      motion[id] = id + ".csv";
+    }
+  }
+  const nlohmann::json study = {{"name", "genea10"},
+                                {"design", "all_pairs"},
+                                {"participants", 9},
+                                {"comparisons_per_participant", 10},
+                                {"attention_checks", 1},
+                                {"allow_repeat_segments", true},
+                                {"segment_duration_s", 1},
+                                {"fps", 10},
+                                {"width_px", 64},
+                                {"height_px", 72},
+                                {"systems", systems},
+                                {"stories",
+                                 {{{"id", "s"},
+                                   {"audio", "story.wav"},
+                                   {"mocap", "mocap.bvh"},
+                                   {"segments_s", {0, 1}},
+                                   {"motion", motion}}}}};
+  WriteText(dir / "study.json", study.dump(1));
+  const fs::path plan = dir / "plan";
+  r = RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " + plan.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = RunCommand(Cli() + " stimuli render " + plan.string() + " --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto plan_json = nlohmann::json::parse(*ReadFile(plan / "plan.json"));
+  const auto key = nlohmann::json::parse(*ReadFile(plan / "key.json"));
+  EXPECT_EQ(plan_json.at("jobs").size(), 2u * 10u + 1u) << "two segments per system + a check";
+  r = RunCommand(Cli() + " stimuli render " + plan.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("0 rendered, 21 already finished"), std::string::npos) << r.output;
+
+  // Each system shows its own motion: the ten first-segment videos differ pairwise.
+  std::map<std::string, std::vector<std::string>> frames;
+  for (const auto& job : plan_json.at("jobs")) {
+    if (job.at("start_s").get<double>() != 0.0 ||
+        !job.at("right_system").get<std::string>().empty())
+      continue;
+    frames[job.at("left_system").get<std::string>()] =
+        FrameHashes(plan / job.at("output").get<std::string>());
+  }
+  ASSERT_EQ(frames.size(), 10u);
+  for (const auto& [a, fa] : frames) {
+    EXPECT_EQ(fa.size(), 10u) << a;
+    for (const auto& [b, fb] : frames) {
+      if (a < b) {
+        EXPECT_NE(fa, fb) << a << " and " << b << " render the same frames";
+      }
+    }
+  }
+
+  // Ordered pairings each once; simulated answers always prefer S3.
+  std::map<std::pair<std::string, std::string>, int> pairings;
+  std::string answers = "participant,trial_id,answer\n";
+  for (const auto& t : key.at("trials")) {
+    const std::string left = t.at("left_system"), right = t.at("right_system");
+    std::string answer = t.at("expected_answer");
+    if (t.at("attention_check").get<std::string>().empty()) {
+      ++pairings[{left, right}];
+      answer = right == "S3" ? "right" : "left";
+    }
+    answers += t.at("participant").get<std::string>() + "," + t.at("trial_id").get<std::string>() +
+               "," + answer + "\n";
+  }
+  EXPECT_EQ(pairings.size(), 90u);
+  for (const auto& [pair, count] : pairings)
+    EXPECT_EQ(count, 1) << pair.first << "-" << pair.second;
+
+  // HEMVIP: opaque pages whose videos all exist.
+  int pages = 0;
+  for (const auto& e : fs::directory_iterator(plan / "hemvip")) {
+    const std::string text = *ReadFile(e.path());
+    for (const auto& sys : systems) {
+      const std::string id = sys.at("id");
+      EXPECT_EQ(text.find("\"" + id + "\""), std::string::npos) << e.path() << " names " << id;
+    }
+    const nlohmann::json config = nlohmann::json::parse(text);
+    for (const auto& p : config.at("pages")) {
+      if (p.at("type").get<std::string>() != "videopc") continue;
+      ++pages;
+      for (const auto& s : p.at("stimuli")) {
+        EXPECT_TRUE(fs::exists(plan / s.at(1).get<std::string>())) << s.at(1);
+      }
+    }
+  }
+  EXPECT_EQ(pages, 9 * 11);
+
+  WriteText(dir / "answers.csv", answers);
+  r = RunCommand(Cli() + " analyze " + (dir / "answers.csv").string() + " --key " +
+                 (plan / "key.json").string() + " -o " + (dir / "out").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto summary = nlohmann::json::parse(*ReadFile(dir / "out" / "summary.json"));
+  EXPECT_EQ(summary.at("judgements"), 90);
+  std::string strongest;
+  double best = -1e9;
+  for (const auto& s : summary.at("systems")) {
+    if (s.at("bradley_terry_log_strength").get<double>() > best) {
+      best = s.at("bradley_terry_log_strength");
+      strongest = s.at("id");
+    }
+  }
+  EXPECT_EQ(strongest, "S3");
+  const std::string table = *ReadFile(dir / "out" / "pairings.csv");
+  int s3_rows = 0;
+  std::istringstream lines(table);
+  for (std::string line; std::getline(lines, line);)
+    s3_rows += line.find("S3") != std::string::npos;
+  EXPECT_EQ(s3_rows, 9) << table;
 }
 
 }  // namespace

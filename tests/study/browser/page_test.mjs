@@ -1,5 +1,6 @@
 // End-to-end test of the A/B test page in headless Chromium (Debian's /usr/bin/chromium):
-// plan a small study with the real CLI, render preview videos, open the page from file://
+// plan a small study with the real CLI (natural motion, the template system and a submitted
+// system read from files), render preview videos, open the page from file://
 // for each participant, play and answer every trial, export the CSV, and check that
 // `headwarp analyze` on the export gives exactly the answers that were clicked.
 //
@@ -35,20 +36,34 @@ function parseCsv(text) {
   return lines.slice(1).map((l) => Object.fromEntries(l.split(',').map((v, i) => [header[i], v])));
 }
 
+// A BVH of `seconds` at 30 fps whose "Head" joint turns at `rate` degrees per second.
+function tinyBvh(seconds, rate) {
+  const frames = Math.round(seconds * 30);
+  let text = 'HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n' +
+    ' CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n' +
+    ' JOINT Head\n {\n  OFFSET 0 10 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n' +
+    '  End Site\n  {\n   OFFSET 0 10 0\n  }\n }\n}\nMOTION\n' +
+    `Frames: ${frames}\nFrame Time: ${1 / 30}\n`;
+  for (let i = 0; i < frames; i++) text += `0 0 0 0 0 0 0 ${-0.5 * rate * i / 30} ${rate * i / 30}\n`;
+  return text;
+}
+
 // 1. A small paper-design study: 4 comparisons (2 + 1 + 1) and one attention check each.
 fs.mkdirSync(work, {recursive: true});
 const stories = [];
 for (let i = 0; i < 4; i++) {
   run('ffmpeg', ['-nostdin', '-loglevel', 'error', '-y', '-f', 'lavfi', '-i',
     `sine=frequency=${220 + 110 * i}:sample_rate=16000:duration=2`, `story${i}.wav`]);
-  fs.writeFileSync(path.join(work, `story${i}.bvh`), 'HIERARCHY\n');
-  stories.push({id: `story${i}`, audio: `story${i}.wav`, mocap: `story${i}.bvh`, duration_s: 2});
+  fs.writeFileSync(path.join(work, `story${i}.bvh`), tinyBvh(2, 6));
+  fs.writeFileSync(path.join(work, `story${i}_mysys.bvh`), tinyBvh(2, 12));
+  stories.push({id: `story${i}`, audio: `story${i}.wav`, mocap: `story${i}.bvh`, duration_s: 2,
+    motion: {mysys: `story${i}_mysys.bvh`}});
 }
 const study = {
   name: 'pagetest', seed: 7, design: 'paper', participants: 2, comparisons_per_participant: 4,
   segment_duration_s: 1, attention_checks: 1, allow_equal: true,
   systems: [{id: 'natural', source: 'mocap', label: 'Motion capture'},
-    {id: 'template', label: 'Template'}, {id: 'framewise', label: 'Frame-wise'}],
+    {id: 'template', label: 'Template'}, {id: 'mysys', source: 'files', label: 'Submitted'}],
   stories,
 };
 fs.writeFileSync(path.join(work, 'study.json'), JSON.stringify(study, null, 1));
@@ -143,7 +158,7 @@ for (const [p, file] of [['P01', fileP01], ['P02', fileP02]]) {
 // 4. The analysis of the export gives the counts of the clicks.
 run(cli, ['analyze', fileP01, fileP02, '--key', 'plan/key.json', '-o', 'results']);
 const expected = {};
-const order = ['natural', 'template', 'framewise'];
+const order = ['natural', 'template', 'mysys'];
 for (const p of ['P01', 'P02']) {
   for (const c of clicked[p]) {
     const t = byTrial[c.trial_id];
