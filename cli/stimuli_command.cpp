@@ -16,6 +16,7 @@
 #include "study/preview_render.h"
 #include "study/render_jobs.h"
 #include "synth/motion/motion_io.h"
+#include "synth/motion/read_options.h"
 
 namespace headwarp::cli {
 
@@ -58,7 +59,10 @@ int ClusterMaxArraySize() {
 // story's mocap -- must read and cover the story's last segment, unless the study holds the
 // last pose ("pad"). Checked before the plan is written, so a study never plans videos that
 // cannot be rendered.
-Status CheckStudyMotion(const study::StudySpec& spec) {
+Status CheckStudyMotion(const study::StudySpec& spec, const std::string& study_path) {
+  HW_ASSIGN_OR_RETURN(motion::MotionReadOptions read,
+                      motion::MotionReadOptionsFromKeys(spec.motion_read, study_path));
+  read.rate_hz = 100.0;
   std::string natural;  // the id of a natural system, if the study has one
   for (const auto& s : spec.systems) {
     if (s.source == SystemSource::kNatural) natural = s.id;
@@ -72,7 +76,7 @@ Status CheckStudyMotion(const study::StudySpec& spec) {
                                                                      st.motion.end());
     if (!natural.empty() && !st.mocap.empty()) shown.emplace_back(natural, st.mocap);
     for (const auto& [id, file] : shown) {
-      HW_ASSIGN_OR_RETURN(const RotationCurve curve, motion::ReadMotion(file));
+      HW_ASSIGN_OR_RETURN(const RotationCurve curve, motion::ReadMotion(file, read));
       if (spec.pad || curve.duration_s() + 1.0 / spec.fps >= end_s) continue;
       return InvalidInput(file.string(),
                           "the motion of system '" + id + "' in story '" + st.id + "' lasts " +
@@ -87,7 +91,7 @@ Status CheckStudyMotion(const study::StudySpec& spec) {
 
 Status RunPlan(const PlanArgs& a) {
   HW_ASSIGN_OR_RETURN(const study::StudySpec spec, study::LoadStudySpec(a.study));
-  HW_RETURN_IF_ERROR(CheckStudyMotion(spec));
+  HW_RETURN_IF_ERROR(CheckStudyMotion(spec, a.study));
   HW_ASSIGN_OR_RETURN(const study::StudyPlan plan, study::MakePlan(spec));
   study::SlurmScriptOptions slurm;
   slurm.headwarp = CurrentExecutable();
@@ -146,6 +150,10 @@ Status RunRender(const RenderArgs& a) {
       r.width_px = job.width_px;
       r.height_px = job.height_px;
       r.pad = job.pad;
+      HW_ASSIGN_OR_RETURN(
+          r.motion_read, motion::MotionReadOptionsFromKeys(
+                             job.motion_read,
+                             (job.output_path.parent_path().parent_path() / "plan.json").string()));
       r.overlay_text = job.overlay_text;
       r.output = job.output_path;
       r.seed = job.seed;

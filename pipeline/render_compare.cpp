@@ -754,6 +754,7 @@ Status RenderStimulus(const StimulusRequest& r) {
   o.width_px = r.width_px;
   o.height_px = r.height_px;
   o.pad = r.pad;
+  o.motion_read = r.motion_read;
   o.threads = r.threads;
   o.out_dir = r.output.parent_path().empty() ? fs::path(".") : r.output.parent_path();
   HW_RETURN_IF_ERROR(CheckOptions(o));

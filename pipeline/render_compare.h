@@ -143,6 +143,7 @@ struct StimulusRequest {
   int width_px = 640;  // one head
   int height_px = 720;
   bool pad = false;  // hold the last pose of motion that ends before the segment does
+  motion::MotionReadOptions motion_read;  // how the mocap and files systems' motion is read
   int threads = 0;
 };
 // What RenderStimulus's files depend on besides the request: the encoder settings, as one

@@ -159,6 +159,7 @@ class JobTable {
     job.width_px = spec_.width_px;
     job.height_px = spec_.height_px;
     job.pad = spec_.pad;
+    job.motion_read = spec_.motion_read;
     job.overlay_text = overlay;
     job.seed = DeriveSeed(spec_.seed, "synth/" + story.id + "/" + std::to_string(item.segment));
     job.fps = spec_.fps;
@@ -421,6 +422,7 @@ std::string PlanJson(const StudyPlan& plan) {
                 {"scene", s.scene.string()},
                 {"scene_sha256", s.scene_sha256},
                 {"pad", s.pad}};
+  if (!s.motion_read.empty()) j["study"]["motion_read"] = s.motion_read;
   ojson systems = ojson::array();
   for (const auto& sys : s.systems) {
     systems.push_back({{"id", sys.id},
@@ -459,6 +461,7 @@ std::string PlanJson(const StudyPlan& plan) {
                     {"output", job.output_path.generic_string()},
                     {"seed", job.seed},
                     {"fps", job.fps}});
+    if (!job.motion_read.empty()) jobs.back()["motion_read"] = job.motion_read;
   }
   j["jobs"] = jobs;
   ojson parts = ojson::array();
@@ -682,6 +685,9 @@ Result<std::vector<StimulusJob>> LoadJobs(const fs::path& plan_dir) {
       job.output_path = plan_dir / e.at("output").get<std::string>();
       job.seed = e.at("seed").get<uint64_t>();
       job.fps = e.at("fps").get<double>();
+      if (e.contains("motion_read")) {
+        job.motion_read = e.at("motion_read").get<std::map<std::string, std::string>>();
+      }
       jobs.push_back(std::move(job));
     }
   } catch (const nlohmann::json::exception& e) {

@@ -33,6 +33,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -65,10 +66,11 @@ struct StimulusJob {
   std::string scene_sha256;
   int width_px = 640;  // one head
   int height_px = 720;
-  bool pad = false;                   // hold the last pose of motion that ends early
-  std::string overlay_text;           // attention checks: text to burn into the video
-  std::filesystem::path output_path;  // PLAN_DIR/videos/<id>.mp4 once loaded
-  uint64_t seed = 0;                  // synthesis seed: same for every video of one segment
+  bool pad = false;                                // hold the last pose of motion that ends early
+  std::map<std::string, std::string> motion_read;  // StudySpec::motion_read
+  std::string overlay_text;                        // attention checks: text to burn into the video
+  std::filesystem::path output_path;               // PLAN_DIR/videos/<id>.mp4 once loaded
+  uint64_t seed = 0;  // synthesis seed: same for every video of one segment
   double fps = 25;
   int threads = 1;  // threads this job may use; set by the worker pool (RunStimulusJobs)
 };

@@ -174,6 +174,8 @@ std::string JobFingerprint(const StimulusJob& job, std::string_view renderer_id)
       FormatDouble(job.fps)};
   std::string s;
   for (const std::string& f : fields) s += f + "|";
+  // Import options enter only when set, so plans without them keep their fingerprints.
+  for (const auto& [key, value] : job.motion_read) s += "motion_read." + key + "=" + value + "|";
   return Sha256Hex(s);
 }
 

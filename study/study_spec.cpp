@@ -1,11 +1,13 @@
 #include "study/study_spec.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <set>
 
+#include "core/csv.h"
 #include "core/file_util.h"
 
 namespace headwarp::study {
@@ -79,6 +81,37 @@ Result<bool> GetBool(const json& obj, const char* key, const std::string& path,
     return InvalidInput(path, where + "." + key + " must be true or false, not " + v.dump());
   }
   return v.get<bool>();
+}
+
+// "motion_read": {"head_joint": "Kopf", "head_markers": ["a", "b", "c"], "lowpass": true}
+// -> name -> text (numbers as their shortest text, booleans "true"/"false", name lists
+// comma-separated). The names and values are checked where motion is read.
+Result<std::map<std::string, std::string>> GetMotionRead(const json& v, const std::string& path) {
+  if (!v.is_object()) {
+    return InvalidInput(path, "motion_read must be an object, e.g. {\"head_joint\": \"Head\"}");
+  }
+  std::map<std::string, std::string> out;
+  for (const auto& [key, value] : v.items()) {
+    if (value.is_string()) {
+      out[key] = value.get<std::string>();
+    } else if (value.is_boolean()) {
+      out[key] = value.get<bool>() ? "true" : "false";
+    } else if (value.is_number()) {
+      out[key] = FormatDouble(value.get<double>());
+    } else if (value.is_array() && std::all_of(value.begin(), value.end(), [](const json& e) {
+                 return e.is_string() && e.get<std::string>().find(',') == std::string::npos;
+               })) {
+      std::string names;
+      for (const auto& e : value) names += (names.empty() ? "" : ",") + e.get<std::string>();
+      out[key] = names;
+    } else {
+      return InvalidInput(path, "motion_read." + key +
+                                    " must be a string, a number, true/false "
+                                    "or a list of names, not " +
+                                    value.dump());
+    }
+  }
+  return out;
 }
 
 fs::path Resolve(const fs::path& base, const std::string& p) {
@@ -422,6 +455,7 @@ Result<StudySpec> ParseStudySpec(std::string_view json_text, const std::string& 
                                 "height_px",
                                 "scene",
                                 "pad",
+                                "motion_read",
                                 "comment"},
                                path, "the study"));
   StudySpec s;
@@ -475,6 +509,9 @@ Result<StudySpec> ParseStudySpec(std::string_view json_text, const std::string& 
   }
   if (j.contains("pad")) {
     HW_ASSIGN_OR_RETURN(s.pad, GetBool(j, "pad", path, w));
+  }
+  if (j.contains("motion_read")) {
+    HW_ASSIGN_OR_RETURN(s.motion_read, GetMotionRead(j["motion_read"], path));
   }
   if (!j.contains("participants")) {
     return InvalidInput(path, "the study has no \"participants\"",

@@ -98,6 +98,9 @@ struct StudySpec {
   // Hold the last pose of motion (mocap or files) that ends before a segment does; without
   // it such motion is an error when the plan is made.
   bool pad = false;
+  // How motion files (mocap and files systems) are imported: motion-import option names ->
+  // values as text (synth/motion/read_options.h); empty: the importer's defaults.
+  std::map<std::string, std::string> motion_read;
 };
 
 // Parses and validates a study file's text. `path` is used in messages; relative paths in the

@@ -385,5 +385,59 @@ TEST(StudyCliTest, TenSystemsFromFilesRenderAndAnalyze) {
   EXPECT_EQ(s3_rows, 9) << table;
 }
 
+// The study's "motion_read" options reach the importer at plan time and in the renderer: a
+// submitted BVH whose head joint is "Kopf" is refused with the defaults, planned and rendered
+// with {"head_joint": "Kopf"}; an unknown option name is refused before anything is written.
+TEST(StudyCliTest, MotionReadOptionsReachPlanAndRenderer) {
+  TempDir dir;
+  auto r = RunCommand(
+      "ffmpeg -nostdin -loglevel error -y -f lavfi -i sine=frequency=300:sample_rate=16000:"
+      "duration=2 " +
+      (dir / "s0.wav").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::string kopf = headwarp::testing::TinyBvh(2.0, 20.0);
+  kopf.replace(kopf.find("JOINT Head"), 10, "JOINT Kopf");
+  WriteText(dir / "s0_mysys.bvh", kopf);
+  const auto study = [&](const std::string& extra) {
+    WriteText(dir / "study.json",
+              "{\"name\":\"read\",\"design\":\"all_pairs\",\"participants\":2,"
+              "\"comparisons_per_participant\":1,\"segment_duration_s\":1,\"fps\":10,"
+              "\"width_px\":64,\"height_px\":72" +
+                  extra +
+                  ",\"systems\":[{\"id\":\"template\"},{\"id\":\"mysys\",\"source\":\"files\"}],"
+                  "\"stories\":[{\"id\":\"s0\",\"audio\":\"s0.wav\",\"segments_s\":[0],"
+                  "\"motion\":{\"mysys\":\"s0_mysys.bvh\"}}]}");
+    return RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " +
+                      (dir / "plan").string());
+  };
+  r = study("");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("s0_mysys.bvh"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "plan"));
+  r = study(",\"motion_read\":{\"head_jiont\":\"Kopf\"}");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("study.json: unknown motion_read key 'head_jiont'"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir / "plan"));
+  r = study(",\"motion_read\":{\"head_joint\":\"Kopf\"}");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto plan_json = nlohmann::json::parse(*ReadFile(dir / "plan" / "plan.json"));
+  for (const auto& job : plan_json.at("jobs")) {
+    EXPECT_EQ(job.at("motion_read").at("head_joint").get<std::string>(), "Kopf");
+  }
+  r = RunCommand(Cli() + " stimuli render " + (dir / "plan").string() + " --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::map<std::string, std::vector<std::string>> frames;
+  for (const auto& job : plan_json.at("jobs")) {
+    frames[job.at("left_system").get<std::string>()] =
+        FrameHashes(dir / "plan" / job.at("output").get<std::string>());
+  }
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames["mysys"].size(), 10u);
+  EXPECT_NE(frames["mysys"], frames["template"]);
+  // The head turns in the submitted motion: its first and last frames differ.
+  EXPECT_NE(frames["mysys"].front(), frames["mysys"].back());
+}
+
 }  // namespace
 }  // namespace headwarp::study

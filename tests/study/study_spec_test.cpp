@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include "tests/common/test_support.h"
 #include "tests/study/study_test_util.h"
 
@@ -206,6 +208,31 @@ TEST(StudySpecTest, TypeErrorsNameTheKey) {
   auto not_json = ParseStudySpec("{", "study.json", dir.path());
   ASSERT_FALSE(not_json.ok());
   EXPECT_NE(not_json.status().message().find("not valid JSON"), std::string::npos);
+}
+
+// "motion_read" reaches the spec as name -> text: strings as they are, numbers as their
+// shortest text, booleans, name lists comma-joined; other shapes are refused.
+TEST(StudySpecTest, MotionReadOptionsAreKeptAsText) {
+  TempDir dir;
+  const std::string stories = WriteStories(dir.path(), 4, 3);
+  auto spec =
+      ParseStudySpec(PaperStudy(stories,
+                                ",\"motion_read\":{\"head_joint\":\"Kopf\",\"lowpass\":true,"
+                                "\"lowpass_hz\":6.5,\"head_markers\":[\"a\",\"b\",\"c\"]}"),
+                     "study.json", dir.path());
+  ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+  EXPECT_EQ(spec->motion_read, (std::map<std::string, std::string>{{"head_joint", "Kopf"},
+                                                                   {"lowpass", "true"},
+                                                                   {"lowpass_hz", "6.5"},
+                                                                   {"head_markers", "a,b,c"}}));
+  for (const std::string bad : {"[1]", "{\"head_joint\":{}}", "{\"head_markers\":[1,2,3]}",
+                                "{\"head_markers\":[\"a,b\"]}"}) {
+    auto refused =
+        ParseStudySpec(PaperStudy(stories, ",\"motion_read\":" + bad), "study.json", dir.path());
+    ASSERT_FALSE(refused.ok()) << bad;
+    EXPECT_NE(refused.status().message().find("motion_read"), std::string::npos)
+        << refused.status().message();
+  }
 }
 
 // Systems with source "files": one motion file per story, named in the story's "motion".
