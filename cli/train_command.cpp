@@ -124,7 +124,11 @@ Status ApplyModelChoices(const ModelChoiceArgs& c, model::TrainingOptions* o) {
 
 void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, ModelChoiceArgs& c,
                              std::string& shape) {
-  cmd.add_option("--seed", o.seed, "Seed of the EM initialisations")->capture_default_str();
+  // Every option shows its default in --help.
+  const auto option = [&cmd](const char* name, auto& value, const char* help) {
+    return cmd.add_option(name, value, help)->capture_default_str();
+  };
+  option("--seed", o.seed, "Seed of the EM initialisations");
   cmd.add_option(
          "--inputs", o.inputs,
          "Model inputs (comma-separated): prev_log_duration, prev_log_amplitude, "
@@ -132,52 +136,41 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, ModelChoi
          "log_energy, d_log_energy, loudness, log_f0, voicing, log_energy_ahead, voicing_ahead")
       ->delimiter(',')
       ->capture_default_str();
-  cmd.add_option("--thresholds", c.thresholds,
-                 "State thresholds: 'stable_fit' (3-component mixture on log frequency, one EM "
-                 "run from fixed quantiles), 'fit' (the same, best of many starts) or 'hadar'")
-      ->capture_default_str();
+  option("--thresholds", c.thresholds,
+         "State thresholds: 'stable_fit' (3-component mixture on log frequency, one EM "
+         "run from fixed quantiles), 'fit' (the same, best of many starts) or 'hadar'");
   cmd.add_option("--shape", shape,
                  "Template shape: quarter_cosine (Eq. 18), half_cosine, minimum_jerk "
                  "(default: the motion module's default)");
-  cmd.add_option("--amplitude-components", o.amplitude_components,
-                 "Mixture components of the amplitude model")
-      ->capture_default_str();
-  cmd.add_option("--duration-components", o.duration_components,
-                 "Mixture components of the duration model")
-      ->capture_default_str();
-  cmd.add_option("--input-model", c.input_model,
-                 "State-selection model p(inputs | state): 'angle' (one per angle), 'pooled' "
-                 "(over the three angles) or 'select' (the better one by held-out likelihood "
-                 "over the training clips)")
-      ->capture_default_str();
-  cmd.add_option("--input-components", o.input_components,
-                 "Mixture components of the state-selection model p(inputs | state) (with "
-                 "--input-model select: the most tried)")
-      ->capture_default_str();
-  cmd.add_option("--threshold-scope", c.threshold_scope,
-                 "State thresholds from all angles' templates ('pooled'), per angle ('angle') or "
-                 "'select' (the one with the higher held-out balanced accuracy over the "
-                 "training clips)")
-      ->capture_default_str();
-  cmd.add_option("--transition", c.transition,
-                 "Transition term P(state | previous state) of the state choice: 'none', "
-                 "'markov' (weight 1) or 'select' (weight 0, 0.5, 1 or 2 by held-out balanced "
-                 "accuracy over the training clips)")
-      ->capture_default_str();
-  cmd.add_option("--state-selector", c.state_selector,
-                 "State choice at each template change: 'gmm' (generative, p(inputs | state) "
-                 "with the transition term), 'logistic' (class-weighted multinomial logistic "
-                 "regression on the inputs, the angle and the previous state) or 'select' (the "
-                 "one with the higher held-out balanced accuracy over the training clips)")
-      ->capture_default_str();
-  cmd.add_option("--logistic-l2", o.logistic_l2,
-                 "Ridge penalty of the logistic state selector on its standardised slopes")
-      ->capture_default_str();
-  cmd.add_option("--shrinkage-samples", o.shrinkage_samples,
-                 "Pseudo-count of the pooled model that sparse states are shrunk towards")
-      ->capture_default_str();
-  cmd.add_option("--tracker", o.feature_tracker, "F0 tracker for the features: default, acf")
-      ->capture_default_str();
+  option("--amplitude-components", o.amplitude_components,
+         "Mixture components of the amplitude model");
+  option("--duration-components", o.duration_components,
+         "Mixture components of the duration model");
+  option("--input-model", c.input_model,
+         "State-selection model p(inputs | state): 'angle' (one per angle), 'pooled' "
+         "(over the three angles) or 'select' (the better one by held-out likelihood "
+         "over the training clips)");
+  option("--input-components", o.input_components,
+         "Mixture components of the state-selection model p(inputs | state) (with "
+         "--input-model select: the most tried)");
+  option("--threshold-scope", c.threshold_scope,
+         "State thresholds from all angles' templates ('pooled'), per angle ('angle') or "
+         "'select' (the one with the higher held-out balanced accuracy over the "
+         "training clips)");
+  option("--transition", c.transition,
+         "Transition term P(state | previous state) of the state choice: 'none', "
+         "'markov' (weight 1) or 'select' (weight 0, 0.5, 1 or 2 by held-out balanced "
+         "accuracy over the training clips)");
+  option("--state-selector", c.state_selector,
+         "State choice at each template change: 'gmm' (generative, p(inputs | state) "
+         "with the transition term), 'logistic' (class-weighted multinomial logistic "
+         "regression on the inputs, the angle and the previous state) or 'select' (the "
+         "one with the higher held-out balanced accuracy over the training clips)");
+  option("--logistic-l2", o.logistic_l2,
+         "Ridge penalty of the logistic state selector on its standardised slopes");
+  option("--shrinkage-samples", o.shrinkage_samples,
+         "Pseudo-count of the pooled model that sparse states are shrunk towards");
+  option("--tracker", o.feature_tracker, "F0 tracker for the features: default, acf");
 }
 
 void AddTrainCommand(CLI::App& app) {

@@ -1,5 +1,5 @@
-# headwarp::core: value types every module shares. Only Eigen (public: it is in the types)
-# and OpenSSL's libcrypto (private: SHA-256) are used here.
+# headwarp::core: value types every module shares. Only Eigen (public: it is in the types),
+# OpenSSL's libcrypto (private: SHA-256) and TBB (private: ParallelFor) are used here.
 execute_process(COMMAND git describe --always --dirty --abbrev=12
                 WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}" OUTPUT_VARIABLE HEADWARP_GIT_REVISION
                 OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
@@ -9,10 +9,10 @@ endif()
 configure_file(version.h.in "${PROJECT_BINARY_DIR}/generated/core/version.h" @ONLY)
 
 headwarp_add_library(core
-  SOURCES clock.cpp csv.cpp curve.cpp file_util.cpp image.cpp log.cpp progress.cpp resources.cpp
-          rotation.cpp status.cpp system.cpp
+  SOURCES clock.cpp csv.cpp curve.cpp file_util.cpp image.cpp log.cpp parallel.cpp progress.cpp
+          resources.cpp rotation.cpp status.cpp system.cpp
   PUBLIC_DEPS Eigen3::Eigen Threads::Threads
-  PRIVATE_DEPS OpenSSL::Crypto)
+  PRIVATE_DEPS OpenSSL::Crypto TBB::tbb)
 target_include_directories(headwarp_core PUBLIC "${PROJECT_BINARY_DIR}/generated")
 # The source tree, the last place ResourceRoot() looks for models/ and scenes/ (core/resources.h).
 set_source_files_properties(resources.cpp PROPERTIES

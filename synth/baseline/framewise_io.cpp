@@ -7,6 +7,7 @@
 #include <set>
 
 #include "core/file_util.h"
+#include "core/json_reader.h"
 #include "synth/baseline/framewise.h"
 
 namespace headwarp::baseline {
@@ -52,65 +53,20 @@ json TermToJson(const FramewiseTerm& t, bool voiced) {
   return j;
 }
 
-// A small strict reader: every access names the field; unknown keys are errors.
-class Reader {
+// The one JSON field reader (core/json_reader.h) with the frame-wise model's advice.
+class Reader : public JsonReader<json> {
  public:
-  explicit Reader(std::string what) : what_(std::move(what)) {}
-  Status Keys(const json& j, const std::string& where, const std::set<std::string>& allowed) {
-    if (!j.is_object()) return Bad(where, "is not an object");
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      if (!allowed.count(it.key())) return Bad(where + "." + it.key(), "is not a known field");
-    }
-    return Status::Ok();
-  }
-  Result<const json*> Field(const json& j, const std::string& where, const std::string& key) {
-    if (!j.is_object() || !j.contains(key)) return Bad(where + "." + key, "is missing");
-    return &j.at(key);
-  }
-  Result<double> Number(const json& j, const std::string& where, const std::string& key) {
-    HW_ASSIGN_OR_RETURN(const json* v, Field(j, where, key));
-    if (!v->is_number()) return Bad(where + "." + key, "is not a number");
-    const double d = v->get<double>();
-    if (!std::isfinite(d)) return Bad(where + "." + key, "is not finite");
-    return d;
-  }
-  Result<std::string> String(const json& j, const std::string& where, const std::string& key) {
-    HW_ASSIGN_OR_RETURN(const json* v, Field(j, where, key));
-    if (!v->is_string()) return Bad(where + "." + key, "is not a string");
-    return v->get<std::string>();
-  }
-  Result<bool> Bool(const json& j, const std::string& where, const std::string& key) {
-    HW_ASSIGN_OR_RETURN(const json* v, Field(j, where, key));
-    if (!v->is_boolean()) return Bad(where + "." + key, "is not true/false");
-    return v->get<bool>();
-  }
-  Result<std::vector<double>> Numbers(const json& v, const std::string& where) {
-    if (!v.is_array()) return Bad(where, "is not an array of numbers");
-    std::vector<double> out;
-    for (size_t i = 0; i < v.size(); ++i) {
-      if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
-        return Bad(where + "[" + std::to_string(i) + "]", "is not a finite number");
-      }
-      out.push_back(v[i].get<double>());
-    }
-    return out;
-  }
-  Status Bad(const std::string& where, const std::string& problem) const {
-    return InvalidInput(what_, "field '" + where + "' " + problem,
-                        "regenerate the model with `headwarp train --system framewise`");
-  }
-  const std::string& what() const { return what_; }
-
- private:
-  std::string what_;
+  explicit Reader(std::string what)
+      : JsonReader(std::move(what),
+                   "regenerate the model with `headwarp train-framewise` (docs/baseline.md)") {}
 };
 
 Result<gmm::Gmm> GmmFromJson(Reader& rd, const json& j, const std::string& where, int dims) {
   HW_RETURN_IF_ERROR(rd.Keys(j, where, {"weights", "means", "covariances"}));
-  HW_ASSIGN_OR_RETURN(const json* w, rd.Field(j, where, "weights"));
+  HW_ASSIGN_OR_RETURN(const json* w, rd.Field(j, "weights", where));
   HW_ASSIGN_OR_RETURN(std::vector<double> weights, rd.Numbers(*w, where + ".weights"));
-  HW_ASSIGN_OR_RETURN(const json* m, rd.Field(j, where, "means"));
-  HW_ASSIGN_OR_RETURN(const json* c, rd.Field(j, where, "covariances"));
+  HW_ASSIGN_OR_RETURN(const json* m, rd.Field(j, "means", where));
+  HW_ASSIGN_OR_RETURN(const json* c, rd.Field(j, "covariances", where));
   if (!m->is_array() || m->size() != weights.size() || !c->is_array() ||
       c->size() != weights.size() || weights.empty()) {
     return rd.Bad(where, "needs equally many (> 0) weights, means and covariances");
@@ -138,7 +94,7 @@ Result<gmm::Gmm> GmmFromJson(Reader& rd, const json& j, const std::string& where
     covs.push_back(s);
   }
   return gmm::Gmm::Create(std::move(weights), std::move(means), std::move(covs),
-                          rd.what() + " " + where);
+                          rd.file() + " " + where);
 }
 
 Result<FramewiseTerm> TermFromJson(Reader& rd, const json& j, const std::string& where,
@@ -147,8 +103,8 @@ Result<FramewiseTerm> TermFromJson(Reader& rd, const json& j, const std::string&
       j, where,
       {"name", "motion_dims", "acoustic_dims", "weight", "num_components", "selection", "gmm"}));
   FramewiseTerm t;
-  HW_ASSIGN_OR_RETURN(t.name, rd.String(j, where, "name"));
-  HW_ASSIGN_OR_RETURN(const json* md, rd.Field(j, where, "motion_dims"));
+  HW_ASSIGN_OR_RETURN(t.name, rd.String(j, "name", where));
+  HW_ASSIGN_OR_RETURN(const json* md, rd.Field(j, "motion_dims", where));
   HW_ASSIGN_OR_RETURN(std::vector<double> dims, rd.Numbers(*md, where + ".motion_dims"));
   if (dims.empty() || dims.size() > 5)
     return rd.Bad(where + ".motion_dims", "needs 1 to 5 entries");
@@ -160,15 +116,15 @@ Result<FramewiseTerm> TermFromJson(Reader& rd, const json& j, const std::string&
     }
     t.motion_dims.push_back(di);
   }
-  HW_ASSIGN_OR_RETURN(const json* ad, rd.Field(j, where, "acoustic_dims"));
+  HW_ASSIGN_OR_RETURN(const json* ad, rd.Field(j, "acoustic_dims", where));
   const size_t want_acoustic = voiced ? 2 : 1;
   if (!ad->is_array() || ad->size() != want_acoustic) {
     return rd.Bad(where + ".acoustic_dims", voiced ? "must list 2 dims (log_f0_z, loudness_z)"
                                                    : "must list 1 dim (loudness_z)");
   }
-  HW_ASSIGN_OR_RETURN(t.weight, rd.Number(j, where, "weight"));
+  HW_ASSIGN_OR_RETURN(t.weight, rd.Number(j, "weight", where));
   if (!(t.weight > 0.0)) return rd.Bad(where + ".weight", "must be positive");
-  HW_ASSIGN_OR_RETURN(const json* sel, rd.Field(j, where, "selection"));
+  HW_ASSIGN_OR_RETURN(const json* sel, rd.Field(j, "selection", where));
   HW_RETURN_IF_ERROR(
       rd.Keys(*sel, where + ".selection",
               {"method", "candidates", "heldout_mean_loglik", "train_frames", "heldout_frames"}));
@@ -183,17 +139,17 @@ Result<FramewiseTerm> TermFromJson(Reader& rd, const json& j, const std::string&
         rd.Numbers(sel->at("heldout_mean_loglik"), where + ".selection.heldout_mean_loglik"));
   }
   if (sel->contains("train_frames")) {
-    HW_ASSIGN_OR_RETURN(double v, rd.Number(*sel, where + ".selection", "train_frames"));
+    HW_ASSIGN_OR_RETURN(double v, rd.Number(*sel, "train_frames", where + ".selection"));
     t.train_frames = static_cast<int>(v);
   }
   if (sel->contains("heldout_frames")) {
-    HW_ASSIGN_OR_RETURN(double v, rd.Number(*sel, where + ".selection", "heldout_frames"));
+    HW_ASSIGN_OR_RETURN(double v, rd.Number(*sel, "heldout_frames", where + ".selection"));
     t.heldout_frames = static_cast<int>(v);
   }
-  HW_ASSIGN_OR_RETURN(const json* g, rd.Field(j, where, "gmm"));
+  HW_ASSIGN_OR_RETURN(const json* g, rd.Field(j, "gmm", where));
   const int total = static_cast<int>(t.motion_dims.size() + want_acoustic);
   HW_ASSIGN_OR_RETURN(t.gmm, GmmFromJson(rd, *g, where + ".gmm", total));
-  HW_ASSIGN_OR_RETURN(double nc, rd.Number(j, where, "num_components"));
+  HW_ASSIGN_OR_RETURN(double nc, rd.Number(j, "num_components", where));
   if (static_cast<int>(nc) != t.gmm.num_components()) {
     return rd.Bad(where + ".num_components", "disagrees with the GMM's component count");
   }
@@ -271,12 +227,12 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
                              {"format", "version", "description", "variant", "unvoiced_policy",
                               "rate_hz", "speed_epsilon_rad", "features", "limits", "voiced_terms",
                               "unvoiced_terms", "global_variance", "provenance"}));
-  HW_ASSIGN_OR_RETURN(std::string format, rd.String(j, "model", "format"));
+  HW_ASSIGN_OR_RETURN(std::string format, rd.String(j, "format", "model"));
   if (format != kFormat) {
     return InvalidInput(what, "format is '" + format + "', not '" + kFormat + "'",
                         "pass a frame-wise model (the template model goes with --system template)");
   }
-  HW_ASSIGN_OR_RETURN(double version, rd.Number(j, "model", "version"));
+  HW_ASSIGN_OR_RETURN(double version, rd.Number(j, "version", "model"));
   if (version != kFramewiseModelVersion) {
     return Unsupported(what,
                        "model version " + std::to_string(static_cast<int>(version)) +
@@ -285,34 +241,34 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
                        "retrain the model with this version of headwarp");
   }
   FramewiseModel m;
-  HW_ASSIGN_OR_RETURN(std::string variant, rd.String(j, "model", "variant"));
+  HW_ASSIGN_OR_RETURN(std::string variant, rd.String(j, "variant", "model"));
   {
     auto v = ParseVariant(variant);
     if (!v.ok()) return rd.Bad("model.variant", "is '" + variant + "' (use joint or le2012)");
     m.variant = *v;
   }
-  HW_ASSIGN_OR_RETURN(std::string policy, rd.String(j, "model", "unvoiced_policy"));
+  HW_ASSIGN_OR_RETURN(std::string policy, rd.String(j, "unvoiced_policy", "model"));
   {
     auto p = ParseUnvoicedPolicy(policy);
     if (!p.ok())
       return rd.Bad("model.unvoiced_policy", "is '" + policy + "' (use separate_model or hold)");
     m.unvoiced_policy = *p;
   }
-  HW_ASSIGN_OR_RETURN(m.rate_hz, rd.Number(j, "model", "rate_hz"));
+  HW_ASSIGN_OR_RETURN(m.rate_hz, rd.Number(j, "rate_hz", "model"));
   if (!(m.rate_hz > 0)) return rd.Bad("model.rate_hz", "must be positive");
-  HW_ASSIGN_OR_RETURN(m.speed_epsilon_rad, rd.Number(j, "model", "speed_epsilon_rad"));
+  HW_ASSIGN_OR_RETURN(m.speed_epsilon_rad, rd.Number(j, "speed_epsilon_rad", "model"));
   if (!(m.speed_epsilon_rad > 0)) return rd.Bad("model.speed_epsilon_rad", "must be positive");
-  HW_ASSIGN_OR_RETURN(const json* feats, rd.Field(j, "model", "features"));
+  HW_ASSIGN_OR_RETURN(const json* feats, rd.Field(j, "features", "model"));
   HW_RETURN_IF_ERROR(
       rd.Keys(*feats, "model.features", {"normalise_per_file", "smoothed_loudness"}));
   HW_ASSIGN_OR_RETURN(m.features.normalise_per_file,
-                      rd.Bool(*feats, "model.features", "normalise_per_file"));
+                      rd.Bool(*feats, "normalise_per_file", "model.features"));
   HW_ASSIGN_OR_RETURN(m.features.smoothed_loudness,
-                      rd.Bool(*feats, "model.features", "smoothed_loudness"));
-  HW_ASSIGN_OR_RETURN(const json* lim, rd.Field(j, "model", "limits"));
+                      rd.Bool(*feats, "smoothed_loudness", "model.features"));
+  HW_ASSIGN_OR_RETURN(const json* lim, rd.Field(j, "limits", "model"));
   HW_RETURN_IF_ERROR(rd.Keys(*lim, "model.limits", {"lower_rad", "upper_rad"}));
-  HW_ASSIGN_OR_RETURN(const json* lo, rd.Field(*lim, "model.limits", "lower_rad"));
-  HW_ASSIGN_OR_RETURN(const json* hi, rd.Field(*lim, "model.limits", "upper_rad"));
+  HW_ASSIGN_OR_RETURN(const json* lo, rd.Field(*lim, "lower_rad", "model.limits"));
+  HW_ASSIGN_OR_RETURN(const json* hi, rd.Field(*lim, "upper_rad", "model.limits"));
   HW_ASSIGN_OR_RETURN(std::vector<double> lov, rd.Numbers(*lo, "model.limits.lower_rad"));
   HW_ASSIGN_OR_RETURN(std::vector<double> hiv, rd.Numbers(*hi, "model.limits.upper_rad"));
   if (lov.size() != 3 || hiv.size() != 3)
@@ -325,7 +281,7 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
   }
   for (const bool voiced : {true, false}) {
     const std::string key = voiced ? "voiced_terms" : "unvoiced_terms";
-    HW_ASSIGN_OR_RETURN(const json* terms, rd.Field(j, "model", key));
+    HW_ASSIGN_OR_RETURN(const json* terms, rd.Field(j, key, "model"));
     if (!terms->is_array()) return rd.Bad("model." + key, "is not an array");
     for (size_t i = 0; i < terms->size(); ++i) {
       HW_ASSIGN_OR_RETURN(
@@ -343,7 +299,7 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
     HW_RETURN_IF_ERROR(
         rd.Keys(gv, "model.global_variance", {"method", "target_variance_rad2", "clips"}));
     HW_ASSIGN_OR_RETURN(const json* tv,
-                        rd.Field(gv, "model.global_variance", "target_variance_rad2"));
+                        rd.Field(gv, "target_variance_rad2", "model.global_variance"));
     HW_ASSIGN_OR_RETURN(std::vector<double> t,
                         rd.Numbers(*tv, "model.global_variance.target_variance_rad2"));
     if (t.size() != 3)
@@ -354,17 +310,17 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
       }
       m.global_variance.target_variance_rad2[i] = t[static_cast<size_t>(i)];
     }
-    HW_ASSIGN_OR_RETURN(double clips, rd.Number(gv, "model.global_variance", "clips"));
+    HW_ASSIGN_OR_RETURN(double clips, rd.Number(gv, "clips", "model.global_variance"));
     m.global_variance.clips = static_cast<int64_t>(clips);
     m.global_variance.enabled = true;
   }
-  HW_ASSIGN_OR_RETURN(const json* prov, rd.Field(j, "model", "provenance"));
+  HW_ASSIGN_OR_RETURN(const json* prov, rd.Field(j, "provenance", "model"));
   HW_RETURN_IF_ERROR(rd.Keys(*prov, "model.provenance",
                              {"software_version", "git_revision", "corpus", "corpus_sha256",
                               "training_command", "licence_note", "items"}));
   auto str = [&](const char* key, std::string* out) -> Status {
     if (!prov->contains(key)) return Status::Ok();
-    HW_ASSIGN_OR_RETURN(*out, rd.String(*prov, "model.provenance", key));
+    HW_ASSIGN_OR_RETURN(*out, rd.String(*prov, key, "model.provenance"));
     return Status::Ok();
   };
   HW_RETURN_IF_ERROR(str("software_version", &m.provenance.software_version));
@@ -381,12 +337,12 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
       HW_RETURN_IF_ERROR(rd.Keys(
           items[i], w, {"name", "audio", "audio_sha256", "motion", "motion_sha256", "frames"}));
       ProvenanceItem it;
-      HW_ASSIGN_OR_RETURN(it.name, rd.String(items[i], w, "name"));
-      HW_ASSIGN_OR_RETURN(it.audio, rd.String(items[i], w, "audio"));
-      HW_ASSIGN_OR_RETURN(it.audio_sha256, rd.String(items[i], w, "audio_sha256"));
-      HW_ASSIGN_OR_RETURN(it.motion, rd.String(items[i], w, "motion"));
-      HW_ASSIGN_OR_RETURN(it.motion_sha256, rd.String(items[i], w, "motion_sha256"));
-      HW_ASSIGN_OR_RETURN(double frames, rd.Number(items[i], w, "frames"));
+      HW_ASSIGN_OR_RETURN(it.name, rd.String(items[i], "name", w));
+      HW_ASSIGN_OR_RETURN(it.audio, rd.String(items[i], "audio", w));
+      HW_ASSIGN_OR_RETURN(it.audio_sha256, rd.String(items[i], "audio_sha256", w));
+      HW_ASSIGN_OR_RETURN(it.motion, rd.String(items[i], "motion", w));
+      HW_ASSIGN_OR_RETURN(it.motion_sha256, rd.String(items[i], "motion_sha256", w));
+      HW_ASSIGN_OR_RETURN(double frames, rd.Number(items[i], "frames", w));
       it.frames = static_cast<int64_t>(frames);
       m.provenance.items.push_back(std::move(it));
     }

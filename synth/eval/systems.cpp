@@ -11,9 +11,9 @@
 
 #include "core/csv.h"
 #include "core/file_util.h"
+#include "core/parallel.h"
 #include "synth/baseline/framewise_train.h"
 #include "synth/eval/plot_script.h"
-#include "synth/model/parallel.h"
 
 namespace headwarp::eval {
 namespace {
@@ -174,15 +174,13 @@ Result<SystemsEvaluation> EvaluateSystems(const std::vector<model::TrainingClip>
     return b;
   };
   struct FoldCurves {  // per frame-wise system: each job writes only its own slots
-    std::vector<Status> status;
     std::vector<std::vector<RotationCurve>> curves;  // [system][scored item]
     std::vector<double> seconds;
   };
   std::vector<FoldCurves> out(
       static_cast<size_t>(n),
-      FoldCurves{std::vector<Status>(nf), std::vector<std::vector<RotationCurve>>(nf),
-                 std::vector<double>(nf, 0.0)});
-  model::ParallelFor(n * static_cast<int64_t>(nf), options.threads, [&](int64_t job) {
+      FoldCurves{std::vector<std::vector<RotationCurve>>(nf), std::vector<double>(nf, 0.0)});
+  const auto fold_system = [&](int64_t job) -> Status {
     const auto f = static_cast<size_t>(job / static_cast<int64_t>(nf));
     const size_t s = static_cast<size_t>(job % static_cast<int64_t>(nf));
     const model::Fold& fold = folds[f];
@@ -213,17 +211,17 @@ Result<SystemsEvaluation> EvaluateSystems(const std::vector<model::TrainingClip>
     } else {
       st = model.status();
     }
-    if (!st.ok()) fc.status[s] = st.WithContext(sys.name + ", fold without " + fold.name);
-  });
+    if (!st.ok()) return st.WithContext(sys.name + ", fold without " + fold.name);
+    return Status::Ok();
+  };
+  HW_RETURN_IF_ERROR(
+      ParallelFor(n * static_cast<int64_t>(nf), options.threads, "the systems", fold_system));
   ev.framewise_synthesis_seconds.assign(nf, 0.0);
   std::vector<ClipSystems> held_out;
   size_t item = 0;
   for (int64_t f = 0; f < n; ++f) {
     const model::Fold& fold = folds[static_cast<size_t>(f)];
     const FoldCurves& fc = out[static_cast<size_t>(f)];
-    for (const Status& st : fc.status) {
-      if (!st.ok()) return st;
-    }
     for (size_t k = 0; k < fold.scored.size(); ++k, ++item) {
       const model::TrainingClip& clip = fold.scored[k];
       ClipSystems cs;

@@ -2,11 +2,12 @@
 
 #include <algorithm>
 #include <set>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
 #include "core/file_util.h"
-#include "synth/model/parallel.h"
+#include "core/parallel.h"
 
 namespace headwarp::model {
 namespace {
@@ -16,6 +17,11 @@ using nlohmann::json;
 Status ParseMotionOptions(const json& j, const std::string& file, const std::string& where,
                           motion::MotionReadOptions* o) {
   if (!j.is_object()) return InvalidInput(file, where + " is not an object");
+  // The options that are plain strings.
+  const std::pair<const char*, std::string*> string_options[] = {
+      {"euler_order", &o->euler_order},     {"angle_unit", &o->angle_unit},
+      {"column_prefix", &o->column_prefix}, {"head_joint", &o->head_joint},
+      {"ref_joint", &o->ref_joint},         {"source_forward", &o->source_forward}};
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string& k = it.key();
     const json& v = it.value();
@@ -24,7 +30,13 @@ Status ParseMotionOptions(const json& j, const std::string& file, const std::str
       *out = v.get<std::string>();
       return Status::Ok();
     };
-    if (k == "format") {
+    std::string* string_option = nullptr;
+    for (const auto& [name, field] : string_options) {
+      if (k == name) string_option = field;
+    }
+    if (string_option != nullptr) {
+      HW_RETURN_IF_ERROR(want_string(string_option));
+    } else if (k == "format") {
       std::string f;
       HW_RETURN_IF_ERROR(want_string(&f));
       if (f == "auto") {
@@ -41,18 +53,6 @@ Status ParseMotionOptions(const json& j, const std::string& file, const std::str
         return InvalidInput(file, where + ".format '" + f + "' is unknown",
                             "use auto, csv, marker_csv, bvh or npz");
       }
-    } else if (k == "euler_order") {
-      HW_RETURN_IF_ERROR(want_string(&o->euler_order));
-    } else if (k == "angle_unit") {
-      HW_RETURN_IF_ERROR(want_string(&o->angle_unit));
-    } else if (k == "column_prefix") {
-      HW_RETURN_IF_ERROR(want_string(&o->column_prefix));
-    } else if (k == "head_joint") {
-      HW_RETURN_IF_ERROR(want_string(&o->head_joint));
-    } else if (k == "ref_joint") {
-      HW_RETURN_IF_ERROR(want_string(&o->ref_joint));
-    } else if (k == "source_forward") {
-      HW_RETURN_IF_ERROR(want_string(&o->source_forward));
     } else if (k == "declared_rate_hz" || k == "lowpass_cutoff_hz") {
       if (!v.is_number()) return InvalidInput(file, where + "." + k + " must be a number");
       (k == "declared_rate_hz" ? o->declared_rate_hz : o->lowpass_cutoff_hz) = v.get<double>();
@@ -151,10 +151,9 @@ Result<std::vector<LoadedClip>> LoadClips(const Corpus& corpus,
                                           int threads) {
   const int64_t n = static_cast<int64_t>(corpus.items.size());
   std::vector<LoadedClip> out(n);
-  std::vector<Status> errors(n);
-  ParallelFor(n, threads, [&](int64_t i) {
+  HW_RETURN_IF_ERROR(ParallelFor(n, threads, corpus.path.string(), [&](int64_t i) -> Status {
     const CorpusItem& item = corpus.items[i];
-    auto fail = [&](const Status& s) { errors[i] = s.WithContext("corpus item " + item.id); };
+    auto fail = [&](const Status& s) { return s.WithContext("corpus item " + item.id); };
     auto track = features::ExtractFromFile(item.audio, feature_options);
     if (!track.ok()) return fail(track.status());
     auto curve = motion::ReadMotion(item.motion, item.motion_options);
@@ -178,10 +177,8 @@ Result<std::vector<LoadedClip>> LoadClips(const Corpus& corpus,
                      *motion_hash};
     lc.speaker = item.speaker;
     lc.split = item.split;
-  });
-  for (const Status& s : errors) {
-    if (!s.ok()) return s;
-  }
+    return Status::Ok();
+  }));
   return out;
 }
 

@@ -10,9 +10,9 @@
 #include "core/csv.h"
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/parallel.h"
 #include "synth/eval/distributions.h"
 #include "synth/gmm/rng.h"
-#include "synth/model/parallel.h"
 
 namespace headwarp::model {
 namespace {
@@ -163,7 +163,6 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
     first_item[f] = first_item[f - 1] + folds[f - 1].scored.size();
   }
   struct Result1 {
-    Status status;
     ConfusionMatrix ml, sampled, ml_adapted, sampled_adapted;
     std::vector<TemplateSample> templates;
     motion::StateThresholds thresholds;
@@ -176,7 +175,7 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
   };
   std::vector<Result1> out(static_cast<size_t>(n));
   // Folds in parallel; each fold trains single-threaded so the work is spread evenly.
-  ParallelFor(n, options.threads, [&](int64_t f) {
+  HW_RETURN_IF_ERROR(ParallelFor(n, options.threads, "the evaluation", [&](int64_t f) -> Status {
     const Fold& fold = folds[static_cast<size_t>(f)];
     Result1& res = out[static_cast<size_t>(f)];
     std::vector<TrainingClip> train;
@@ -184,10 +183,7 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
     TrainingOptions to = options.training;
     to.threads = 1;
     auto model = TemplateModel::Train(train, to);
-    if (!model.ok()) {
-      res.status = model.status().WithContext("fold without " + fold.name);
-      return;
-    }
+    if (!model.ok()) return model.status().WithContext("fold without " + fold.name);
     std::optional<TemplateModel> adapted;
     if (options.adaptation.has_value() && !fold.adaptation.empty()) {
       std::vector<SampleItem> items;
@@ -195,10 +191,7 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
         items.push_back(SampleItem{c.id, "", "", "", "", 0.0, c.features.duration_s()});
       }
       auto a = AdaptTemplateModel(*model, fold.adaptation, items, *options.adaptation);
-      if (!a.ok()) {
-        res.status = a.status().WithContext("adapting the fold without " + fold.name);
-        return;
-      }
+      if (!a.ok()) return a.status().WithContext("adapting the fold without " + fold.name);
       res.adaptation = a->edits().back();
       adapted = std::move(*a);
     }
@@ -216,10 +209,7 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
       SynthesisOptions so;
       so.seed = gmm::Rng::DeriveSeed(options.synthesis_seed, 1000 + first_item[f] + k);
       auto curve = model->Synthesize(clip.features, so);
-      if (!curve.ok()) {
-        res.status = curve.status().WithContext("synthesising " + clip.id);
-        return;
-      }
+      if (!curve.ok()) return curve.status().WithContext("synthesising " + clip.id);
       auto add = [&](const RotationCurve& c, const std::string& system) {
         auto t = CurveTemplates(c, system, clip.id, model->shape(), model->options().segmentation,
                                 model->angle_thresholds());
@@ -231,21 +221,18 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
       if (adapted.has_value()) {
         ScoreStates(*adapted, clip, rng_adapted, &res.ml_adapted, &res.sampled_adapted);
         auto ac = adapted->Synthesize(clip.features, so);
-        if (!ac.ok()) {
-          res.status = ac.status().WithContext("synthesising " + clip.id + " (adapted)");
-          return;
-        }
+        if (!ac.ok()) return ac.status().WithContext("synthesising " + clip.id + " (adapted)");
         add(*ac, "template_adapted");
         res.adapted_curves.push_back(std::move(*ac));
       }
     }
-  });
+    return Status::Ok();
+  }));
   EvaluationResult r;
   r.fold_kind = std::string(FoldKindName(folds.front().kind));
   for (int64_t f = 0; f < n; ++f) {
     Result1& res = out[static_cast<size_t>(f)];
     const Fold& fold = folds[static_cast<size_t>(f)];
-    if (!res.status.ok()) return res.status;
     r.folds.push_back(fold.name);
     for (const TrainingClip& c : fold.scored) {
       r.clips.push_back(c.id);

@@ -4,9 +4,9 @@
 #include <limits>
 #include <string>
 
+#include "core/parallel.h"
 #include "synth/gmm/rng.h"
 #include "synth/model/fitting.h"
-#include "synth/model/parallel.h"
 
 namespace headwarp::model {
 
@@ -72,8 +72,7 @@ Result<TransitionSelection> SelectTransitionWeight(
   // log_lik: log p(u | s) + log prior_angle(s) - log prior_pooled(s), the decision score
   // without the transition term (see TemplateModel::DecisionScores).
   std::vector<StatePrior> log_lik(n), log_ratio(n);
-  std::vector<Status> errors(num_clips);
-  ParallelFor(num_clips, options.threads, [&](int64_t held) {
+  HW_RETURN_IF_ERROR(ParallelFor(num_clips, options.threads, "the training set", [&](int64_t held) {
     std::vector<int> train_all, test;
     std::array<std::vector<int>, kNumStates> train;
     for (int i = 0; i < n; ++i) {
@@ -84,7 +83,7 @@ Result<TransitionSelection> SelectTransitionWeight(
         train[static_cast<int>(events[i].state)].push_back(i);
       }
     }
-    if (test.empty() || train_all.empty()) return;
+    if (test.empty() || train_all.empty()) return Status::Ok();
     for (int s = 0; s < kNumStates; ++s) {
       Eigen::VectorXd pm;
       Eigen::MatrixXd pc;
@@ -92,10 +91,7 @@ Result<TransitionSelection> SelectTransitionWeight(
       auto models =
           FitInputModels(events, train[s], choices[s], pm, pc, options,
                          gmm::Rng::DeriveSeed(seed, static_cast<uint64_t>(held * kNumStates + s)));
-      if (!models.ok()) {
-        errors[held] = models.status();
-        return;
-      }
+      if (!models.ok()) return models.status();
       for (int i : test) log_lik[i][s] = (*models)[events[i].angle].LogDensity(events[i].inputs);
     }
     std::array<StatePrior, kNumAngles> prior;
@@ -109,8 +105,8 @@ Result<TransitionSelection> SelectTransitionWeight(
         log_ratio[i][s] = TransitionTerm(transition[e.angle], prior[e.angle], e.prev_state, s, 1.0);
       }
     }
-  });
-  for (const Status& st : errors) HW_RETURN_IF_ERROR(st);
+    return Status::Ok();
+  }));
   TransitionSelection best;
   double best_score = -1;
   for (double w : kTransitionWeights) {

@@ -95,6 +95,7 @@ class LogisticSelector final : public StateSelector {
   Status LoadParameters(const nlohmann::json& lj, ModelJsonReader& r, const std::string& lp,
                         int u_dims) override {
     const int dims = u_dims + 2 * kNumAngles;
+    HW_RETURN_IF_ERROR(r.Keys(lj, lp, {"features", "feature_mean", "feature_sd", "coefficients"}));
     HW_ASSIGN_OR_RETURN(const nlohmann::json* mj, r.Field(lj, "feature_mean", lp));
     HW_ASSIGN_OR_RETURN(Eigen::VectorXd mean, r.Vector(*mj, lp + ".feature_mean", dims));
     HW_ASSIGN_OR_RETURN(const nlohmann::json* sdj, r.Field(lj, "feature_sd", lp));

@@ -1,4 +1,5 @@
 // JSON model files for TemplateModel (docs/model.md describes the schema).
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -36,8 +37,7 @@ Result<E> ReadEnum(ModelJsonReader& r, const json& obj, const std::string& key,
   auto value = ParseEnum<E>(text);
   if (!value.ok()) {
     return r.Bad(path + "." + key, "is '" + text + "', not a known " +
-                                       std::string(EnumTraits<E>::kWhat) + " (" + UseOneOf<E>() +
-                                       ")");
+                                       std::string(NamesOf(E{}).what) + " (" + UseOneOf<E>() + ")");
   }
   return *value;
 }
@@ -49,7 +49,7 @@ Result<Choice<E>> ReadChoice(ModelJsonReader& r, const json& obj, const std::str
   auto value = ParseChoice<E>(text);
   if (!value.ok()) {
     return r.Bad(path + "." + key, "is '" + text + "', not a known " +
-                                       std::string(EnumTraits<E>::kWhat) + " (" +
+                                       std::string(NamesOf(E{}).what) + " (" +
                                        UseOneOf<E>(kSelectName) + ")");
   }
   return *value;
@@ -226,6 +226,13 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   }
   const bool has_transitions = version >= 3;
   const bool has_selector = version >= 4;
+  // Every object is checked for unknown keys (the fields of all versions are known).
+  HW_RETURN_IF_ERROR(
+      r.Keys(j, "model",
+             {"format", "version", "template_shape", "template_frequency", "thresholds", "inputs",
+              "feature_normalisation", "motion_normalisation", "options", "provenance",
+              "state_counts", "input_selection", "pooled_state_prior", "edits",
+              "transition_selection", "state_selector", "angles"}));
   TemplateModel m;
   HW_ASSIGN_OR_RETURN(std::string shape_name, r.String(j, "template_shape", "model"));
   auto shape = motion::ParseTemplateShape(shape_name);
@@ -233,6 +240,9 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   m.shape_ = *shape;
   m.options_.shape = m.shape_;
   HW_ASSIGN_OR_RETURN(const json* th, r.Field(j, "thresholds", "model"));
+  HW_RETURN_IF_ERROR(r.Keys(*th, "model.thresholds",
+                            {"method", "scope", "selected_scope", "scope_heldout_balanced_accuracy",
+                             "slow_medium_hz", "medium_fast_hz"}));
   HW_ASSIGN_OR_RETURN(m.options_.thresholds,
                       ReadEnum<ThresholdMethod>(r, *th, "method", "model.thresholds"));
   HW_ASSIGN_OR_RETURN(m.thresholds_.slow_medium_hz,
@@ -270,6 +280,12 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   }
   HW_ASSIGN_OR_RETURN(const json* opt, r.Field(j, "options", "model"));
   const std::string op = "model.options";
+  HW_RETURN_IF_ERROR(
+      r.Keys(*opt, op,
+             {"duration_components", "amplitude_components", "input_model", "input_components",
+              "transition", "state_selector", "logistic_l2", "shrinkage_samples",
+              "min_samples_per_component", "covariance_floor_relative", "seed", "feature_tracker",
+              "min_excursion_rad", "min_duration_s"}));
   HW_ASSIGN_OR_RETURN(double dc, r.Number(*opt, "duration_components", op));
   HW_ASSIGN_OR_RETURN(double ac, r.Number(*opt, "amplitude_components", op));
   HW_ASSIGN_OR_RETURN(m.options_.input_model, ReadChoice<InputPooling>(r, *opt, "input_model", op));
@@ -307,6 +323,8 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   }
   const int u_dims = InputDims(m.options_.inputs);
   HW_ASSIGN_OR_RETURN(const json* prov, r.Field(j, "provenance", "model"));
+  HW_RETURN_IF_ERROR(r.Keys(*prov, "model.provenance",
+                            {"corpus", "software_version", "git_revision", "created_by", "items"}));
   HW_ASSIGN_OR_RETURN(m.provenance_.corpus, r.String(*prov, "corpus", "model.provenance"));
   HW_ASSIGN_OR_RETURN(m.provenance_.software_version,
                       r.String(*prov, "software_version", "model.provenance"));
@@ -318,6 +336,8 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   for (size_t i = 0; i < items->size(); ++i) {
     const std::string ip = "model.provenance.items[" + std::to_string(i) + "]";
     ProvenanceItem it;
+    HW_RETURN_IF_ERROR(
+        r.Keys((*items)[i], ip, {"id", "audio", "audio_sha256", "motion", "motion_sha256"}));
     HW_ASSIGN_OR_RETURN(it.id, r.String((*items)[i], "id", ip));
     HW_ASSIGN_OR_RETURN(it.audio, r.String((*items)[i], "audio", ip));
     HW_ASSIGN_OR_RETURN(it.audio_sha256, r.String((*items)[i], "audio_sha256", ip));
@@ -326,6 +346,7 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
     m.provenance_.items.push_back(std::move(it));
   }
   HW_ASSIGN_OR_RETURN(const json* counts, r.Field(j, "state_counts", "model"));
+  HW_RETURN_IF_ERROR(r.Keys(*counts, "model.state_counts", {"slow", "medium", "fast"}));
   for (int s = 0; s < kNumStates; ++s) {
     HW_ASSIGN_OR_RETURN(
         double c,
@@ -366,6 +387,8 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   for (int s = 0; s < kNumStates; ++s) {
     const std::string sp = "model.input_selection[" + std::to_string(s) + "]";
     InputModelSelection& sel = m.input_selection_[s];
+    HW_RETURN_IF_ERROR(r.Keys((*selection)[s], sp,
+                              {"state", "pooling", "components", "heldout_mean_log_likelihood"}));
     HW_ASSIGN_OR_RETURN(sel.pooling, ReadEnum<InputPooling>(r, (*selection)[s], "pooling", sp));
     HW_ASSIGN_OR_RETURN(double comps, r.Number((*selection)[s], "components", sp));
     sel.components = static_cast<int>(comps);
@@ -384,6 +407,7 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   if (has_transitions) {
     const std::string tp = "model.transition_selection";
     HW_ASSIGN_OR_RETURN(const json* ts, r.Field(j, "transition_selection", "model"));
+    HW_RETURN_IF_ERROR(r.Keys(*ts, tp, {"weight", "heldout_balanced_accuracy"}));
     HW_ASSIGN_OR_RETURN(m.transition_selection_.weight, r.Number(*ts, "weight", tp));
     if (!(m.transition_selection_.weight >= 0)) return r.Bad(tp + ".weight", "is negative");
     HW_ASSIGN_OR_RETURN(const json* scores, r.Field(*ts, "heldout_balanced_accuracy", tp));
@@ -402,6 +426,15 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
   if (has_selector) {
     const std::string sp = "model.state_selector";
     HW_ASSIGN_OR_RETURN(ss, r.Field(j, "state_selector", "model"));
+    std::vector<std::string> keys = {"selected", "heldout_balanced_accuracy"};
+    for (StateSelectorKind kind : AllValues<StateSelectorKind>()) {
+      if (MakeStateSelector(kind)->has_own_parameters()) keys.emplace_back(Name(kind));
+    }
+    for (const auto& [key, value] : ss->items()) {
+      if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
+        return r.Bad(sp + "." + key, "is not a known field (misspelt?)");
+      }
+    }
     HW_ASSIGN_OR_RETURN(m.selector_selection_.selected,
                         ReadEnum<StateSelectorKind>(r, *ss, "selected", sp));
     HW_ASSIGN_OR_RETURN(const json* scores, r.Field(*ss, "heldout_balanced_accuracy", sp));
@@ -440,6 +473,10 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
     const json& aj = (*angles)[a];
     const std::string ap = std::string("model.angles[") + kAngleNames[a] + "]";
     AngleModel& am = m.angles_[a];
+    HW_RETURN_IF_ERROR(
+        r.Keys(aj, ap,
+               {"name", "state_prior", "transition", "thresholds", "min_position_rad",
+                "max_position_rad", "typical_log_duration", "typical_log_amplitude", "states"}));
     HW_ASSIGN_OR_RETURN(const json* prior, r.Field(aj, "state_prior", ap));
     HW_ASSIGN_OR_RETURN(Eigen::VectorXd pv, r.Vector(*prior, ap + ".state_prior", kNumStates));
     for (int s = 0; s < kNumStates; ++s) {
@@ -448,6 +485,7 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
     }
     if (has_transitions) {
       HW_ASSIGN_OR_RETURN(const json* atj, r.Field(aj, "thresholds", ap));
+      HW_RETURN_IF_ERROR(r.Keys(*atj, ap + ".thresholds", {"slow_medium_hz", "medium_fast_hz"}));
       motion::StateThresholds& at = m.angle_thresholds_[a];
       HW_ASSIGN_OR_RETURN(at.slow_medium_hz, r.Number(*atj, "slow_medium_hz", ap + ".thresholds"));
       HW_ASSIGN_OR_RETURN(at.medium_fast_hz, r.Number(*atj, "medium_fast_hz", ap + ".thresholds"));
@@ -484,6 +522,10 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
       const json& sj = (*states)[s];
       const std::string sp = ap + ".states[" + std::to_string(s) + "]";
       StateModel& sm = am.states[s];
+      HW_RETURN_IF_ERROR(r.Keys(sj, sp,
+                                {"state", "samples", "shrinkage_weight", "min_log_duration",
+                                 "max_log_duration", "min_log_amplitude", "max_log_amplitude",
+                                 "input_model", "duration_model", "amplitude_model"}));
       HW_ASSIGN_OR_RETURN(double samples, r.Number(sj, "samples", sp));
       sm.samples = static_cast<int64_t>(samples);
       HW_ASSIGN_OR_RETURN(sm.shrinkage_weight, r.Number(sj, "shrinkage_weight", sp));

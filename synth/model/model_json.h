@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "core/json_reader.h"
 #include "core/status.h"
 #include "synth/gmm/gmm.h"
 
@@ -37,51 +38,20 @@ inline nlohmann::json GmmJson(const gmm::Gmm& g) {
   return j;
 }
 
-class ModelJsonReader {
+// The model file's reader: JsonReader (core/json_reader.h) with the model's advice, and
+// the model file's GMM layout.
+class ModelJsonReader : public JsonReader<nlohmann::json> {
  public:
-  explicit ModelJsonReader(std::string what) : what_(std::move(what)) {}
+  explicit ModelJsonReader(std::string what)
+      : JsonReader(std::move(what),
+                   "the model file is damaged or not a headwarp model; retrain it") {}
 
-  Result<const nlohmann::json*> Field(const nlohmann::json& obj, const std::string& key,
-                                      const std::string& path) {
-    if (!obj.is_object()) return Bad(path, "is not an object");
-    auto it = obj.find(key);
-    if (it == obj.end()) return Bad(path + "." + key, "is missing");
-    return &*it;
-  }
-  Result<double> Number(const nlohmann::json& obj, const std::string& key,
-                        const std::string& path) {
-    HW_ASSIGN_OR_RETURN(const nlohmann::json* v, Field(obj, key, path));
-    return ToNumber(*v, path + "." + key);
-  }
-  Result<double> ToNumber(const nlohmann::json& v, const std::string& path) {
-    if (!v.is_number()) return Bad(path, "is not a number (non-finite numbers are invalid)");
-    const double d = v.get<double>();
-    if (!std::isfinite(d)) return Bad(path, "is not finite");
-    return d;
-  }
-  Result<std::string> String(const nlohmann::json& obj, const std::string& key,
-                             const std::string& path) {
-    HW_ASSIGN_OR_RETURN(const nlohmann::json* v, Field(obj, key, path));
-    if (!v->is_string()) return Bad(path + "." + key, "is not a string");
-    return v->get<std::string>();
-  }
-  Result<Eigen::VectorXd> Vector(const nlohmann::json& v, const std::string& path, int size) {
-    if (!v.is_array()) return Bad(path, "is not an array");
-    if (size >= 0 && static_cast<int>(v.size()) != size) {
-      return Bad(path,
-                 "has " + std::to_string(v.size()) + " values, expected " + std::to_string(size));
-    }
-    Eigen::VectorXd out(static_cast<int>(v.size()));
-    for (size_t i = 0; i < v.size(); ++i) {
-      HW_ASSIGN_OR_RETURN(out[static_cast<int>(i)],
-                          ToNumber(v[i], path + "[" + std::to_string(i) + "]"));
-    }
-    return out;
-  }
+  // {"dims": d, "components": [{"weight", "mean", "covariance"}, ...]}
   Result<gmm::Gmm> Gmm(const nlohmann::json& obj, const std::string& key, const std::string& path,
                        int expected_dims) {
     HW_ASSIGN_OR_RETURN(const nlohmann::json* g, Field(obj, key, path));
     const std::string p = path + "." + key;
+    HW_RETURN_IF_ERROR(Keys(*g, p, {"dims", "components"}));
     HW_ASSIGN_OR_RETURN(double dims_d, Number(*g, "dims", p));
     const int dims = static_cast<int>(dims_d);
     if (dims != expected_dims) {
@@ -96,6 +66,7 @@ class ModelJsonReader {
     for (size_t k = 0; k < comps->size(); ++k) {
       const std::string cp = p + ".components[" + std::to_string(k) + "]";
       const nlohmann::json& c = (*comps)[k];
+      HW_RETURN_IF_ERROR(Keys(c, cp, {"weight", "mean", "covariance"}));
       HW_ASSIGN_OR_RETURN(double wk, Number(c, "weight", cp));
       HW_ASSIGN_OR_RETURN(const nlohmann::json* m, Field(c, "mean", cp));
       HW_ASSIGN_OR_RETURN(Eigen::VectorXd mk, Vector(*m, cp + ".mean", dims));
@@ -114,19 +85,12 @@ class ModelJsonReader {
       mu.push_back(mk);
       cov.push_back(sk);
     }
-    auto gm = gmm::Gmm::Create(std::move(w), std::move(mu), std::move(cov), what_ + ": " + p);
+    auto gm = gmm::Gmm::Create(std::move(w), std::move(mu), std::move(cov), file() + ": " + p);
     if (!gm.ok()) {
-      return InvalidInput(what_, gm.status().message(), "retrain the model (headwarp train)");
+      return InvalidInput(file(), gm.status().message(), "retrain the model (headwarp train)");
     }
     return gm;
   }
-  Status Bad(const std::string& path, const std::string& problem) {
-    return InvalidInput(what_, path + " " + problem,
-                        "the model file is damaged or not a headwarp model; retrain it");
-  }
-
- private:
-  std::string what_;
 };
 
 }  // namespace headwarp::model

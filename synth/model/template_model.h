@@ -202,7 +202,8 @@ class TemplateModel {
                                                 const Eigen::VectorXd& u) const;
 
   // JSON model files (docs/model.md). Save is atomic. Load rejects unknown format versions,
-  // missing fields, non-finite numbers and non-positive-definite covariances.
+  // unknown keys, missing fields, non-finite numbers and non-positive-definite covariances,
+  // naming the field.
   Status Save(const std::filesystem::path& path) const;
   std::string ToJson() const;
   static Result<TemplateModel> Load(const std::filesystem::path& path);

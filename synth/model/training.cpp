@@ -8,10 +8,10 @@
 #include <string>
 
 #include "core/check.h"
+#include "core/parallel.h"
 #include "synth/gmm/rng.h"
 #include "synth/model/fitting.h"
 #include "synth/model/heldout.h"
-#include "synth/model/parallel.h"
 #include "synth/model/state_selector.h"
 #include "synth/model/template_model.h"
 
@@ -188,9 +188,11 @@ class ModelTrainer {
   Status FitInputModelsPerState() {
     std::vector<int> u_cols(set_.u_dims);
     std::iota(u_cols.begin(), u_cols.end(), 2);
-    std::vector<Status> errors(kNumStates);
-    ParallelFor(kNumStates, options_.threads, [&](int64_t task) {
+    return ParallelFor(kNumStates, options_.threads, "the training set", [&](int64_t task) {
       const int s = static_cast<int>(task);
+      const auto fail = [&](const Status& st) {
+        return st.WithContext("state-selection model, state " + StateName(s));
+      };
       const uint64_t seed = gmm::Rng::DeriveSeed(options_.seed, 1000 + static_cast<uint64_t>(s));
       InputModelSelection choice;
       choice.pooling = options_.input_model.value_or(InputPooling::kAngle);
@@ -198,72 +200,57 @@ class ModelTrainer {
       if (options_.input_model.is_select() && CanHoldOut()) {
         auto selected = SelectInputModel(set_.events, set_.clip_of, set_.num_clips, s, set_.u_dims,
                                          options_, seed);
-        if (!selected.ok()) {
-          errors[s] = selected.status();
-          return;
-        }
+        if (!selected.ok()) return fail(selected.status());
         choice = std::move(*selected);
       }
       auto models = FitInputModels(set_.events, set_.by_state[s], choice,
                                    SelectEntries(pools_.mean[s], u_cols),
                                    SelectBlock(pools_.cov[s], u_cols), options_, seed + 1);
-      if (!models.ok()) {
-        errors[s] = models.status();
-        return;
-      }
+      if (!models.ok()) return fail(models.status());
       input_models_[s] = std::move(*models);
       m_.input_selection_[s] = std::move(choice);
+      return Status::Ok();
     });
-    for (int s = 0; s < kNumStates; ++s) {
-      if (!errors[s].ok()) {
-        return errors[s].WithContext("state-selection model, state " + StateName(s));
-      }
-    }
-    return Status::Ok();
   }
 
   // Stage 4b: the nine (angle, state) emission fits, in parallel, each with its own seed.
   Status FitEmissions() {
     const int u_dims = set_.u_dims;
-    std::vector<Status> errors(kNumAngles * kNumStates);
-    ParallelFor(kNumAngles * kNumStates, options_.threads, [&](int64_t task) {
-      const int a = static_cast<int>(task / kNumStates);
-      const int s = static_cast<int>(task % kNumStates);
-      const Eigen::MatrixXd rows = set_.Rows(set_.by_angle_state[a][s]);
-      const Eigen::MatrixXd& range_rows = rows.rows() >= 2 ? rows : pools_.rows[s];
-      StateModel& sm = m_.angles_[a].states[s];
-      sm.samples = rows.rows();
-      sm.shrinkage_weight =
-          static_cast<double>(sm.samples) /
-          (static_cast<double>(sm.samples) + std::max(options_.shrinkage_samples, 1e-12));
-      sm.min_log_amplitude = range_rows.col(0).minCoeff();
-      sm.max_log_amplitude = range_rows.col(0).maxCoeff();
-      sm.min_log_duration = range_rows.col(1).minCoeff();
-      sm.max_log_duration = range_rows.col(1).maxCoeff();
-      const uint64_t seed = gmm::Rng::DeriveSeed(options_.seed, static_cast<uint64_t>(task) * 3);
-      // Duration model p(log d, u | s): the trailing u_dims + 1 columns.
-      std::vector<int> du_cols(u_dims + 1);
-      std::iota(du_cols.begin(), du_cols.end(), 1);
-      auto duration = FitShrunk(
-          SelectColumns(rows, du_cols), SelectEntries(pools_.mean[s], du_cols),
-          SelectBlock(pools_.cov[s], du_cols), options_.duration_components, options_, seed + 1);
-      auto amplitude = FitShrunk(rows, pools_.mean[s], pools_.cov[s], options_.amplitude_components,
-                                 options_, seed + 2);
-      if (!duration.ok() || !amplitude.ok()) {
-        errors[task] = !duration.ok() ? duration.status() : amplitude.status();
-        return;
-      }
-      sm.input_model = input_models_[s][a];
-      sm.duration_model = std::move(*duration);
-      sm.amplitude_model = std::move(*amplitude);
-    });
-    for (int task = 0; task < kNumAngles * kNumStates; ++task) {
-      if (!errors[task].ok()) {
-        return errors[task].WithContext("angle " + std::to_string(task / kNumStates) + ", state " +
-                                        StateName(task % kNumStates));
-      }
-    }
-    return Status::Ok();
+    return ParallelFor(
+        kNumAngles * kNumStates, options_.threads, "the training set", [&](int64_t task) {
+          const int a = static_cast<int>(task / kNumStates);
+          const int s = static_cast<int>(task % kNumStates);
+          const Eigen::MatrixXd rows = set_.Rows(set_.by_angle_state[a][s]);
+          const Eigen::MatrixXd& range_rows = rows.rows() >= 2 ? rows : pools_.rows[s];
+          StateModel& sm = m_.angles_[a].states[s];
+          sm.samples = rows.rows();
+          sm.shrinkage_weight =
+              static_cast<double>(sm.samples) /
+              (static_cast<double>(sm.samples) + std::max(options_.shrinkage_samples, 1e-12));
+          sm.min_log_amplitude = range_rows.col(0).minCoeff();
+          sm.max_log_amplitude = range_rows.col(0).maxCoeff();
+          sm.min_log_duration = range_rows.col(1).minCoeff();
+          sm.max_log_duration = range_rows.col(1).maxCoeff();
+          const uint64_t seed =
+              gmm::Rng::DeriveSeed(options_.seed, static_cast<uint64_t>(task) * 3);
+          // Duration model p(log d, u | s): the trailing u_dims + 1 columns.
+          std::vector<int> du_cols(u_dims + 1);
+          std::iota(du_cols.begin(), du_cols.end(), 1);
+          auto duration =
+              FitShrunk(SelectColumns(rows, du_cols), SelectEntries(pools_.mean[s], du_cols),
+                        SelectBlock(pools_.cov[s], du_cols), options_.duration_components, options_,
+                        seed + 1);
+          auto amplitude = FitShrunk(rows, pools_.mean[s], pools_.cov[s],
+                                     options_.amplitude_components, options_, seed + 2);
+          if (!duration.ok() || !amplitude.ok()) {
+            return (!duration.ok() ? duration.status() : amplitude.status())
+                .WithContext("angle " + std::to_string(a) + ", state " + StateName(s));
+          }
+          sm.input_model = input_models_[s][a];
+          sm.duration_model = std::move(*duration);
+          sm.amplitude_model = std::move(*amplitude);
+          return Status::Ok();
+        });
   }
 
   // Stage 5: priors and transitions; the weight as fixed by the options (ChooseAndFitSelector

@@ -1,7 +1,7 @@
 // The choices of template-model training (TemplateModel::Train), typed. Each choice that the
 // trainer can also make itself is a Choice<E>: either fixed by the user or "select", i.e.
 // chosen by a held-out score in a leave-one-clip-out over the TRAINING clips
-// (synth/model/heldout.h). Every enum has one table of names (EnumTraits), used by the CLI,
+// (synth/model/heldout.h). Every enum has one table of names (NamesOf), used by the CLI,
 // the model file and the error messages alike:
 //
 //   TrainingOptions o;                                  // the defaults: every choice "select"
@@ -65,39 +65,27 @@ enum class StateSelectorKind {
   kLogistic,  // class-weighted multinomial logistic regression on SelectorFeatures
 };
 
-// The names of an enum, in declaration order (the order candidates are tried in "select").
-template <typename E>
-struct EnumTraits;
-template <>
-struct EnumTraits<ThresholdMethod> {
-  static constexpr std::string_view kWhat = "threshold method";
-  static constexpr std::array<std::string_view, 3> kNames = {"stable_fit", "fit", "hadar"};
+// The names of an enum, in declaration order (the order candidates are tried in "select"),
+// and what the enum is called in messages. One table per enum, found by overload.
+template <size_t N>
+struct EnumNames {
+  std::string_view what;
+  std::array<std::string_view, N> names;
 };
-template <>
-struct EnumTraits<ThresholdScope> {
-  static constexpr std::string_view kWhat = "threshold scope";
-  static constexpr std::array<std::string_view, 2> kNames = {"pooled", "angle"};
-};
-template <>
-struct EnumTraits<InputPooling> {
-  static constexpr std::string_view kWhat = "input model";
-  static constexpr std::array<std::string_view, 2> kNames = {"angle", "pooled"};
-};
-template <>
-struct EnumTraits<Transition> {
-  static constexpr std::string_view kWhat = "transition term";
-  static constexpr std::array<std::string_view, 2> kNames = {"none", "markov"};
-};
-template <>
-struct EnumTraits<StateSelectorKind> {
-  static constexpr std::string_view kWhat = "state selector";
-  static constexpr std::array<std::string_view, 2> kNames = {"gmm", "logistic"};
-};
+constexpr EnumNames<3> NamesOf(ThresholdMethod) {
+  return {"threshold method", {"stable_fit", "fit", "hadar"}};
+}
+constexpr EnumNames<2> NamesOf(ThresholdScope) { return {"threshold scope", {"pooled", "angle"}}; }
+constexpr EnumNames<2> NamesOf(InputPooling) { return {"input model", {"angle", "pooled"}}; }
+constexpr EnumNames<2> NamesOf(Transition) { return {"transition term", {"none", "markov"}}; }
+constexpr EnumNames<2> NamesOf(StateSelectorKind) {
+  return {"state selector", {"gmm", "logistic"}};
+}
 
 // Every value of E in declaration order.
 template <typename E>
 constexpr auto AllValues() {
-  std::array<E, EnumTraits<E>::kNames.size()> all{};
+  std::array<E, NamesOf(E{}).names.size()> all{};
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<E>(i);
   return all;
 }
@@ -105,14 +93,15 @@ constexpr auto AllValues() {
 template <typename E>
 std::string_view Name(E value) {
   const auto i = static_cast<size_t>(value);
-  HW_CHECK(i < EnumTraits<E>::kNames.size()) << EnumTraits<E>::kWhat << " " << i;
-  return EnumTraits<E>::kNames[i];
+  HW_CHECK(i < NamesOf(E{}).names.size()) << NamesOf(E{}).what << " " << i;
+  return NamesOf(E{}).names[i];
 }
 
 // "use 'a', 'b' or 'c'" (with `extra` appended as the last alternative when given).
 template <typename E>
 std::string UseOneOf(std::string_view extra = {}) {
-  std::vector<std::string_view> names(EnumTraits<E>::kNames.begin(), EnumTraits<E>::kNames.end());
+  const auto table = NamesOf(E{});  // one object: begin and end of the same array
+  std::vector<std::string_view> names(table.names.begin(), table.names.end());
   if (!extra.empty()) names.push_back(extra);
   std::string text = "use ";
   for (size_t i = 0; i < names.size(); ++i) {
@@ -127,9 +116,9 @@ Result<E> ParseEnum(std::string_view text) {
   for (E value : AllValues<E>()) {
     if (Name(value) == text) return value;
   }
-  return InvalidInput(
-      "", "unknown " + std::string(EnumTraits<E>::kWhat) + " '" + std::string(text) + "'",
-      UseOneOf<E>());
+  return InvalidInput("",
+                      "unknown " + std::string(NamesOf(E{}).what) + " '" + std::string(text) + "'",
+                      UseOneOf<E>());
 }
 
 inline constexpr std::string_view kSelectName = "select";
@@ -145,7 +134,7 @@ class Choice {
   bool is_select() const { return !fixed_.has_value(); }
   bool is(E value) const { return fixed_ == value; }  // false for "select"
   E fixed() const {
-    HW_CHECK(fixed_.has_value()) << EnumTraits<E>::kWhat << " is 'select', not fixed";
+    HW_CHECK(fixed_.has_value()) << NamesOf(E{}).what << " is 'select', not fixed";
     return *fixed_;
   }
   // The fixed value, or `fallback` for "select" (what training uses when there are too few
@@ -169,9 +158,9 @@ Result<Choice<E>> ParseChoice(std::string_view text) {
   for (E value : AllValues<E>()) {
     if (Name(value) == text) return Choice<E>(value);
   }
-  return InvalidInput(
-      "", "unknown " + std::string(EnumTraits<E>::kWhat) + " '" + std::string(text) + "'",
-      UseOneOf<E>(kSelectName));
+  return InvalidInput("",
+                      "unknown " + std::string(NamesOf(E{}).what) + " '" + std::string(text) + "'",
+                      UseOneOf<E>(kSelectName));
 }
 
 // The names of the inputs a model can condition on (TrainingOptions::inputs):

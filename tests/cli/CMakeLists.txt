@@ -4,3 +4,10 @@ add_test(NAME cli_install
          COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh" "${PROJECT_BINARY_DIR}"
                  "${CMAKE_CURRENT_BINARY_DIR}/install_work")
 set_tests_properties(cli_install PROPERTIES LABELS e2e TIMEOUT 300)
+
+# Tests of the CLI's argument handling (runs the headwarp binary).
+headwarp_add_test(cli_args_test
+  SOURCES cli_args_test.cpp
+  DEPS headwarp::core
+  LABELS e2e)
+add_dependencies(cli_args_test headwarp)

@@ -340,12 +340,21 @@ TEST(TemplateModelTest, LoadRejectsBadFiles) {
       {Replace(good, "\"selected\": \"gmm\"", "\"selected\": \"svm\""),
        "not a known state selector"},
       {Replace(good, "\"logistic\": null", "\"logistic\": {}"), "selector is 'gmm'"},
-      {Replace(good, "\"transition\": [", "\"transitions\": ["), "transition is missing"},
-      {Replace(good, "\"template_shape\"", "\"template_shapes\""), "template_shape is missing"},
-      {Replace(good, "\"min_position_rad\": ", "\"min_position_rad\": null, \"x\": "),
+      {Replace(good, "\"transition\": [", "\"transitions\": ["), "transitions is not a known"},
+      {Replace(good, "\"template_shape\"", "\"template_shapes\""), "template_shapes is not a"},
+      {Replace(good, "\"typical_log_amplitude\": ", "\"typical_log_duration\": "),
+       "typical_log_amplitude is missing"},
+      // (a repeated key: the last one counts)
+      {Replace(good,
+               "\"min_position_rad\": ", "\"min_position_rad\": null, \"max_position_rad\": "),
        "not a number"},
-      {Replace(good, "\"weight\": ", "\"weight\": -1, \"w\": "), "weight"},
+      {Replace(good, "\"weight\": ", "\"weight\": -"), "has weight -"},
       {"{not json", "not valid JSON"},
+      // Unknown (misspelt) keys are errors at every level.
+      {Replace(good, "\"format\"", "\"colour\": 1, \"format\""), "model.colour is not a known"},
+      {Replace(good, "\"samples\": ", "\"sampels\": 1, \"samples\": "),
+       "states[0].sampels is not a known"},
+      {Replace(good, "\"weight\": ", "\"wieght\": 1, \"weight\": "), "wieght is not a known"},
   };
   for (const Case& c : cases) {
     auto r = TemplateModel::FromJson(c.text, "bad.json");
@@ -707,7 +716,7 @@ TEST(TemplateModelTest, VersionThreeFilesLoadAsTheGmmSelector) {
   // text carries version-4 fields (which are then not read).
   const std::string v4 = StickyModel().ToJson();
   std::string v3 = Replace(v4, "\"version\": 4", "\"version\": 3");
-  v3 = Replace(v3, "\"state_selector\": \"gmm\"", "\"unused_selector\": \"gmm\"");
+  v3 = Replace(v3, "\"state_selector\": \"gmm\",", "");
   auto m = TemplateModel::FromJson(v3, "old.json");
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   EXPECT_TRUE(m->options().state_selector.is(StateSelectorKind::kGmm));
