@@ -31,6 +31,7 @@
 
 #include "core/status.h"
 #include "render/gltf_scene.h"
+#include "render/lanes.h"
 
 namespace headwarp::render {
 
@@ -84,6 +85,27 @@ inline void SetRayLane(RTCRay16& r, int i, float ox, float oy, float oz, float d
   r.mask[i] = 0xFFFFFFFFu;
   r.id[i] = static_cast<unsigned>(i);
   r.flags[i] = 0;
+}
+
+// All 16 lanes at once, lane i exactly as SetRayLane(r, i, ox[i], ..., tfar[i]) sets it, with
+// vector stores: the packets the renderer fills lane by lane in registers (camera rays, a
+// packet's shadow rays) are written through this.
+inline void SetRayPacket(RTCRay16& r, const F16& ox, const F16& oy, const F16& oz, const F16& dx,
+                         const F16& dy, const F16& dz, const F16& tfar) {
+  Map16(r.org_x) = ox;
+  Map16(r.org_y) = oy;
+  Map16(r.org_z) = oz;
+  Map16(r.dir_x) = dx;
+  Map16(r.dir_y) = dy;
+  Map16(r.dir_z) = dz;
+  Map16(r.tnear).setZero();
+  Map16(r.tfar) = tfar;
+  Map16(r.time).setZero();
+  for (int i = 0; i < 16; ++i) {
+    r.mask[i] = 0xFFFFFFFFu;
+    r.id[i] = static_cast<unsigned>(i);
+    r.flags[i] = 0;
+  }
 }
 
 // Lane i of an intersection packet: a fresh ray (SetRayLane), no hit yet.

@@ -104,7 +104,8 @@ struct Renderer::Impl {
   void TraceTile(int tile);  // pass 1 over one tile's traced blocks
   // Pass 1's values of the pixels [bx, ex) x [by, ey) where no ray can hit anything.
   void FillBackground(int bx, int ex, int by, int ey);
-  void StoreSample(int p, int block, bool even, const SampleOut& o, std::vector<int>* even_batch);
+  [[gnu::always_inline]] inline void StoreSample(int p, int block, bool even, const SampleOut& o,
+                                                 std::vector<int>* even_batch);
   void Encode(ImageU8* out);
   // The tiles (row-major over the image) that hold a block of `mask`.
   std::vector<int> TilesWith(const BlockMask& mask) const;

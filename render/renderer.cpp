@@ -223,8 +223,8 @@ void Renderer::Impl::FillBackground(int bx, int ex, int by, int ey) {
 
 // Pass 1's values of centre sample p (in `block`) from its traced sample; with the
 // checkerboard, an even pixel's shadow ray joins `even_batch` (traced at the tile's end).
-void Renderer::Impl::StoreSample(int p, int block, bool even, const SampleOut& o,
-                                 std::vector<int>* even_batch) {
+inline void Renderer::Impl::StoreSample(int p, int block, bool even, const SampleOut& o,
+                                        std::vector<int>* even_batch) {
   Layers& L = cur;
   // Raw pointers: the byte stores would make the compiler reload every vector's fields.
   float *color1 = L.color1.data(), *normal = L.normal.data(), *kl = L.key_light.data();

@@ -164,9 +164,16 @@ void TraceCameraRays(const Renderer::Impl& m, int n, const float* px, const floa
   }
   F16 dx, dy, dz;
   m.camera.PixelRays16(fx, fy, &dx, &dy, &dz);
+  F16 tfar = F16::Constant(kRayInf);
+  if (far) {
+    for (int i = 0; i < n; ++i) tfar[i] = far[i] * (1 + kTieTolerance);
+  }
+  const V3& o = m.camera.pos;
+  SetRayPacket(rh->ray, F16::Constant(o.x()), F16::Constant(o.y()), F16::Constant(o.z()), dx, dy,
+               dz, tfar);
   for (int i = 0; i < 16; ++i) {
-    const float tfar = far && i < n ? far[i] * (1 + kTieTolerance) : kRayInf;
-    SetPacketLane(*rh, i, m.camera.pos, V3(dx[i], dy[i], dz[i]), tfar);
+    rh->hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh->hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
   }
   m.embree.Intersect16(valid, far ? EmbreeScene::Target::kHeadOnly : EmbreeScene::Target::kAll, rh);
   if (far) m.embree.ResolveTies(n, far, kTieTolerance, rh);
@@ -396,13 +403,10 @@ struct SoftLanes {
         ++nshadow;
       }
       if (nshadow > 0) {
-        for (int i = 0; i < 16; ++i) {
-          if (on[i]) {
-            SetShadowLane(sr, i, V3(ox[i], oy[i], oz[i]), d, kRayInf);
-          } else {
-            SetShadowLane(sr, i, V3::Zero(), d, 0.0f);
-          }
-        }
+        // Lanes without a ray: zero length from the origin (SetShadowLane's inactive lanes).
+        SetRayPacket(sr, on.select(ox, 0.0f), on.select(oy, 0.0f), on.select(oz, 0.0f),
+                     F16::Constant(d.x()), F16::Constant(d.y()), F16::Constant(d.z()),
+                     on.select(F16::Constant(kRayInf), 0.0f));
         embree.Occluded16(svalid, EmbreeScene::Target::kAll, &sr);
         shadow_rays.fetch_add(nshadow, std::memory_order_relaxed);
         unshadowed = (on && Map16(sr.tfar) < 0.0f).select(F16::Zero(), unshadowed);
