@@ -42,6 +42,7 @@ struct EvaluateArgs {
   std::string folds = "clip";
   double adapt_fraction = 0.0;
   double adapt_seconds = 0.0;
+  bool adapt_per_clip = false;
 };
 
 void PrintConfusion(const char* title, const model::ConfusionMatrix& c) {
@@ -160,8 +161,9 @@ Status RunEvaluate(const EvaluateArgs& a) {
     speakers.push_back(lc.speaker);
   }
   HW_ASSIGN_OR_RETURN(const model::FoldKind kind, model::ParseFoldKind(a.folds));
-  HW_ASSIGN_OR_RETURN(const std::vector<model::Fold> folds,
-                      model::MakeFolds(clips, speakers, kind, a.adapt_fraction, a.adapt_seconds));
+  HW_ASSIGN_OR_RETURN(
+      const std::vector<model::Fold> folds,
+      model::MakeFolds(clips, speakers, kind, a.adapt_fraction, a.adapt_seconds, a.adapt_per_clip));
   HW_ASSIGN_OR_RETURN(const eval::SystemsEvaluation ev, eval::EvaluateSystems(clips, folds, so));
   if (ev.template_result) {
     HW_RETURN_IF_ERROR(model::WriteEvaluation(*ev.template_result, a.output, a.plot_script));
@@ -176,6 +178,12 @@ Status RunEvaluate(const EvaluateArgs& a) {
   if (ev.template_result && !ev.template_result->fold_adaptation.empty()) {
     PrintConfusion("state confusion, most likely state, adapted model",
                    ev.template_result->most_likely_adapted);
+    const model::EvaluationResult& tr = *ev.template_result;
+    for (size_t f = 0; f < tr.fold_not_adapted.size(); ++f) {
+      if (tr.fold_not_adapted[f].empty()) continue;
+      std::printf("not adapted (scored with the unadapted model as template_adapted): %s: %s\n",
+                  tr.folds[f].c_str(), tr.fold_not_adapted[f].c_str());
+    }
   }
   std::printf(
       "leave one %s out, %d folds, %.0f s of held-out speech scored%s; kinematics on "
@@ -248,6 +256,9 @@ void AddEvaluateCommand(CLI::App& app) {
                   "As --adapt-fraction, with the first SECONDS of each fold's held-out material "
                   "as the sample (e.g. 30: a new speaker's 30 s sample)")
       ->capture_default_str();
+  cmd->add_flag("--adapt-per-clip", args.adapt_per_clip,
+                "With --adapt-fraction: the sample is the first FRACTION of each held-out clip "
+                "(the rest of each clip is scored), not of the held-out clips in corpus order");
   cmd->add_option("--plot-script", args.plot_script,
                   "Table 1 / Fig. 3 figure script (default: synth/model/plot_evaluation.py)");
   cmd->callback([] { SetAction([] { return RunEvaluate(args); }); });

@@ -172,6 +172,7 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
     motion::TemplateShape shape = motion::TemplateShape::kHalfCosine;
     std::vector<RotationCurve> curves, adapted_curves;
     std::string adaptation;
+    std::string not_adapted;  // why the fold's sample was not adapted to; empty: adapted
   };
   std::vector<Result1> out(static_cast<size_t>(n));
   // Folds in parallel; each fold trains single-threaded so the work is spread evenly.
@@ -185,15 +186,33 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
     auto model = TemplateModel::Train(train, to);
     if (!model.ok()) return model.status().WithContext("fold without " + fold.name);
     std::optional<TemplateModel> adapted;
-    if (options.adaptation.has_value() && !fold.adaptation.empty()) {
-      std::vector<SampleItem> items;
-      for (const TrainingClip& c : fold.adaptation) {
-        items.push_back(SampleItem{c.id, "", "", "", "", 0.0, c.features.duration_s()});
+    if (options.adaptation.has_value()) {
+      if (fold.adaptation.empty()) {
+        res.not_adapted = "no adaptation sample (the held-out material is too short to cut)";
+      } else {
+        std::vector<SampleItem> items;
+        for (const TrainingClip& c : fold.adaptation) {
+          items.push_back(SampleItem{c.id, "", "", "", "", 0.0, c.features.duration_s()});
+        }
+        auto a = AdaptTemplateModel(*model, fold.adaptation, items, *options.adaptation);
+        if (a.ok()) {
+          res.adaptation = a->edits().back();
+          adapted = std::move(*a);
+        } else if (a.status().code() == StatusCode::kInvalidInput) {
+          res.not_adapted = a.status().message();  // the sample cannot be adapted to
+        } else {
+          return a.status().WithContext("adapting the fold without " + fold.name);
+        }
       }
-      auto a = AdaptTemplateModel(*model, fold.adaptation, items, *options.adaptation);
-      if (!a.ok()) return a.status().WithContext("adapting the fold without " + fold.name);
-      res.adaptation = a->edits().back();
-      adapted = std::move(*a);
+      if (!res.not_adapted.empty()) {
+        // Scored all the same: "template_adapted" is the unadapted model on this fold.
+        nlohmann::json j = {{"kind", "adaptation"},
+                            {"applied", false},
+                            {"reason", res.not_adapted},
+                            {"sample_seconds", fold.adaptation_seconds}};
+        res.adaptation = j.dump();
+        adapted = *model;
+      }
     }
     res.thresholds = model->thresholds();
     res.angle_thresholds = model->angle_thresholds();
@@ -249,6 +268,11 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
       r.most_likely_adapted.Add(res.ml_adapted);
       r.sampled_adapted.Add(res.sampled_adapted);
       r.fold_adaptation.push_back(res.adaptation);
+      r.fold_not_adapted.push_back(res.not_adapted);
+      if (!res.not_adapted.empty()) {
+        LogWarning(fold.name + ": not adapted (" + res.not_adapted +
+                   "); its template_adapted is the unadapted model");
+      }
     }
     r.fold_adaptation_seconds.push_back(fold.adaptation_seconds);
     r.fold_scored_seconds.push_back(fold.scored_seconds);
@@ -258,10 +282,6 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
     r.fold_transition_weights.push_back(res.transition_weight);
     r.fold_state_selectors.push_back(res.state_selector);
     r.shape = res.shape;
-  }
-  if (!r.adapted_curves.empty() && r.adapted_curves.size() != r.curves.size()) {
-    return InvalidInput("", "some folds have no adaptation sample",
-                        "use a larger --adapt-fraction");
   }
   r.distances = CompareDistributions(r.templates, options.histogram_bins);
   return r;
@@ -380,6 +400,15 @@ Status WriteEvaluation(const EvaluationResult& r, const std::filesystem::path& d
     }
   }
   j["folds"] = folds;
+  if (!r.fold_adaptation.empty()) {
+    nlohmann::json skipped = nlohmann::json::array();
+    for (size_t f = 0; f < r.fold_not_adapted.size(); ++f) {
+      if (!r.fold_not_adapted[f].empty()) {
+        skipped.push_back({{"held_out", r.folds[f]}, {"reason", r.fold_not_adapted[f]}});
+      }
+    }
+    j["folds_not_adapted"] = skipped;  // scored with the unadapted model as template_adapted
+  }
   nlohmann::json dist = nlohmann::json::array();
   for (const auto& d : r.distances) {
     dist.push_back({{"system", d.system},

@@ -68,7 +68,10 @@ struct EvaluationOptions {
   int histogram_bins = 30;
   // With folds that have an adaptation sample (MakeFolds with an adaptation fraction): every
   // fold's model is also adapted to its sample (AdaptTemplateModel) and scored as the system
-  // "template_adapted" on the same held-out material, beside the unadapted "template".
+  // "template_adapted" on the same held-out material, beside the unadapted "template". A fold
+  // whose sample cannot be adapted to (none, or AdaptTemplateModel refuses it as bad input:
+  // too short, too few template changes) is not an error: its "template_adapted" is the
+  // unadapted model, the reason is recorded (fold_not_adapted, summary.json) and warned.
   std::optional<AdaptationOptions> adaptation;
 };
 
@@ -86,7 +89,8 @@ struct EvaluationResult {
   // The adapted models' confusions (empty / zero without adaptation).
   std::vector<ConfusionMatrix> fold_most_likely_adapted;
   ConfusionMatrix most_likely_adapted, sampled_adapted;
-  std::vector<std::string> fold_adaptation;  // per fold: the model's adaptation record (JSON)
+  std::vector<std::string> fold_adaptation;   // per fold: the model's adaptation record (JSON)
+  std::vector<std::string> fold_not_adapted;  // per fold: why not adapted; empty: adapted
   std::vector<double> fold_adaptation_seconds, fold_scored_seconds;
   std::vector<TemplateSample> templates;
   std::vector<DistributionDistance> distances;

@@ -61,9 +61,14 @@ TrainingClip SliceClip(const TrainingClip& clip, int64_t begin, int64_t end) {
 
 Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
                                     const std::vector<std::string>& speakers, FoldKind kind,
-                                    double adaptation_fraction, double adaptation_seconds) {
+                                    double adaptation_fraction, double adaptation_seconds,
+                                    bool adaptation_per_clip) {
   if (!(adaptation_seconds >= 0.0) || !std::isfinite(adaptation_seconds)) {
     return InvalidInput("--adapt-seconds", "must be >= 0");
+  }
+  if (adaptation_per_clip && adaptation_seconds > 0) {
+    return InvalidInput("--adapt-per-clip", "cuts a fraction of each clip, not seconds",
+                        "use it with --adapt-fraction");
   }
   if (!(adaptation_fraction >= 0.0 && adaptation_fraction < 1.0)) {
     return InvalidInput("--adapt-fraction",
@@ -113,7 +118,10 @@ Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
     for (int c : f.held_out) {
       const TrainingClip& clip = clips[static_cast<size_t>(c)];
       const int64_t n = CommonFrames(clip);
-      int64_t local = std::clamp<int64_t>(cut - start, 0, n);
+      int64_t local =
+          adaptation_per_clip
+              ? static_cast<int64_t>(std::floor(adaptation_fraction * static_cast<double>(n)))
+              : std::clamp<int64_t>(cut - start, 0, n);
       if (local < kMinPieceFrames) local = 0;
       if (n - local < kMinPieceFrames) local = n;
       if (local > 0) f.adaptation.push_back(local == n ? clip : SliceClip(clip, 0, local));

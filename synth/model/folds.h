@@ -9,7 +9,9 @@
 // corpus order) are cut in two by time: the first f of their frames (or seconds) are the
 // adaptation sample (the speaker's
 // "short sample of speech and motion", AdaptTemplateModel), the rest is what every system is
-// scored on. The cut falls inside a clip when it must; a piece shorter than
+// scored on. With `adaptation_per_clip` the first f of EACH held-out clip is the sample and the
+// rest of each clip is scored (a speaker whose first clip is unlike the others then adapts to
+// all of them). The cut falls inside a clip when it must; a piece shorter than
 // kMinPieceFrames goes to the other side, so no system is scored on, or adapted to, a
 // fragment. Folds are in first-appearance order of their clip or speaker.
 #pragma once
@@ -43,11 +45,12 @@ struct Fold {
 // `speakers` has one entry per clip (needed for kSpeaker, where every entry must be non-empty;
 // ignored for kClip). adaptation_fraction in [0, 1); adaptation_seconds > 0 replaces it by a
 // fixed length. Errors: fewer than 2 folds, a fold whose training set is empty, a missing
-// speaker, a fold with nothing left to score.
+// speaker, a fold with nothing left to score, adaptation_per_clip with adaptation_seconds.
 Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
                                     const std::vector<std::string>& speakers, FoldKind kind,
                                     double adaptation_fraction = 0.0,
-                                    double adaptation_seconds = 0.0);
+                                    double adaptation_seconds = 0.0,
+                                    bool adaptation_per_clip = false);
 
 // Frames [begin, end) of a clip (features and motion), re-timed to start at 0; the id gets
 // the time span ("id[12.30-40.00 s]"). end is clamped to the clip's common length.

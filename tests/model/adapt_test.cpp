@@ -4,11 +4,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "synth/gmm/map_adapt.h"
 #include "synth/model/evaluate.h"
 #include "synth/model/folds.h"
+#include "tests/common/test_support.h"
 #include "tests/model/model_test_util.h"
 
 namespace headwarp::model {
@@ -195,6 +199,17 @@ TEST(FoldsTest, SpeakerFoldsAndTheAdaptationCut) {
   EXPECT_EQ(a.scored[0].motion.r.front(), clips[0].motion.r[1800]);
   EXPECT_EQ(a.scored[0].features.f0_hz.front(), clips[0].features.f0_hz[1800]);
   EXPECT_EQ(a.scored[0].id, "clip0[18.00-30.00 s]");
+  // Per clip: the first 30 % of each of a's clips (9 s of each), the rest of each scored.
+  auto per_clip = MakeFolds(clips, speakers, FoldKind::kSpeaker, 0.3, 0.0, true);
+  ASSERT_TRUE(per_clip.ok()) << per_clip.status().ToString();
+  const Fold& pa = (*per_clip)[0];
+  ASSERT_EQ(pa.adaptation.size(), 2u);
+  ASSERT_EQ(pa.scored.size(), 2u);
+  EXPECT_NEAR(pa.adaptation_seconds, 18.0, 0.011);
+  EXPECT_EQ(pa.adaptation[1].id, "clip2[0.00-9.00 s]");
+  EXPECT_EQ(pa.scored[1].id, "clip2[9.00-30.00 s]");
+  EXPECT_EQ(pa.scored[1].motion.r.front(), clips[2].motion.r[900]);
+  EXPECT_FALSE(MakeFolds(clips, speakers, FoldKind::kSpeaker, 0.0, 20.0, true).ok());
   // A missing speaker, one speaker only, a fraction out of range.
   EXPECT_FALSE(MakeFolds(clips, {"a", "", "a", "c"}, FoldKind::kSpeaker).ok());
   EXPECT_FALSE(MakeFolds(clips, {"a", "a", "a", "a"}, FoldKind::kSpeaker).ok());
@@ -237,6 +252,54 @@ TEST(FoldsTest, LeaveOneSpeakerOutTrainsWithoutTheSpeakerAndAdapts) {
   EXPECT_GT(r->most_likely_adapted.RowTotal(0) + r->most_likely_adapted.RowTotal(1) +
                 r->most_likely_adapted.RowTotal(2),
             100);
+}
+
+TEST(FoldsTest, AFoldThatCannotBeAdaptedIsScoredUnadaptedAndRecorded) {
+  // "short" (30 s: a 9 s sample, under the 20 s floor) and "tiny" (6 s: 1.8 s, shorter than
+  // a piece, so no sample at all) cannot be adapted to; the evaluation goes on.
+  auto clips = testing::KnownClips(testing::KnownProcess(), 2, 80.0, 11);
+  auto short_clip = testing::KnownClips(testing::KnownProcess(), 1, 30.0, 13);
+  auto tiny = testing::KnownClips(testing::KnownProcess(), 1, 6.0, 14);
+  short_clip[0].id = "short";
+  tiny[0].id = "tiny";
+  clips.push_back(short_clip[0]);
+  clips.push_back(tiny[0]);
+  auto folds = MakeFolds(clips, {"p", "q", "short", "tiny"}, FoldKind::kSpeaker, 0.3);
+  ASSERT_TRUE(folds.ok()) << folds.status().ToString();
+  ASSERT_EQ(folds->size(), 4u);
+  EXPECT_TRUE((*folds)[3].adaptation.empty());
+  EvaluationOptions o;
+  o.training = testing::TestOptions();
+  o.adaptation = AdaptationOptions{};
+  auto r = EvaluateFolds(clips, *folds, o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->fold_not_adapted.size(), 4u);
+  EXPECT_TRUE(r->fold_not_adapted[0].empty()) << r->fold_not_adapted[0];
+  EXPECT_TRUE(r->fold_not_adapted[1].empty()) << r->fold_not_adapted[1];
+  EXPECT_NE(r->fold_not_adapted[2].find("fewer than 20 s"), std::string::npos)
+      << r->fold_not_adapted[2];
+  EXPECT_NE(r->fold_not_adapted[3].find("no adaptation sample"), std::string::npos);
+  // Every scored item has both curves; on the folds not adapted they are the same curve.
+  ASSERT_EQ(r->adapted_curves.size(), r->curves.size());
+  for (size_t i = 0; i < r->clips.size(); ++i) {
+    const int f = r->item_fold[i];
+    if (f >= 2) {
+      EXPECT_EQ(r->adapted_curves[i].r, r->curves[i].r) << r->clips[i];
+    } else {
+      EXPECT_NE(r->adapted_curves[i].r, r->curves[i].r) << r->clips[i];
+    }
+  }
+  // Recorded in the report.
+  headwarp::testing::TempDir dir;
+  ASSERT_TRUE(WriteEvaluation(*r, dir.path(), (dir / "no_plot_script.py").string()).ok());
+  std::ifstream in(dir / "summary.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_EQ(j["folds_not_adapted"].size(), 2u);
+  EXPECT_EQ(j["folds_not_adapted"][0]["held_out"], "short");
+  EXPECT_EQ(j["folds_not_adapted"][1]["held_out"], "tiny");
+  EXPECT_EQ(j["folds"][2]["adaptation"]["applied"], false);
+  EXPECT_EQ(j["folds"][0]["adaptation"]["kind"], "adaptation");
+  EXPECT_FALSE(j["folds"][0]["adaptation"].contains("applied"));
 }
 
 }  // namespace
