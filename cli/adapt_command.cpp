@@ -1,16 +1,24 @@
 // headwarp adapt MODEL --corpus SPEAKER.json -o ADAPTED.json [--sample-seconds S]: the
 // template model adapted to a short sample of one speaker's speech and motion
-// (synth/model/adapt.h, docs/model.md). The sample is the corpus's items in order, or their
-// first S seconds; its files and hashes are recorded in the adapted model's "edits".
+// (synth/model/adapt.h, docs/model.md), or a frame-wise model with global variance given the
+// speaker's GV targets (baseline::AdaptGlobalVariance, docs/baseline.md). The sample is the
+// corpus's items in order, or their first S seconds; its files and hashes are recorded in the
+// adapted model ("edits", or the frame-wise file's "global_variance.adaptation").
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "cli/commands.h"
+#include "core/file_util.h"
+#include "synth/baseline/framewise.h"
+#include "synth/baseline/framewise_train.h"
 #include "synth/model/adapt.h"
 #include "synth/model/corpus.h"
 #include "synth/model/folds.h"
@@ -28,14 +36,30 @@ struct AdaptArgs {
   int threads = 2;
 };
 
+// True when MODEL is a frame-wise model file (its "format"); anything else is read as a
+// template model, whose loader reports what is wrong with it.
+bool IsFramewiseModelFile(const std::string& path) {
+  auto text = ReadFile(path);
+  if (!text.ok()) return false;
+  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
+  return j.is_object() && j.contains("format") && j["format"] == "headwarp-framewise-model";
+}
+
 Status RunAdapt(const AdaptArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
-  HW_ASSIGN_OR_RETURN(const model::TemplateModel m, model::TemplateModel::Load(a.model));
   if (!(a.sample_seconds >= 0) || !std::isfinite(a.sample_seconds)) {
     return InvalidInput("--sample-seconds", "must be >= 0");
   }
+  const bool framewise = IsFramewiseModelFile(a.model);
+  std::optional<model::TemplateModel> m;
+  std::optional<baseline::FramewiseModel> fw;
   features::FeatureOptions fo;
-  HW_ASSIGN_OR_RETURN(fo.tracker, features::ParsePitchTracker(m.options().feature_tracker));
+  if (framewise) {
+    HW_ASSIGN_OR_RETURN(fw, baseline::FramewiseModel::Load(a.model));
+  } else {
+    HW_ASSIGN_OR_RETURN(m, model::TemplateModel::Load(a.model));
+    HW_ASSIGN_OR_RETURN(fo.tracker, features::ParsePitchTracker(m->options().feature_tracker));
+  }
   HW_ASSIGN_OR_RETURN(const model::Corpus corpus, model::LoadCorpus(a.corpus));
   HW_ASSIGN_OR_RETURN(std::vector<model::LoadedClip> loaded,
                       model::LoadClips(corpus, fo, a.threads));
@@ -58,11 +82,24 @@ Status RunAdapt(const AdaptArgs& a) {
     sample.push_back(take == n ? std::move(lc.clip) : model::SliceClip(lc.clip, 0, take));
     left_s -= it.end_s;
   }
-  model::AdaptationOptions ao;
-  ao.relevance_candidates = a.relevance;
-  HW_ASSIGN_OR_RETURN(model::TemplateModel adapted,
-                      model::AdaptTemplateModel(m, sample, items, ao));
-  HW_RETURN_IF_ERROR(adapted.Save(a.output));
+  if (framewise) {
+    std::vector<RotationCurve> motion;
+    std::vector<baseline::ProvenanceItem> fw_items;
+    for (size_t i = 0; i < sample.size(); ++i) {
+      motion.push_back(sample[i].motion);
+      fw_items.push_back({items[i].id, items[i].audio, items[i].audio_sha256, items[i].motion,
+                          items[i].motion_sha256, static_cast<int64_t>(sample[i].motion.r.size())});
+    }
+    HW_ASSIGN_OR_RETURN(const baseline::FramewiseModel adapted,
+                        baseline::AdaptGlobalVariance(*fw, motion, fw_items));
+    HW_RETURN_IF_ERROR(adapted.Save(a.output));
+  } else {
+    model::AdaptationOptions ao;
+    ao.relevance_candidates = a.relevance;
+    HW_ASSIGN_OR_RETURN(model::TemplateModel adapted,
+                        model::AdaptTemplateModel(*m, sample, items, ao));
+    HW_RETURN_IF_ERROR(adapted.Save(a.output));
+  }
   const auto t1 = std::chrono::steady_clock::now();
   double seconds = 0;
   for (const model::SampleItem& it : items) seconds += it.end_s - it.start_s;
@@ -78,9 +115,12 @@ void AddAdaptCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "adapt",
       "Adapt a template model to a short sample (20 s or more) of one speaker's speech and "
-      "motion: MAP adaptation of its mixtures, state priors and position range");
+      "motion: MAP adaptation of its mixtures, state priors and position range; a frame-wise "
+      "model with global variance gets the speaker's GV targets");
   static AdaptArgs args;
-  cmd->add_option("MODEL", args.model, "Template model to adapt (e.g. models/default.json)")
+  cmd->add_option("MODEL", args.model,
+                  "Template model (e.g. models/default.json) or frame-wise GV model "
+                  "(models/framewise_gv.json) to adapt")
       ->required();
   cmd->add_option("--corpus", args.corpus,
                   "Corpus file listing the speaker's recordings (docs/model.md)")

@@ -251,6 +251,68 @@ double FrameObjective::Evaluate(const Vec3& r, Vec3* gradient, Mat3* hessian) co
   return j;
 }
 
+namespace {
+
+double MeanOf(const std::vector<double>& x) {
+  double m = 0.0;
+  for (double v : x) m += v;
+  return m / static_cast<double>(x.size());
+}
+
+double VarianceOf(const std::vector<double>& x) {
+  const double m = MeanOf(x);
+  double v = 0.0;
+  for (double e : x) v += (e - m) * (e - m);
+  return v / static_cast<double>(x.size());
+}
+
+// Zero-phase first-order smoothing: y_t = (1 - lambda) x_t + lambda y_{t-1} forward, then the
+// same backward; lambda 0 leaves x unchanged.
+std::vector<double> SmoothZeroPhase(const std::vector<double>& x, double lambda) {
+  std::vector<double> y = x;
+  for (size_t t = 1; t < y.size(); ++t) y[t] = (1.0 - lambda) * y[t] + lambda * y[t - 1];
+  for (size_t t = y.size() - 1; t-- > 0;) y[t] = (1.0 - lambda) * y[t] + lambda * y[t + 1];
+  return y;
+}
+
+}  // namespace
+
+double DeltaVariance(const std::vector<double>& x) {
+  if (x.size() < 2) return 0.0;
+  std::vector<double> d(x.size() - 1);
+  for (size_t t = 0; t + 1 < x.size(); ++t) d[t] = x[t + 1] - x[t];
+  return VarianceOf(d);
+}
+
+GvResult CompensateGlobalVariance(std::vector<double>& x, double target_variance,
+                                  double target_delta_variance) {
+  GvResult g;
+  auto ratio = [&](double lambda) {
+    const std::vector<double> y = SmoothZeroPhase(x, lambda);
+    const double v = VarianceOf(y);
+    return v > 1e-20 ? DeltaVariance(y) / v : 0.0;
+  };
+  const double want = target_delta_variance / target_variance;
+  if (ratio(0.0) > want) {
+    // The ratio falls as lambda grows: bisection to 2^-40.
+    double lo = 0.0, hi = kMaxGvSmoothing;
+    if (ratio(hi) > want) {
+      lo = hi;
+    } else {
+      for (int i = 0; i < 40; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        (ratio(mid) > want ? lo : hi) = mid;
+      }
+    }
+    g.smoothing = lo == kMaxGvSmoothing ? lo : hi;
+    x = SmoothZeroPhase(x, g.smoothing);
+  }
+  const double m = MeanOf(x), v = VarianceOf(x);
+  g.scale = v > 1e-20 ? std::sqrt(target_variance / v) : 1.0;
+  for (double& e : x) e = m + g.scale * (e - m);
+  return g;
+}
+
 Result<RotationCurve> FramewiseModel::Synthesize(const features::FeatureTrack& track,
                                                  const FramewiseSynthOptions& options,
                                                  FramewiseSynthStats* stats) const {
@@ -301,18 +363,19 @@ Result<RotationCurve> FramewiseModel::Synthesize(const features::FeatureTrack& t
     r2 = r1;
     r1 = r;
   }
-  if (global_variance.enabled && n > 1) {
-    // Stage 5: each angle's variance over the utterance pulled to the training variance.
+  if (global_variance.enabled && n > 2) {
+    // Stage 5, per angle: smoothed until its delta-to-pose variance ratio is the training's,
+    // then its variance pulled to the training variance.
     for (int a = 0; a < 3; ++a) {
-      double mean = 0.0;
-      for (const Vec3& r : out.r) mean += r[a];
-      mean /= static_cast<double>(n);
-      double var = 0.0;
-      for (const Vec3& r : out.r) var += (r[a] - mean) * (r[a] - mean);
-      var /= static_cast<double>(n);
-      const double k = var > 1e-20 ? std::sqrt(global_variance.target_variance_rad2[a] / var) : 1.0;
-      st.gv_scale[a] = k;
-      for (Vec3& r : out.r) r[a] = std::clamp(mean + k * (r[a] - mean), lower_rad[a], upper_rad[a]);
+      std::vector<double> x(static_cast<size_t>(n));
+      for (size_t t = 0; t < x.size(); ++t) x[t] = out.r[t][a];
+      const GvResult g = CompensateGlobalVariance(x, global_variance.target_variance_rad2[a],
+                                                  global_variance.target_delta_variance_rad2[a]);
+      st.gv_scale[a] = g.scale;
+      st.gv_smoothing[a] = g.smoothing;
+      for (size_t t = 0; t < x.size(); ++t) {
+        out.r[t][a] = std::clamp(x[t], lower_rad[a], upper_rad[a]);
+      }
     }
   }
   st.frames = n;

@@ -26,13 +26,19 @@
 //      (y, loudness) (motion goes on through pauses), kHold repeats r_{t-1} (Le et al.,
 //      VisualProsody). Either way every frame of the audio gets a pose.
 //   5. with global-variance compensation (GlobalVariance, after Toda, Black & Tokuda 2007;
-//      variants "joint_gv", "le2012_gv"): the remedy for the over-smoothing of GMM regression.
-//      Per angle, the trajectory's variance over the utterance is pulled to the training
-//      variance: r'_t = m + sqrt(v_train / v_utt) (r_t - m), m and v_utt the utterance's mean
-//      and variance of that angle, v_train the mean over the training clips of each clip's
-//      variance; then clamped to the pose limits. This is the variance-scaling form of GV
-//      (the GV term's optimum when the trajectory's shape is kept), not the iterative
-//      maximisation of the joint likelihood of trajectory and GV.
+//      variants "joint_gv", "le2012_gv"): the remedy for the over-smoothing of GMM regression,
+//      made smoothness-aware. Per angle, two statistics of the utterance's trajectory are pulled
+//      to the training's: the variance of the pose (V, the GV of Toda et al.) and the variance
+//      of its frame-to-frame change (D, the same statistic of the delta). Scaling the pose
+//      alone would scale the frame-wise baseline's frame-to-frame wobble with it (speed far
+//      above natural); so first the trajectory is smoothed (zero-phase first-order filter,
+//      forward and backward, SmoothZeroPhase) with the smallest coefficient lambda that brings
+//      its ratio var(delta) / var(pose) down to the training's D / V (bisection; lambda 0 when
+//      it is already below, at most kMaxGvSmoothing), then scaled about its mean,
+//      r'_t = m + sqrt(V / v_utt) (s_t - m), and clamped to the pose limits. Unclamped, the
+//      result has exactly the training variance and (to the bisection's precision) the
+//      training delta variance, so both its amplitude and its speed are the training's.
+//      V and D are the means over the training clips of each clip's variance (100 Hz).
 // The output covers the whole track: one pose per feature frame, 100 Hz, deterministic (no
 // randomness; a pure function of the features and the model).
 //
@@ -95,13 +101,6 @@ struct FramewiseTerm {
   int heldout_frames = 0;
 };
 
-// Global-variance compensation (stage 5 of the header comment).
-struct GlobalVariance {
-  bool enabled = false;
-  Vec3 target_variance_rad2 = Vec3::Zero();  // mean over the training clips, per angle
-  int64_t clips = 0;                         // training clips the target was averaged over
-};
-
 struct ProvenanceItem {
   std::string name;
   std::string audio;  // as given (relative paths stay relative)
@@ -110,6 +109,33 @@ struct ProvenanceItem {
   std::string motion_sha256;
   int64_t frames = 0;  // 100 Hz frames used
 };
+
+// Global-variance compensation (stage 5 of the header comment).
+struct GlobalVariance {
+  bool enabled = false;
+  Vec3 target_variance_rad2 = Vec3::Zero();  // V: mean over the training clips, per angle
+  // D: the same of r_t - r_{t-1} (rad^2 per 100 Hz frame^2), per angle.
+  Vec3 target_delta_variance_rad2 = Vec3::Zero();
+  int64_t clips = 0;  // training clips the targets were averaged over
+  // Set by AdaptGlobalVariance (framewise_train.h): the speaker sample the targets now come
+  // from, and the training targets they replaced. Empty sample: the training targets.
+  std::vector<ProvenanceItem> adapted_sample;
+  double adapted_seconds = 0.0;
+  Vec3 trained_variance_rad2 = Vec3::Zero(), trained_delta_variance_rad2 = Vec3::Zero();
+};
+
+inline constexpr double kMaxGvSmoothing = 0.999;
+
+// Stage 5 on one angle's trajectory x (in place, before clamping): the smoothing coefficient
+// lambda chosen and the scale applied.
+struct GvResult {
+  double smoothing = 0.0;
+  double scale = 1.0;
+};
+GvResult CompensateGlobalVariance(std::vector<double>& x, double target_variance,
+                                  double target_delta_variance);
+// Variance of x_{t+1} - x_t (0 for fewer than 2 values).
+double DeltaVariance(const std::vector<double>& x);
 
 struct Provenance {
   std::string software_version;
@@ -139,8 +165,9 @@ struct FramewiseSynthStats {
   int64_t held_frames = 0;
   int64_t optimiser_iterations = 0;
   int64_t optimiser_evaluations = 0;
-  int64_t frames_at_limit = 0;   // some angle ended on a pose limit
-  Vec3 gv_scale = Vec3::Ones();  // per angle sqrt(v_train / v_utt) (1 without GV)
+  int64_t frames_at_limit = 0;       // some angle ended on a pose limit
+  Vec3 gv_scale = Vec3::Ones();      // per angle sqrt(V / v_utt) (1 without GV)
+  Vec3 gv_smoothing = Vec3::Zero();  // per angle the smoothing coefficient lambda
 };
 
 class FramewiseModel {

@@ -61,6 +61,40 @@ class Reader : public JsonReader<json> {
                    "regenerate the model with `headwarp train-framewise` (docs/baseline.md)") {}
 };
 
+json ItemsJson(const std::vector<ProvenanceItem>& items) {
+  json out = json::array();
+  for (const ProvenanceItem& it : items) {
+    out.push_back({{"name", it.name},
+                   {"audio", it.audio},
+                   {"audio_sha256", it.audio_sha256},
+                   {"motion", it.motion},
+                   {"motion_sha256", it.motion_sha256},
+                   {"frames", it.frames}});
+  }
+  return out;
+}
+
+Result<std::vector<ProvenanceItem>> ReadItems(Reader& rd, const json& items,
+                                              const std::string& where) {
+  if (!items.is_array()) return rd.Bad(where, "is not an array");
+  std::vector<ProvenanceItem> out;
+  for (size_t i = 0; i < items.size(); ++i) {
+    const std::string w = where + "[" + std::to_string(i) + "]";
+    HW_RETURN_IF_ERROR(rd.Keys(
+        items[i], w, {"name", "audio", "audio_sha256", "motion", "motion_sha256", "frames"}));
+    ProvenanceItem it;
+    HW_ASSIGN_OR_RETURN(it.name, rd.String(items[i], "name", w));
+    HW_ASSIGN_OR_RETURN(it.audio, rd.String(items[i], "audio", w));
+    HW_ASSIGN_OR_RETURN(it.audio_sha256, rd.String(items[i], "audio_sha256", w));
+    HW_ASSIGN_OR_RETURN(it.motion, rd.String(items[i], "motion", w));
+    HW_ASSIGN_OR_RETURN(it.motion_sha256, rd.String(items[i], "motion_sha256", w));
+    HW_ASSIGN_OR_RETURN(double frames, rd.Number(items[i], "frames", w));
+    it.frames = static_cast<int64_t>(frames);
+    out.push_back(std::move(it));
+  }
+  return out;
+}
+
 Result<gmm::Gmm> GmmFromJson(Reader& rd, const json& j, const std::string& where, int dims) {
   HW_RETURN_IF_ERROR(rd.Keys(j, where, {"weights", "means", "covariances"}));
   HW_ASSIGN_OR_RETURN(const json* w, rd.Field(j, "weights", where));
@@ -182,22 +216,29 @@ std::string FramewiseModel::ToJson() const {
   j["unvoiced_terms"] = ut;
   if (global_variance.enabled) {
     const Vec3& v = global_variance.target_variance_rad2;
+    const Vec3& d = global_variance.target_delta_variance_rad2;
     j["global_variance"] = {
         {"method",
-         "per angle, the utterance's variance scaled to the target (Toda, Black & Tokuda 2007, "
-         "variance-scaling form)"},
+         "per angle, the utterance smoothed until var(delta)/var(pose) is the target's, then "
+         "its variance scaled to the target (Toda, Black & Tokuda 2007, variance-scaling form, "
+         "smoothness-aware)"},
         {"target_variance_rad2", std::vector<double>{v[0], v[1], v[2]}},
+        {"target_delta_variance_rad2", std::vector<double>{d[0], d[1], d[2]}},
         {"clips", global_variance.clips}};
+    if (!global_variance.adapted_sample.empty()) {
+      const Vec3& tv = global_variance.trained_variance_rad2;
+      const Vec3& td = global_variance.trained_delta_variance_rad2;
+      j["global_variance"]["adaptation"] = {
+          {"method",
+           "targets set to the speaker sample's (frame-weighted means of each clip's variance "
+           "of the pose and of its frame-to-frame change); GMMs kept"},
+          {"sample", ItemsJson(global_variance.adapted_sample)},
+          {"sample_seconds", global_variance.adapted_seconds},
+          {"trained_target_variance_rad2", std::vector<double>{tv[0], tv[1], tv[2]}},
+          {"trained_target_delta_variance_rad2", std::vector<double>{td[0], td[1], td[2]}}};
+    }
   }
-  json items = json::array();
-  for (const ProvenanceItem& it : provenance.items) {
-    items.push_back({{"name", it.name},
-                     {"audio", it.audio},
-                     {"audio_sha256", it.audio_sha256},
-                     {"motion", it.motion},
-                     {"motion_sha256", it.motion_sha256},
-                     {"frames", it.frames}});
-  }
+  const json items = ItemsJson(provenance.items);
   j["provenance"] = {{"software_version", provenance.software_version},
                      {"git_revision", provenance.git_revision},
                      {"corpus", provenance.corpus},
@@ -296,23 +337,45 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
   }
   if (j.contains("global_variance")) {
     const json& gv = j["global_variance"];
-    HW_RETURN_IF_ERROR(
-        rd.Keys(gv, "model.global_variance", {"method", "target_variance_rad2", "clips"}));
-    HW_ASSIGN_OR_RETURN(const json* tv,
-                        rd.Field(gv, "target_variance_rad2", "model.global_variance"));
-    HW_ASSIGN_OR_RETURN(std::vector<double> t,
-                        rd.Numbers(*tv, "model.global_variance.target_variance_rad2"));
-    if (t.size() != 3)
-      return rd.Bad("model.global_variance.target_variance_rad2", "needs 3 values");
-    for (int i = 0; i < 3; ++i) {
-      if (!(t[static_cast<size_t>(i)] > 0)) {
-        return rd.Bad("model.global_variance.target_variance_rad2", "values must be > 0");
+    HW_RETURN_IF_ERROR(rd.Keys(
+        gv, "model.global_variance",
+        {"method", "target_variance_rad2", "target_delta_variance_rad2", "clips", "adaptation"}));
+    for (auto [key, target] :
+         {std::pair{"target_variance_rad2", &m.global_variance.target_variance_rad2},
+          std::pair{"target_delta_variance_rad2", &m.global_variance.target_delta_variance_rad2}}) {
+      const std::string where = std::string("model.global_variance.") + key;
+      HW_ASSIGN_OR_RETURN(const json* tv, rd.Field(gv, key, "model.global_variance"));
+      HW_ASSIGN_OR_RETURN(std::vector<double> t, rd.Numbers(*tv, where));
+      if (t.size() != 3) return rd.Bad(where, "needs 3 values");
+      for (int i = 0; i < 3; ++i) {
+        if (!(t[static_cast<size_t>(i)] > 0)) return rd.Bad(where, "values must be > 0");
+        (*target)[i] = t[static_cast<size_t>(i)];
       }
-      m.global_variance.target_variance_rad2[i] = t[static_cast<size_t>(i)];
     }
     HW_ASSIGN_OR_RETURN(double clips, rd.Number(gv, "clips", "model.global_variance"));
     m.global_variance.clips = static_cast<int64_t>(clips);
     m.global_variance.enabled = true;
+    if (gv.contains("adaptation")) {
+      const json& ad = gv["adaptation"];
+      const std::string w = "model.global_variance.adaptation";
+      HW_RETURN_IF_ERROR(
+          rd.Keys(ad, w,
+                  {"method", "sample", "sample_seconds", "trained_target_variance_rad2",
+                   "trained_target_delta_variance_rad2"}));
+      HW_ASSIGN_OR_RETURN(const json* sample, rd.Field(ad, "sample", w));
+      HW_ASSIGN_OR_RETURN(m.global_variance.adapted_sample, ReadItems(rd, *sample, w + ".sample"));
+      if (m.global_variance.adapted_sample.empty()) return rd.Bad(w + ".sample", "is empty");
+      HW_ASSIGN_OR_RETURN(m.global_variance.adapted_seconds, rd.Number(ad, "sample_seconds", w));
+      for (auto [key, target] :
+           {std::pair{"trained_target_variance_rad2", &m.global_variance.trained_variance_rad2},
+            std::pair{"trained_target_delta_variance_rad2",
+                      &m.global_variance.trained_delta_variance_rad2}}) {
+        HW_ASSIGN_OR_RETURN(const json* tv, rd.Field(ad, key, w));
+        HW_ASSIGN_OR_RETURN(std::vector<double> t, rd.Numbers(*tv, w + "." + key));
+        if (t.size() != 3) return rd.Bad(w + "." + key, "needs 3 values");
+        for (int i = 0; i < 3; ++i) (*target)[i] = t[static_cast<size_t>(i)];
+      }
+    }
   }
   HW_ASSIGN_OR_RETURN(const json* prov, rd.Field(j, "provenance", "model"));
   HW_RETURN_IF_ERROR(rd.Keys(*prov, "model.provenance",
@@ -330,22 +393,8 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
   HW_RETURN_IF_ERROR(str("training_command", &m.provenance.training_command));
   HW_RETURN_IF_ERROR(str("licence_note", &m.provenance.licence_note));
   if (prov->contains("items")) {
-    const json& items = prov->at("items");
-    if (!items.is_array()) return rd.Bad("model.provenance.items", "is not an array");
-    for (size_t i = 0; i < items.size(); ++i) {
-      const std::string w = "model.provenance.items[" + std::to_string(i) + "]";
-      HW_RETURN_IF_ERROR(rd.Keys(
-          items[i], w, {"name", "audio", "audio_sha256", "motion", "motion_sha256", "frames"}));
-      ProvenanceItem it;
-      HW_ASSIGN_OR_RETURN(it.name, rd.String(items[i], "name", w));
-      HW_ASSIGN_OR_RETURN(it.audio, rd.String(items[i], "audio", w));
-      HW_ASSIGN_OR_RETURN(it.audio_sha256, rd.String(items[i], "audio_sha256", w));
-      HW_ASSIGN_OR_RETURN(it.motion, rd.String(items[i], "motion", w));
-      HW_ASSIGN_OR_RETURN(it.motion_sha256, rd.String(items[i], "motion_sha256", w));
-      HW_ASSIGN_OR_RETURN(double frames, rd.Number(items[i], "frames", w));
-      it.frames = static_cast<int64_t>(frames);
-      m.provenance.items.push_back(std::move(it));
-    }
+    HW_ASSIGN_OR_RETURN(m.provenance.items,
+                        ReadItems(rd, prov->at("items"), "model.provenance.items"));
   }
   // The synthesis code relies on these shapes; check them so a hand-edited file cannot crash it.
   for (const bool voiced : {true, false}) {

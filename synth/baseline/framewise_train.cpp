@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "core/log.h"
@@ -119,6 +120,72 @@ Result<int> FixedCount(const std::vector<int>& fixed, size_t terms, size_t i, co
 
 }  // namespace
 
+std::pair<Vec3, Vec3> PoseAndDeltaVariance(const RotationCurve& motion) {
+  Vec3 v = Vec3::Zero(), d = Vec3::Zero();
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double> x(motion.r.size());
+    for (size_t t = 0; t < x.size(); ++t) x[t] = motion.r[t][a];
+    double m = 0.0;
+    for (double e : x) m += e;
+    m /= static_cast<double>(std::max<size_t>(x.size(), 1));
+    for (double e : x) v[a] += (e - m) * (e - m);
+    v[a] /= static_cast<double>(std::max<size_t>(x.size(), 1));
+    d[a] = DeltaVariance(x);
+  }
+  return {v, d};
+}
+
+Result<FramewiseModel> AdaptGlobalVariance(const FramewiseModel& model,
+                                           const std::vector<RotationCurve>& sample,
+                                           const std::vector<ProvenanceItem>& items,
+                                           double min_sample_seconds) {
+  if (!model.global_variance.enabled) {
+    return InvalidInput("",
+                        "adapting a frame-wise model sets its global-variance targets, "
+                        "and this model has none (variant " +
+                            model.VariantLabel() + ")",
+                        "adapt a _gv model (e.g. models/framewise_gv.json)");
+  }
+  Vec3 v_sum = Vec3::Zero(), d_sum = Vec3::Zero();
+  double frames = 0.0;
+  for (size_t i = 0; i < sample.size(); ++i) {
+    const std::string what = i < items.size() ? items[i].name : "sample clip";
+    HW_RETURN_IF_ERROR(ValidateCurve(sample[i], what));
+    if (sample[i].r.size() < 3) return InvalidInput(what, "has fewer than 3 frames of motion");
+    const auto [v, d] = PoseAndDeltaVariance(sample[i]);
+    const auto n = static_cast<double>(sample[i].r.size());
+    v_sum += n * v;
+    d_sum += n * d;
+    frames += n;
+  }
+  const double seconds = frames / model.rate_hz;
+  if (!(seconds >= min_sample_seconds)) {
+    char msg[128];
+    std::snprintf(msg, sizeof msg, "the adaptation sample has %.1f s of motion, fewer than %.0f s",
+                  seconds, min_sample_seconds);
+    return InvalidInput(items.empty() ? "" : items.front().name, msg,
+                        "give at least 20 s of the speaker's motion");
+  }
+  for (int a = 0; a < 3; ++a) {
+    if (!(v_sum[a] > 0 && d_sum[a] > 0)) {
+      return InvalidInput(items.empty() ? "" : items.front().name,
+                          "the adaptation sample does not move in angle " + std::to_string(a),
+                          "give a sample with head motion");
+    }
+  }
+  FramewiseModel out = model;
+  GlobalVariance& gv = out.global_variance;
+  if (gv.adapted_sample.empty()) {  // adapting an adapted model replaces the speaker
+    gv.trained_variance_rad2 = gv.target_variance_rad2;
+    gv.trained_delta_variance_rad2 = gv.target_delta_variance_rad2;
+  }
+  gv.target_variance_rad2 = v_sum / frames;
+  gv.target_delta_variance_rad2 = d_sum / frames;
+  gv.adapted_sample = items;
+  gv.adapted_seconds = seconds;
+  return out;
+}
+
 FramewiseTrainOptions RefitOptions(const FramewiseModel& model) {
   FramewiseTrainOptions o;
   o.variant = model.variant;
@@ -149,7 +216,7 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
   model.speed_epsilon_rad = options.speed_epsilon_rad;
 
   Rows voiced_rows, unvoiced_rows;
-  Vec3 gv_sum = Vec3::Zero();
+  Vec3 gv_sum = Vec3::Zero(), gv_delta_sum = Vec3::Zero();
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
   Vec3 hi = -lo;
   for (const TrainingClip& clip : clips) {
@@ -173,11 +240,12 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
     Vec3 mean = Vec3::Zero();
     for (int64_t t = 0; t < n; ++t) mean += clip.motion.r[static_cast<size_t>(t)];
     mean /= static_cast<double>(n);
-    // Stage 6: the clip's variance of each centred angle.
-    for (int64_t t = 0; t < n; ++t) {
-      const Vec3 d = clip.motion.r[static_cast<size_t>(t)] - mean;
-      gv_sum += d.cwiseProduct(d) / static_cast<double>(n);
-    }
+    // Stage 6: the clip's variance of each angle and of its frame-to-frame change.
+    RotationCurve common = clip.motion;
+    common.r.resize(static_cast<size_t>(n));
+    const auto [v, d] = PoseAndDeltaVariance(common);
+    gv_sum += v;
+    gv_delta_sum += d;
     const auto split = static_cast<int64_t>(std::floor((1.0 - options.heldout_fraction) * n));
     for (int64_t t = 2; t < n; ++t) {
       const auto ti = static_cast<size_t>(t);
@@ -229,6 +297,8 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
   if (options.global_variance) {
     model.global_variance.enabled = true;
     model.global_variance.target_variance_rad2 = gv_sum / static_cast<double>(clips.size());
+    model.global_variance.target_delta_variance_rad2 =
+        gv_delta_sum / static_cast<double>(clips.size());
     model.global_variance.clips = static_cast<int64_t>(clips.size());
   }
   model.provenance = std::move(provenance);

@@ -16,13 +16,15 @@
 //      on all frames with that count; the scores are stored in the model;
 //   5. pose limits: the training range of each angle widened by limit_margin_fraction of its
 //      span on both sides, within +-90 degrees (Le et al.'s box);
-//   6. with global_variance: the GV target, per angle the mean over the clips of each clip's
-//      variance of the centred pose (framewise.h, stage 5 of synthesis).
+//   6. with global_variance: the GV targets, per angle the mean over the clips of each clip's
+//      variance of the centred pose and of its frame-to-frame change (framewise.h, stage 5
+//      of synthesis).
 // Deterministic for a given seed.
 #pragma once
 
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/curve.h"
@@ -64,6 +66,22 @@ struct FramewiseTrainOptions {
 // Options that retrain `model`'s structure (variant, global variance, unvoiced policy,
 // features, epsilon and every GMM's component count, fixed) on other clips.
 FramewiseTrainOptions RefitOptions(const FramewiseModel& model);
+
+// Per angle, a clip's variance of the pose and of its frame-to-frame change (rad^2): the
+// statistics of the GV targets (stage 6).
+std::pair<Vec3, Vec3> PoseAndDeltaVariance(const RotationCurve& motion);
+
+// Frame-wise adaptation to a speaker (`headwarp adapt` on a GV model): the GV targets V and D
+// set to the speaker's, the frame-weighted means over the sample's clips of each clip's
+// statistics (PoseAndDeltaVariance), so the GV trajectory gets the speaker's amplitude and
+// speed; the GMMs are kept (a few thousand frames of one speaker do not re-estimate a joint
+// density over 7 dimensions). `items` (one per sample clip) and the replaced targets are
+// recorded in the model file. Errors: a model without global variance, a sample shorter than
+// min_sample_seconds, a clip without motion, non-finite motion. Deterministic.
+Result<FramewiseModel> AdaptGlobalVariance(const FramewiseModel& model,
+                                           const std::vector<RotationCurve>& sample,
+                                           const std::vector<ProvenanceItem>& items,
+                                           double min_sample_seconds = 20.0);
 
 // Errors: no clips, a clip with fewer than 3 usable frames, motion not at 100 Hz, no voiced
 // frame at all, non-finite values.

@@ -372,7 +372,7 @@ TEST(FramewiseIoTest, LoadRejectsBrokenFiles) {
 namespace headwarp::baseline {
 namespace {
 
-TEST(FramewiseGvTest, TrajectoryVarianceIsPulledToTheTrainingVariance) {
+TEST(FramewiseGvTest, TrajectoryVarianceAndDeltaVarianceArePulledToTheTraining) {
   ScopedLogCapture quiet;
   const std::vector<TrainingClip> clips = {SyntheticClip(1500, 0.0), SyntheticClip(1200, 1.0)};
   FramewiseTrainOptions o = FastOptions(FramewiseVariant::kJoint);
@@ -381,8 +381,9 @@ TEST(FramewiseGvTest, TrajectoryVarianceIsPulledToTheTrainingVariance) {
   ASSERT_TRUE(gv.ok()) << gv.status().ToString();
   EXPECT_EQ(gv->VariantLabel(), "joint_gv");
   EXPECT_EQ(RefitOptions(*gv).global_variance, true);
-  // The target: per angle the mean over the clips of each clip's variance of the centred pose.
-  Vec3 expect = Vec3::Zero();
+  // The targets: per angle the mean over the clips of each clip's variance of the centred
+  // pose, and of its frame-to-frame change.
+  Vec3 expect = Vec3::Zero(), expect_delta = Vec3::Zero();
   for (const TrainingClip& c : clips) {
     Vec3 mean = Vec3::Zero();
     for (const Vec3& r : c.motion.r) mean += r;
@@ -390,8 +391,19 @@ TEST(FramewiseGvTest, TrajectoryVarianceIsPulledToTheTrainingVariance) {
     Vec3 var = Vec3::Zero();
     for (const Vec3& r : c.motion.r) var += (r - mean).cwiseProduct(r - mean);
     expect += var / static_cast<double>(c.motion.r.size()) / 2.0;
+    const size_t nd = c.motion.r.size() - 1;
+    Vec3 dmean = Vec3::Zero(), dvar = Vec3::Zero();
+    for (size_t t = 0; t < nd; ++t) dmean += c.motion.r[t + 1] - c.motion.r[t];
+    dmean /= static_cast<double>(nd);
+    for (size_t t = 0; t < nd; ++t) {
+      const Vec3 d = c.motion.r[t + 1] - c.motion.r[t] - dmean;
+      dvar += d.cwiseProduct(d);
+    }
+    expect_delta += dvar / static_cast<double>(nd) / 2.0;
   }
   EXPECT_LT((gv->global_variance.target_variance_rad2 - expect).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((gv->global_variance.target_delta_variance_rad2 - expect_delta).cwiseAbs().maxCoeff(),
+            1e-14);
   // Same GMMs as without GV (the same fit), so the plain curve is the GV curve before stage 5.
   o.global_variance = false;
   auto plain = TrainFramewise(clips, o);
@@ -401,27 +413,58 @@ TEST(FramewiseGvTest, TrajectoryVarianceIsPulledToTheTrainingVariance) {
   auto a = plain->Synthesize(test.track);
   auto b = gv->Synthesize(test.track, {}, &st);
   ASSERT_TRUE(a.ok() && b.ok());
+  int smoothed = 0;
   for (int ax = 0; ax < 3; ++ax) {
-    double m = 0, va = 0, vb = 0, mb = 0;
-    for (size_t t = 0; t < a->r.size(); ++t) {
-      m += a->r[t][ax];
-      mb += b->r[t][ax];
+    std::vector<double> xa(a->r.size()), xb(b->r.size());
+    for (size_t t = 0; t < xa.size(); ++t) {
+      xa[t] = a->r[t][ax];
+      xb[t] = b->r[t][ax];
     }
-    m /= static_cast<double>(a->r.size());
-    mb /= static_cast<double>(b->r.size());
-    for (size_t t = 0; t < a->r.size(); ++t) {
-      va += (a->r[t][ax] - m) * (a->r[t][ax] - m);
-      vb += (b->r[t][ax] - mb) * (b->r[t][ax] - mb);
+    auto variance = [](const std::vector<double>& x) {
+      double m = 0, v = 0;
+      for (double e : x) m += e;
+      m /= static_cast<double>(x.size());
+      for (double e : x) v += (e - m) * (e - m);
+      return v / static_cast<double>(x.size());
+    };
+    const double V = gv->global_variance.target_variance_rad2[ax];
+    const double D = gv->global_variance.target_delta_variance_rad2[ax];
+    const double ratio_plain = DeltaVariance(xa) / variance(xa);
+    // Smoothed exactly when the plain trajectory's delta/pose ratio is above the training's.
+    EXPECT_EQ(st.gv_smoothing[ax] > 0, ratio_plain > D / V) << "angle " << ax;
+    smoothed += st.gv_smoothing[ax] > 0;
+    bool clamped = false;
+    for (double e : xb) clamped |= e <= gv->lower_rad[ax] || e >= gv->upper_rad[ax];
+    if (!clamped) {
+      // Both statistics are the training's (the delta one when smoothing was needed).
+      EXPECT_NEAR(variance(xb) / V, 1.0, 1e-9) << "angle " << ax;
+      if (st.gv_smoothing[ax] > 0) {
+        EXPECT_NEAR(DeltaVariance(xb) / D, 1.0, 1e-6) << "angle " << ax;
+      } else {
+        EXPECT_LE(DeltaVariance(xb) / D, 1.0 + 1e-9) << "angle " << ax;
+      }
+    } else {
+      EXPECT_LE(variance(xb), V * (1 + 1e-9));
     }
-    va /= static_cast<double>(a->r.size());
-    vb /= static_cast<double>(b->r.size());
-    EXPECT_NEAR(st.gv_scale[ax], std::sqrt(gv->global_variance.target_variance_rad2[ax] / va),
-                1e-9);
-    // Without clamping the variance is the target exactly; with it, at most the target.
-    EXPECT_LE(vb, gv->global_variance.target_variance_rad2[ax] * (1 + 1e-9));
-    EXPECT_GT(vb, 0.5 * gv->global_variance.target_variance_rad2[ax]) << "angle " << ax;
     EXPECT_GT(st.gv_scale[ax], 1.0) << "the plain baseline over-smooths, angle " << ax;
   }
+  EXPECT_GT(smoothed, 0) << "the frame-wise wobble makes the plain ratio too high";
+  // CompensateGlobalVariance alone: white noise (delta/pose ratio 2) pulled to ratio 0.01.
+  std::vector<double> noise(4000);
+  uint64_t state = 12345;
+  for (double& e : noise) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    e = static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5;
+  }
+  const GvResult g = CompensateGlobalVariance(noise, 4.0, 0.04);
+  EXPECT_GT(g.smoothing, 0.5);
+  double m = 0, v = 0;
+  for (double e : noise) m += e;
+  m /= static_cast<double>(noise.size());
+  for (double e : noise) v += (e - m) * (e - m);
+  v /= static_cast<double>(noise.size());
+  EXPECT_NEAR(v, 4.0, 1e-9);
+  EXPECT_NEAR(DeltaVariance(noise), 0.04, 1e-7);
   // The file keeps it, and a GV model saved and loaded gives the same curve.
   auto loaded = FramewiseModel::FromJson(gv->ToJson(), "gv");
   ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
@@ -436,6 +479,74 @@ TEST(FramewiseGvTest, TrajectoryVarianceIsPulledToTheTrainingVariance) {
   EXPECT_EQ(parsed->first, FramewiseVariant::kLe2012);
   EXPECT_TRUE(parsed->second);
   EXPECT_FALSE(ParseVariantAndGv("joint_gvx").ok());
+}
+
+TEST(FramewiseGvTest, AdaptationSetsTheSpeakersTargetsAndIsRecorded) {
+  ScopedLogCapture quiet;
+  const std::vector<TrainingClip> clips = {SyntheticClip(1500, 0.0), SyntheticClip(1200, 1.0)};
+  FramewiseTrainOptions o = FastOptions(FramewiseVariant::kJoint);
+  o.global_variance = true;
+  auto gv = TrainFramewise(clips, o);
+  ASSERT_TRUE(gv.ok()) << gv.status().ToString();
+  // The speaker: two clips moving with 1.5x and 2x the training motion, 25 s in all.
+  std::vector<RotationCurve> sample;
+  std::vector<ProvenanceItem> items;
+  for (const double k : {1.5, 2.0}) {
+    RotationCurve c = SyntheticClip(1250, k).motion;
+    for (Vec3& r : c.r) r *= k;
+    sample.push_back(c);
+    items.push_back({"speaker" + std::to_string(k), "a.wav", "", "a.csv", "", 1250});
+  }
+  auto a = AdaptGlobalVariance(*gv, sample, items);
+  ASSERT_TRUE(a.ok()) << a.status().ToString();
+  // The targets: frame-weighted means of each sample clip's statistics (equal weights here).
+  const auto [v0, d0] = PoseAndDeltaVariance(sample[0]);
+  const auto [v1, d1] = PoseAndDeltaVariance(sample[1]);
+  EXPECT_LT((a->global_variance.target_variance_rad2 - 0.5 * (v0 + v1)).cwiseAbs().maxCoeff(),
+            1e-15);
+  EXPECT_LT((a->global_variance.target_delta_variance_rad2 - 0.5 * (d0 + d1)).cwiseAbs().maxCoeff(),
+            1e-15);
+  for (int ax = 0; ax < 3; ++ax) {
+    EXPECT_GT(a->global_variance.target_variance_rad2[ax],
+              2.0 * gv->global_variance.target_variance_rad2[ax]);
+  }
+  EXPECT_EQ(a->global_variance.trained_variance_rad2, gv->global_variance.target_variance_rad2);
+  EXPECT_NEAR(a->global_variance.adapted_seconds, 25.0, 1e-12);
+  // The GMMs are kept; the synthesised curve moves more (the new GV target).
+  EXPECT_EQ(a->voiced_terms.size(), gv->voiced_terms.size());
+  const TrainingClip test = SyntheticClip(800, 2.0);
+  auto c0 = gv->Synthesize(test.track), c1 = a->Synthesize(test.track);
+  ASSERT_TRUE(c0.ok() && c1.ok());
+  EXPECT_GT(PoseAndDeltaVariance(*c1).first.sum(), 1.5 * PoseAndDeltaVariance(*c0).first.sum());
+  // Recorded, byte-identical when adapted twice, and round-trips.
+  const std::string text = a->ToJson();
+  EXPECT_NE(text.find("\"adaptation\""), std::string::npos);
+  EXPECT_NE(text.find("\"speaker2.000000\""), std::string::npos);
+  auto again = AdaptGlobalVariance(*gv, sample, items);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->ToJson(), text);
+  auto loaded = FramewiseModel::FromJson(text, "adapted");
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_EQ(loaded->ToJson(), text);
+  // Adapting the adapted model keeps the training targets as the "trained" ones.
+  auto twice = AdaptGlobalVariance(*a, {sample[0], sample[1]}, items);
+  ASSERT_TRUE(twice.ok());
+  EXPECT_EQ(twice->global_variance.trained_variance_rad2, gv->global_variance.target_variance_rad2);
+  // Refusals: no GV, a short sample, a sample that does not move.
+  o.global_variance = false;
+  auto plain = TrainFramewise(clips, o);
+  ASSERT_TRUE(plain.ok());
+  auto no_gv = AdaptGlobalVariance(*plain, sample, items);
+  ASSERT_FALSE(no_gv.ok());
+  EXPECT_NE(no_gv.status().message().find("_gv"), std::string::npos);
+  auto short_sample = AdaptGlobalVariance(*gv, {sample[0]}, {items[0]});
+  ASSERT_FALSE(short_sample.ok());
+  EXPECT_NE(short_sample.status().message().find("fewer than 20 s"), std::string::npos);
+  std::vector<RotationCurve> still = sample;
+  for (RotationCurve& c : still) {
+    for (Vec3& r : c.r) r.setZero();
+  }
+  EXPECT_FALSE(AdaptGlobalVariance(*gv, still, items).ok());
 }
 
 }  // namespace
