@@ -372,12 +372,18 @@ TEST(FramewiseIoTest, LoadRejectsBrokenFiles) {
 namespace headwarp::baseline {
 namespace {
 
+// The joint baseline on two synthetic clips, with or without global variance.
+std::vector<TrainingClip> GvClips() { return {SyntheticClip(1500, 0.0), SyntheticClip(1200, 1.0)}; }
+Result<FramewiseModel> TrainGv(bool global_variance) {
+  FramewiseTrainOptions o = FastOptions(FramewiseVariant::kJoint);
+  o.global_variance = global_variance;
+  return TrainFramewise(GvClips(), o);
+}
+
 TEST(FramewiseGvTest, TrajectoryVarianceAndDeltaVarianceArePulledToTheTraining) {
   ScopedLogCapture quiet;
-  const std::vector<TrainingClip> clips = {SyntheticClip(1500, 0.0), SyntheticClip(1200, 1.0)};
-  FramewiseTrainOptions o = FastOptions(FramewiseVariant::kJoint);
-  o.global_variance = true;
-  auto gv = TrainFramewise(clips, o);
+  const std::vector<TrainingClip> clips = GvClips();
+  auto gv = TrainGv(true);
   ASSERT_TRUE(gv.ok()) << gv.status().ToString();
   EXPECT_EQ(gv->VariantLabel(), "joint_gv");
   EXPECT_EQ(RefitOptions(*gv).global_variance, true);
@@ -405,8 +411,7 @@ TEST(FramewiseGvTest, TrajectoryVarianceAndDeltaVarianceArePulledToTheTraining) 
   EXPECT_LT((gv->global_variance.target_delta_variance_rad2 - expect_delta).cwiseAbs().maxCoeff(),
             1e-14);
   // Same GMMs as without GV (the same fit), so the plain curve is the GV curve before stage 5.
-  o.global_variance = false;
-  auto plain = TrainFramewise(clips, o);
+  auto plain = TrainGv(false);
   ASSERT_TRUE(plain.ok());
   const TrainingClip test = SyntheticClip(800, 2.0);
   FramewiseSynthStats st;
@@ -483,10 +488,7 @@ TEST(FramewiseGvTest, TrajectoryVarianceAndDeltaVarianceArePulledToTheTraining) 
 
 TEST(FramewiseGvTest, AdaptationSetsTheSpeakersTargetsAndIsRecorded) {
   ScopedLogCapture quiet;
-  const std::vector<TrainingClip> clips = {SyntheticClip(1500, 0.0), SyntheticClip(1200, 1.0)};
-  FramewiseTrainOptions o = FastOptions(FramewiseVariant::kJoint);
-  o.global_variance = true;
-  auto gv = TrainFramewise(clips, o);
+  auto gv = TrainGv(true);
   ASSERT_TRUE(gv.ok()) << gv.status().ToString();
   // The speaker: two clips moving with 1.5x and 2x the training motion, 25 s in all.
   std::vector<RotationCurve> sample;
@@ -533,8 +535,7 @@ TEST(FramewiseGvTest, AdaptationSetsTheSpeakersTargetsAndIsRecorded) {
   ASSERT_TRUE(twice.ok());
   EXPECT_EQ(twice->global_variance.trained_variance_rad2, gv->global_variance.target_variance_rad2);
   // Refusals: no GV, a short sample, a sample that does not move.
-  o.global_variance = false;
-  auto plain = TrainFramewise(clips, o);
+  auto plain = TrainGv(false);
   ASSERT_TRUE(plain.ok());
   auto no_gv = AdaptGlobalVariance(*plain, sample, items);
   ASSERT_FALSE(no_gv.ok());
