@@ -20,7 +20,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 COLOURS = {"natural": "black", "template": "tab:blue", "framewise": "tab:red",
-           "le2012": "tab:orange"}
+           "le2012": "tab:orange", "framewise_gv": "tab:green",
+           "template_adapted": "tab:purple"}
 MEASURES = [("speed_deg_s", "angular speed (deg/s)"),
             ("acceleration_deg_s2", "angular acceleration (deg/s$^2$)"),
             ("jerk_deg_s3", "angular jerk (deg/s$^3$)"),
