@@ -17,6 +17,7 @@
 #include <ctime>
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "render/renderer.h"
@@ -26,13 +27,14 @@ namespace {
 using headwarp::Vec3;
 namespace render = headwarp::render;
 
-std::filesystem::path DefaultScene() {
+std::filesystem::path SceneFile(const char* name = "default.json") {
   const char* src = std::getenv("HEADWARP_SOURCE_DIR");
-  return std::filesystem::path(src ? src : HEADWARP_BENCH_SOURCE_DIR) / "scenes" / "default.json";
+  return std::filesystem::path(src ? src : HEADWARP_BENCH_SOURCE_DIR) / "scenes" / name;
 }
 
-std::unique_ptr<render::Renderer> Make(render::Quality q, int threads) {
-  auto config = render::LoadSceneConfig(DefaultScene());
+std::unique_ptr<render::Renderer> Make(render::Quality q, int threads,
+                                       const char* scene = "default.json") {
+  auto config = render::LoadSceneConfig(SceneFile(scene));
   if (!config.ok()) return nullptr;
   render::RenderOptions o;
   o.width_px = 640;
@@ -144,6 +146,66 @@ void BM_DefaultOverBare(benchmark::State& state) {
   state.counters["cpu_ratio"] = cb > 0 ? cd / cb : 0.0;
 }
 
+// The rigged avatar (scenes/avatar.json) against the mannequin (scenes/default.json), default
+// quality, one thread, in alternating chunks of 5 frames with the same poses: the medians of
+// the chunks' process CPU time per frame and their ratio, and each one's share of traced
+// blocks. Needs ../shared/data/avatar_quaternius_male (skipped without it).
+void BM_AvatarOverMannequin(benchmark::State& state) {
+  auto man = Make(render::Quality::kDefault, 1);
+  auto ava = Make(render::Quality::kDefault, 1, "avatar.json");
+  if (!man || !ava) {
+    state.SkipWithError("cannot load scenes/default.json and scenes/avatar.json (its data)");
+    return;
+  }
+  constexpr int kChunk = 5;
+  auto cpu_now = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  };
+  std::vector<double> cpu[2];
+  int64_t traced[2] = {0, 0}, blocks[2] = {0, 0}, refined[2] = {0, 0}, shadow[2] = {0, 0},
+          primary[2] = {0, 0};
+  int64_t frames = 0;
+  headwarp::ImageU8 img;
+  int64_t i = 0;
+  for (auto _ : state) {
+    for (int which = 0; which < 2; ++which) {
+      render::Renderer& r = which == 0 ? *man : *ava;
+      const double c0 = cpu_now();
+      for (int k = 0; k < kChunk; ++k) {
+        if (!r.Render(Pose(i + k), &img).ok()) state.SkipWithError("render failed");
+        traced[which] += r.last_stats().traced_blocks;
+        blocks[which] += r.last_stats().total_blocks;
+        refined[which] += r.last_stats().refined_pixels;
+        shadow[which] += r.last_stats().shadow_rays;
+        primary[which] += r.last_stats().primary_rays;
+      }
+      cpu[which].push_back((cpu_now() - c0) / kChunk);
+    }
+    i += kChunk;
+    frames += kChunk;
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  const double cm = median(cpu[0]), ca = median(cpu[1]);
+  const double nf = std::max<double>(1, static_cast<double>(frames));
+  for (int which = 0; which < 2; ++which) {
+    const std::string who = which == 0 ? "mannequin" : "avatar";
+    state.counters[who + "_refined_px"] = static_cast<double>(refined[which]) / nf;
+    state.counters[who + "_shadow_rays"] = static_cast<double>(shadow[which]) / nf;
+    state.counters[who + "_primary_rays"] = static_cast<double>(primary[which]) / nf;
+  }
+  state.SetLabel("avatar / mannequin, 1 thread, interleaved");
+  state.counters["mannequin_cpu_ms"] = 1e3 * cm;
+  state.counters["avatar_cpu_ms"] = 1e3 * ca;
+  state.counters["cpu_ratio"] = cm > 0 ? ca / cm : 0.0;
+  state.counters["mannequin_traced"] = blocks[0] > 0 ? double(traced[0]) / blocks[0] : 0.0;
+  state.counters["avatar_traced"] = blocks[1] > 0 ? double(traced[1]) / blocks[1] : 0.0;
+}
+
 // Process CPU time (all threads) is reported next to wall time: on a shared, loaded machine
 // the CPU ratio is the steadier comparison.
 BENCHMARK(BM_PrimaryOnly)
@@ -163,6 +225,7 @@ BENCHMARK(BM_Render)
     ->MeasureProcessCPUTime()
     ->MinTime(2.0);
 BENCHMARK(BM_DefaultOverBare)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(10.0);
+BENCHMARK(BM_AvatarOverMannequin)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(10.0);
 
 }  // namespace
 

@@ -35,7 +35,7 @@ RTCIntersectContext Context(bool coherent) {
 }  // namespace
 
 Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, const std::vector<uint8_t>& moves,
-                                       int default_material,
+                                       const std::vector<uint32_t>& surface, int default_material,
                                        const std::vector<int>& normal_texcoord,
                                        bool deforming_head) {
   EmbreeScene s;
@@ -107,6 +107,7 @@ Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, const std::vect
     md.texcoords = p.texcoords;
     if (md.texcoords.empty() && !p.uvs.empty()) md.texcoords.push_back(p.uvs);
     md.material = p.material >= 0 ? p.material : default_material;
+    md.surface = surface[pi];
     s.UpdateTangents(v, &md);
     const bool refit = is_head && deforming_head;
     if (refit) rtcSetGeometryBuildQuality(g.get(), RTC_BUILD_QUALITY_REFIT);

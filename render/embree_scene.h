@@ -130,7 +130,10 @@ struct MeshData {
   std::vector<std::vector<float>> texcoords;  // every TEXCOORD_n set (texcoords[0] == uvs)
   std::vector<float> tangents;                // xyzw per vertex where the material has a normal map
   std::vector<uint32_t> indices;
-  int material = -1;          // index into the renderer's materials
+  int material = -1;  // index into the renderer's materials
+  // The surface it is part of (the pixels' key): the pieces of one skinned primitive, split
+  // into moving and static triangles, share theirs, so their seam is no edge.
+  uint32_t surface = 0;
   uint32_t first_vertex = 0;  // of a head mesh: its first vertex in head_vertices()
   // The TEXCOORD_n set `set`, or null when the mesh has none.
   const std::vector<float>* Texcoords(int set) const {
@@ -158,10 +161,10 @@ class EmbreeScene {
   // `normal_texcoord[m]` is the TEXCOORD_n set of material m's normal map (-1: none): those
   // meshes get tangents. With `deforming_head` the head part is a dynamic two-level scene
   // (RTC_BUILD_QUALITY_LOW) of meshes built with RTC_BUILD_QUALITY_REFIT, whose vertices
-  // SetHeadVertices rewrites.
+  // SetHeadVertices rewrites. `surface[i]` is primitive i's MeshData::surface (< 2^31).
   static Result<EmbreeScene> Build(const LoadedScene& scene, const std::vector<uint8_t>& moves,
-                                   int default_material, const std::vector<int>& normal_texcoord,
-                                   bool deforming_head);
+                                   const std::vector<uint32_t>& surface, int default_material,
+                                   const std::vector<int>& normal_texcoord, bool deforming_head);
   // A deforming head: fill(primitive, positions, normals) writes each head mesh's world
   // vertices and unit normals; the tangents, the head's vertices and bounds follow, the BVHs
   // are refitted and the top scenes (and with `head_only_too` head_top) re-committed.

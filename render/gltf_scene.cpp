@@ -14,6 +14,7 @@
 #include <cstring>
 #include <map>
 #include <set>
+#include <type_traits>
 
 #include "core/file_util.h"
 #include "core/image.h"
@@ -266,26 +267,55 @@ Result<Texture> TextureFromPixels(const unsigned char* pixels, int w, int h, int
   t.width = w;
   t.height = h;
   t.source = source;
-  t.rgb.resize(size_t(w) * h * 3);
-  // sRGB decode through a table for 8 bits.
-  float lut[256];
-  for (int i = 0; i < 256; ++i) lut[i] = srgb ? SrgbToLinear(i / 255.0f) : i / 255.0f;
-  for (size_t i = 0; i < size_t(w) * h; ++i) {
-    for (int c = 0; c < 3; ++c) {
-      const int ch = channels >= 3 ? c : 0;
-      float v;
-      if (bits == 8) {
-        v = lut[pixels[i * channels + ch]];
-      } else {
-        uint16_t u;
-        std::memcpy(&u, pixels + (i * channels + ch) * 2, 2);
-        v = srgb ? SrgbToLinear(u / 65535.0f) : u / 65535.0f;
-      }
-      t.rgb[i * 3 + c] = v;
-    }
+  const int top = bits == 8 ? 255 : 65535;
+  t.color_of_code.resize(top + 1);
+  t.alpha_of_code.resize(top + 1);
+  for (int i = 0; i <= top; ++i) {
+    const float raw = static_cast<float>(i) / static_cast<float>(top);
+    t.color_of_code[i] = srgb ? SrgbToLinear(raw) : raw;
+    t.alpha_of_code[i] = raw;
+  }
+  // Which channel feeds R, G, B and A (grey images repeat their one channel; -1: opaque).
+  const int from[4] = {0, channels >= 3 ? 1 : 0, channels >= 3 ? 2 : 0,
+                       channels == 4   ? 3
+                       : channels == 2 ? 1
+                                       : -1};
+  t.has_alpha = from[3] >= 0;
+  const size_t n = size_t(w) * h;
+  auto fill = [&](auto& codes, auto read) {
+    codes.resize(n * 4);
+    for (size_t i = 0; i < n; ++i)
+      for (int c = 0; c < 4; ++c)
+        codes[i * 4 + c] = static_cast<typename std::decay_t<decltype(codes)>::value_type>(
+            from[c] >= 0 ? read(i * channels + from[c]) : top);
+  };
+  if (bits == 8) {
+    fill(t.codes8, [&](size_t k) { return pixels[k]; });
+  } else {
+    fill(t.codes16, [&](size_t k) {
+      uint16_t u;
+      std::memcpy(&u, pixels + k * 2, 2);
+      return u;
+    });
   }
   return t;
 }
+
+}  // namespace
+
+void Texture::FlipRows() {
+  const size_t row = size_t(width) * 4;
+  auto flip = [&](auto& codes) {
+    if (codes.empty()) return;
+    for (int y = 0; y < height / 2; ++y)
+      std::swap_ranges(codes.begin() + y * row, codes.begin() + (y + 1) * row,
+                       codes.begin() + (height - 1 - y) * row);
+  };
+  flip(codes8);
+  flip(codes16);
+}
+
+namespace {
 
 Status CheckExtensions(const tinygltf::Model& model, const std::string& file) {
   static const std::set<std::string> kIgnorable = {"KHR_materials_emissive_strength",

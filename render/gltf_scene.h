@@ -18,6 +18,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -31,13 +32,33 @@ enum class WrapMode { kRepeat, kClampToEdge, kMirroredRepeat };
 struct Texture {
   int width = 0;
   int height = 0;
-  // Row-major, top row first: linear RGB for colour (sRGB decoded), the raw channel values
-  // in [0, 1] for data maps (normal, metallic-roughness), as the spec says of each.
-  std::vector<float> rgb;
+  // Row-major, top row first, 4 codes per texel (RGBA): the image's 8-bit codes in `codes8`,
+  // or a 16-bit image's in `codes16`; grey images repeat their channel, and alpha is the top
+  // code where the image has none. Kept as codes (a quarter of float RGB's memory for 8 bits)
+  // and turned into values by the tables below, so a texel's value is the same float a
+  // decode to float RGB gives.
+  std::vector<uint8_t> codes8;
+  std::vector<uint16_t> codes16;
+  // Code -> value: linear RGB for colour (sRGB decoded), the raw channel value in [0, 1] for
+  // data maps (normal, metallic-roughness), as the spec says of each; alpha is always raw.
+  std::vector<float> color_of_code, alpha_of_code;
+  bool has_alpha = false;  // the image has an alpha channel
   WrapMode wrap_s = WrapMode::kRepeat;
   WrapMode wrap_t = WrapMode::kRepeat;
   bool nearest = false;  // the sampler's magFilter is NEAREST (else bilinear)
   std::string source;    // image name or uri, for messages
+
+  // Texel i's (x + y * width) linear RGB and alpha.
+  Eigen::Vector4f Texel(size_t i) const {
+    if (!codes8.empty()) {
+      const uint8_t* c = &codes8[i * 4];
+      return {color_of_code[c[0]], color_of_code[c[1]], color_of_code[c[2]], alpha_of_code[c[3]]};
+    }
+    const uint16_t* c = &codes16[i * 4];
+    return {color_of_code[c[0]], color_of_code[c[1]], color_of_code[c[2]], alpha_of_code[c[3]]};
+  }
+  // Mirrors the rows (a texture whose v runs upwards).
+  void FlipRows();
 };
 
 // glTF alpha modes. MASK and BLEND are drawn opaque, with a warning on load.

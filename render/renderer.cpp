@@ -49,14 +49,16 @@ Status Renderer::Impl::Build(LoadedScene scene, bool checkerboard_shadows) {
   HW_ASSIGN_OR_RETURN(shading,
                       Shading::Create(config, scene.materials, std::move(scene.textures), height));
   std::vector<uint8_t> moves(scene.primitives.size());
+  std::vector<uint32_t> surface(scene.primitives.size());
   for (size_t pi = 0; pi < moves.size(); ++pi) {
     moves[pi] =
         skinned ? skinned->moves()[pi] : all_move || scene.IsUnder(scene.primitives[pi].node, head);
+    surface[pi] = static_cast<uint32_t>(skinned ? skinned->source(static_cast<int>(pi)) : pi);
   }
   std::vector<int> normal_texcoord;
   for (const ShadeMaterial& m : shading.materials)
     normal_texcoord.push_back(m.normal_texture >= 0 ? m.normal_texcoord : -1);
-  HW_ASSIGN_OR_RETURN(embree, EmbreeScene::Build(scene, moves, shading.default_material(),
+  HW_ASSIGN_OR_RETURN(embree, EmbreeScene::Build(scene, moves, surface, shading.default_material(),
                                                  normal_texcoord, skinned.has_value()));
   if (embree.head_bounds().isEmpty()) {
     return InvalidInput(

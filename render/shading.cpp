@@ -17,13 +17,7 @@ Result<Shading> Shading::Create(const SceneConfig& config, const std::vector<Mat
   int attached = -1;
   if (config.base_color_texture) {
     HW_ASSIGN_OR_RETURN(Texture t, LoadTextureFile(*config.base_color_texture));
-    if (config.base_color_texture_flip_v) {
-      for (int y = 0; y < t.height / 2; ++y) {
-        std::swap_ranges(t.rgb.begin() + size_t(y) * t.width * 3,
-                         t.rgb.begin() + size_t(y + 1) * t.width * 3,
-                         t.rgb.begin() + size_t(t.height - 1 - y) * t.width * 3);
-      }
-    }
+    if (config.base_color_texture_flip_v) t.FlipRows();
     attached = static_cast<int>(s.textures.size());
     s.textures.push_back(std::move(t));
   }
@@ -86,48 +80,84 @@ Result<Shading> Shading::Create(const SceneConfig& config, const std::vector<Mat
   return s;
 }
 
-V3 Shading::SampleTexture(const Texture& t, float u, float v) const {
-  auto wrap = [](float x, int n, WrapMode m) {
+namespace {
+
+// The texel index that the integer-valued coordinate x (in texels) reads along an axis of n
+// texels under wrap mode m.
+int WrapTexel(float x, int n, WrapMode m) {
+  if (std::abs(x) < 16777216.0f) {  // exactly an integer: wrap in integers
+    const int64_t i = static_cast<int64_t>(x);
     switch (m) {
       case WrapMode::kClampToEdge:
-        return std::clamp(x, 0.0f, float(n - 1));
+        return static_cast<int>(std::clamp<int64_t>(i, 0, n - 1));
       case WrapMode::kMirroredRepeat: {
-        float p = std::fmod(x, 2.0f * n);
-        if (p < 0) p += 2.0f * n;
-        return p < n ? p : 2.0f * n - 1 - p;
+        int64_t p = i % (2 * int64_t(n));
+        if (p < 0) p += 2 * int64_t(n);
+        return static_cast<int>(p < n ? p : 2 * int64_t(n) - 1 - p);
       }
       case WrapMode::kRepeat:
       default: {
-        float p = std::fmod(x, float(n));
+        int64_t p = i % n;
         if (p < 0) p += n;
-        return p;
+        return static_cast<int>(p);
       }
     }
-  };
+  }
+  if (!std::isfinite(x)) return 0;  // a coordinate that is not a number reads the first texel
+  float p;
+  switch (m) {
+    case WrapMode::kClampToEdge:
+      p = std::clamp(x, 0.0f, float(n - 1));
+      break;
+    case WrapMode::kMirroredRepeat:
+      p = std::fmod(x, 2.0f * n);
+      if (p < 0) p += 2.0f * n;
+      p = p < n ? p : 2.0f * n - 1 - p;
+      break;
+    case WrapMode::kRepeat:
+    default:
+      p = std::fmod(x, float(n));
+      if (p < 0) p += n;
+  }
+  return std::clamp(static_cast<int>(p), 0, n - 1);
+}
+
+}  // namespace
+
+TexelFootprint Footprint(const Texture& t, float u, float v) {
+  TexelFootprint f;
   if (t.nearest) {  // the sampler's magFilter NEAREST
-    const int x = std::clamp(static_cast<int>(wrap(std::floor(u * t.width), t.width, t.wrap_s)), 0,
-                             t.width - 1);
-    const int y = std::clamp(static_cast<int>(wrap(std::floor(v * t.height), t.height, t.wrap_t)),
-                             0, t.height - 1);
-    const float* p = &t.rgb[(size_t(y) * t.width + x) * 3];
-    return V3(p[0], p[1], p[2]);
+    const int x = WrapTexel(std::floor(u * t.width), t.width, t.wrap_s);
+    const int y = WrapTexel(std::floor(v * t.height), t.height, t.wrap_t);
+    f.count = 1;
+    f.texel[0] = size_t(y) * t.width + x;
+    f.weight[0] = 1;
+    return f;
   }
   // Bilinear on texel centres.
   const float fx = u * t.width - 0.5f, fy = v * t.height - 0.5f;
   const float x0f = std::floor(fx), y0f = std::floor(fy);
   const float ax = fx - x0f, ay = fy - y0f;
-  V3 acc(0, 0, 0);
-  for (int dy = 0; dy < 2; ++dy) {
+  const int xs[2] = {WrapTexel(x0f, t.width, t.wrap_s), WrapTexel(x0f + 1, t.width, t.wrap_s)};
+  const int ys[2] = {WrapTexel(y0f, t.height, t.wrap_t), WrapTexel(y0f + 1, t.height, t.wrap_t)};
+  f.count = 4;
+  for (int dy = 0; dy < 2; ++dy)
     for (int dx = 0; dx < 2; ++dx) {
-      int x = static_cast<int>(wrap(x0f + dx, t.width, t.wrap_s));
-      int y = static_cast<int>(wrap(y0f + dy, t.height, t.wrap_t));
-      x = std::clamp(x, 0, t.width - 1);
-      y = std::clamp(y, 0, t.height - 1);
-      const float w = (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay);
-      const float* p = &t.rgb[(size_t(y) * t.width + x) * 3];
-      acc += w * V3(p[0], p[1], p[2]);
+      f.texel[dy * 2 + dx] = size_t(ys[dy]) * t.width + xs[dx];
+      f.weight[dy * 2 + dx] = (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay);
     }
-  }
+  return f;
+}
+
+bool SameFootprint(const Texture& a, const Texture& b) {
+  return a.width == b.width && a.height == b.height && a.wrap_s == b.wrap_s &&
+         a.wrap_t == b.wrap_t && a.nearest == b.nearest;
+}
+
+Eigen::Vector4f SampleAt(const Texture& t, const TexelFootprint& f) {
+  if (f.count == 1) return t.Texel(f.texel[0]);
+  Eigen::Vector4f acc(0, 0, 0, 0);
+  for (int k = 0; k < f.count; ++k) acc += f.weight[k] * t.Texel(f.texel[k]);
   return acc;
 }
 
@@ -217,16 +247,24 @@ void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
     s->snz[i] = w * n0[2] + u * n1[2] + v * n2[2];
     const ShadeMaterial& mat = m.shading.materials[g.material];
     // A texture's value at the hit, through its material's TEXCOORD_n set (a texture the
-    // primitive has no coordinates for is not drawn).
+    // primitive has no coordinates for is not drawn). The maps of one material usually share
+    // their set, size and sampler: their texels are found once.
+    const Texture* last = nullptr;
+    int last_set = -1;
+    TexelFootprint fp;
     auto sample = [&](int texture, int set, V3* value) {
       const std::vector<float>* uv = texture >= 0 ? g.Texcoords(set) : nullptr;
       if (!uv) return false;
-      const float* t0 = &(*uv)[tri[0] * 2];
-      const float* t1 = &(*uv)[tri[1] * 2];
-      const float* t2 = &(*uv)[tri[2] * 2];
-      *value =
-          m.shading.SampleTexture(m.shading.textures[texture], w * t0[0] + u * t1[0] + v * t2[0],
-                                  w * t0[1] + u * t1[1] + v * t2[1]);
+      const Texture& t = m.shading.textures[texture];
+      if (!last || set != last_set || !SameFootprint(t, *last)) {
+        const float* t0 = &(*uv)[tri[0] * 2];
+        const float* t1 = &(*uv)[tri[1] * 2];
+        const float* t2 = &(*uv)[tri[2] * 2];
+        fp = Footprint(t, w * t0[0] + u * t1[0] + v * t2[0], w * t0[1] + u * t1[1] + v * t2[1]);
+        last = &t;
+        last_set = set;
+      }
+      *value = SampleAt(t, fp).head<3>();
       return true;
     };
     V3 base = mat.base, texel;
@@ -258,7 +296,7 @@ void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
     s->br[i] = base.x() * (1 - metallic);
     s->bg[i] = base.y() * (1 - metallic);
     s->bb[i] = base.z() * (1 - metallic);
-    o.key = (s->head[i] ? 0x80000000u : 0u) | (rh.hit.geomID[i] & 0x7FFFFFFFu);
+    o.key = g.surface;
     o.depth = rh.ray.tfar[i];
     o.head = s->head[i];
   }

@@ -4,7 +4,8 @@
 // lanes at a time, and the tone curve to sRGB.
 //
 //   SceneConfig + the glTF's materials and textures -> Shading::Create
-//   per packet (shading.cpp, Renderer::Impl::TracePacket): base colour (SampleTexture) ->
+//   per packet (shading.cpp, Renderer::Impl::TracePacket): base colour and maps (Footprint,
+//   SampleAt) ->
 //     ambient (sky above, ground below) -> per light: BRDF x visibility -> linear RGB
 //   per pixel: SrgbEncoder (a highlight shoulder, then sRGB 8-bit)
 //
@@ -28,6 +29,19 @@
 #include "render/scene_config.h"
 
 namespace headwarp::render {
+
+// Where a lookup at (u, v) (texture units) reads: the four texels of the bilinear filter on
+// texel centres with the texture's wrap modes, or one for magFilter NEAREST. Textures of the
+// same size and sampler (SameFootprint) read the same texels at the same (u, v).
+struct TexelFootprint {
+  size_t texel[4];  // x + y * width
+  float weight[4];
+  int count = 0;
+};
+TexelFootprint Footprint(const Texture& t, float u, float v);
+bool SameFootprint(const Texture& a, const Texture& b);
+// Linear RGB and alpha, filtered over the footprint.
+Eigen::Vector4f SampleAt(const Texture& t, const TexelFootprint& f);
 
 struct ShadeMaterial {
   Eigen::Vector3f base{0.8f, 0.8f, 0.8f};  // linear base colour factor
@@ -67,8 +81,6 @@ struct Shading {
   static Result<Shading> Create(const SceneConfig& config, const std::vector<Material>& materials,
                                 std::vector<Texture> textures, int height_px);
   int default_material() const { return static_cast<int>(materials.size()) - 1; }
-  // Bilinear on texel centres with the texture's wrap modes; (u, v) in texture units.
-  Eigen::Vector3f SampleTexture(const Texture& t, float u, float v) const;
 };
 
 // The BRDF times the cosine for one light direction d and view direction v (towards the

@@ -30,6 +30,8 @@ class SkinnedScene {
 
   // Per primitive of the prepared scene: whether the head joints move it.
   const std::vector<bool>& moves() const { return moves_; }
+  // Per primitive of the prepared scene: the file's primitive it is a piece of.
+  int source(int primitive) const { return source_[primitive]; }
   // Poses the moving piece `primitive` at `model_rotvec` (radians, model axes): world xyz
   // positions and unit normals per vertex, as float (the tracer's format), in the same order
   // as the piece's vertices.
