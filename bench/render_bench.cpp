@@ -7,7 +7,9 @@
 // The ratio to report is BM_Render/<quality> / BM_PrimaryOnly (docs/render.md), and
 // BM_DefaultOverBare measures it interleaved: on a shared virtual machine whose speed drifts
 // by 10-30 % within minutes, runs seconds apart are not comparable, chunks of frames
-// alternating between the two loops are.
+// alternating between the two loops are. BM_AvatarOverMannequin compares the rigged avatar
+// (scenes/avatar.json, needs ../shared/data) with the mannequin the same way, on one thread,
+// with each one's rays per frame: --benchmark_filter=AvatarOverMannequin.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -44,6 +46,18 @@ std::unique_ptr<render::Renderer> Make(render::Quality q, int threads,
   auto r = render::Renderer::Create(*config, o);
   if (!r.ok()) return nullptr;
   return std::move(r).value();
+}
+
+// The process's CPU time (all threads), in seconds.
+double CpuNow() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
 Vec3 Pose(int64_t i) {
@@ -108,18 +122,13 @@ void BM_DefaultOverBare(benchmark::State& state) {
     return;
   }
   constexpr int kChunk = 5;
-  auto cpu_now = [] {
-    timespec ts{};
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-  };
   std::vector<double> wall[2], cpu[2];
   headwarp::ImageU8 img;
   int64_t i = 0, hits = 0;
   for (auto _ : state) {
     for (int which = 0; which < 2; ++which) {
       const auto w0 = std::chrono::steady_clock::now();
-      const double c0 = cpu_now();
+      const double c0 = CpuNow();
       for (int k = 0; k < kChunk; ++k) {
         const Vec3 pose = Pose(i + k);
         const bool ok =
@@ -128,17 +137,13 @@ void BM_DefaultOverBare(benchmark::State& state) {
       }
       wall[which].push_back(
           std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count() / kChunk);
-      cpu[which].push_back((cpu_now() - c0) / kChunk);
+      cpu[which].push_back((CpuNow() - c0) / kChunk);
     }
     i += kChunk;
     benchmark::DoNotOptimize(hits);
   }
-  auto median = [](std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v.empty() ? 0.0 : v[v.size() / 2];
-  };
-  const double wd = median(wall[0]), wb = median(wall[1]);
-  const double cd = median(cpu[0]), cb = median(cpu[1]);
+  const double wd = Median(wall[0]), wb = Median(wall[1]);
+  const double cd = Median(cpu[0]), cb = Median(cpu[1]);
   state.SetLabel("default / bare loop, 2 threads, interleaved");
   state.counters["default_ms"] = 1e3 * wd;
   state.counters["bare_ms"] = 1e3 * wb;
@@ -158,11 +163,6 @@ void BM_AvatarOverMannequin(benchmark::State& state) {
     return;
   }
   constexpr int kChunk = 5;
-  auto cpu_now = [] {
-    timespec ts{};
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-  };
   std::vector<double> cpu[2];
   int64_t traced[2] = {0, 0}, blocks[2] = {0, 0}, refined[2] = {0, 0}, shadow[2] = {0, 0},
           primary[2] = {0, 0};
@@ -172,7 +172,7 @@ void BM_AvatarOverMannequin(benchmark::State& state) {
   for (auto _ : state) {
     for (int which = 0; which < 2; ++which) {
       render::Renderer& r = which == 0 ? *man : *ava;
-      const double c0 = cpu_now();
+      const double c0 = CpuNow();
       for (int k = 0; k < kChunk; ++k) {
         if (!r.Render(Pose(i + k), &img).ok()) state.SkipWithError("render failed");
         traced[which] += r.last_stats().traced_blocks;
@@ -181,16 +181,12 @@ void BM_AvatarOverMannequin(benchmark::State& state) {
         shadow[which] += r.last_stats().shadow_rays;
         primary[which] += r.last_stats().primary_rays;
       }
-      cpu[which].push_back((cpu_now() - c0) / kChunk);
+      cpu[which].push_back((CpuNow() - c0) / kChunk);
     }
     i += kChunk;
     frames += kChunk;
   }
-  auto median = [](std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v.empty() ? 0.0 : v[v.size() / 2];
-  };
-  const double cm = median(cpu[0]), ca = median(cpu[1]);
+  const double cm = Median(cpu[0]), ca = Median(cpu[1]);
   const double nf = std::max<double>(1, static_cast<double>(frames));
   for (int which = 0; which < 2; ++which) {
     const std::string who = which == 0 ? "mannequin" : "avatar";

@@ -24,8 +24,8 @@ cd "$work"
 echo "work folder: $work"
 
 peak_mib() { awk -F: '/Maximum resident set size/ {gsub(/ /, "", $2); printf "%.0f", $2 / 1024}' "$1"; }
-wall_s() { awk -F': ' '/Elapsed \(wall clock\)/ {n = split($2, p, ":"); s = 0;
-  for (i = 1; i <= n; i++) s = s * 60 + p[i]; print s}' "$1"; }
+# shellcheck source=bench/time_v.sh
+source "$here/bench/time_v.sh"
 
 # 48 kHz stories: the worst common case for the original audio (an hour is 691 MB as float).
 [ -f story48.wav ] || {

@@ -20,10 +20,8 @@ cd "$work"
 # The example story of the quickstart, cut to exactly 60 s.
 espeak-ng -s 150 -f "$here/examples/story.txt" -w story_full.wav
 sox story_full.wav story60.wav trim 0 60
-peak_kb() { awk -F: '/Maximum resident set size/ {gsub(/ /, "", $2); print $2}' "$1"; }
-wall_s() { awk -F': ' '/Elapsed \(wall clock\)/ {n = split($2, p, ":"); s = 0;
-  for (i = 1; i <= n; i++) s = s * 60 + p[i]; print s}' "$1"; }
-cpu_s() { awk -F': ' '/User time/ {u = $2} /System time/ {s = $2} END {print u + s}' "$1"; }
+# shellcheck source=bench/time_v.sh
+source "$here/bench/time_v.sh"
 
 # This machine's parallel capacity: one CPU loop alone, then two at once. The host's two
 # cores are shared: the same work took from 1.0 to 1.9 cores' worth on different days, and
