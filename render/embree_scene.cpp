@@ -4,6 +4,7 @@
 #include <string>
 
 #include "core/log.h"
+#include "render/shading.h"
 #include "render/tangent_space.h"
 
 namespace headwarp::render {
@@ -25,6 +26,31 @@ GeometryHandle NewInstance(RTCDevice device, RTCScene scene) {
   return g;
 }
 
+// Embree's filter for meshes with an alpha mask (intersect and occluded): lanes whose hit is
+// cut out are made invalid, so the ray goes on.
+void AlphaCutoutFilter(const RTCFilterFunctionNArguments* args) {
+  const auto* md = static_cast<const MeshData*>(args->geometryUserPtr);
+  const AlphaCutout& a = *md->cutout;
+  const std::vector<float>* uv = a.texture ? md->Texcoords(a.texcoord) : nullptr;
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] != -1) continue;
+    float alpha = a.factor;
+    if (uv) {
+      const unsigned prim = RTCHitN_primID(args->hit, args->N, i);
+      const float u = RTCHitN_u(args->hit, args->N, i), v = RTCHitN_v(args->hit, args->N, i);
+      const float w = 1 - u - v;
+      const uint32_t* tri = &md->indices[size_t(prim) * 3];
+      const float* t0 = &(*uv)[tri[0] * 2];
+      const float* t1 = &(*uv)[tri[1] * 2];
+      const float* t2 = &(*uv)[tri[2] * 2];
+      alpha *= SampleAt(*a.texture, Footprint(*a.texture, w * t0[0] + u * t1[0] + v * t2[0],
+                                              w * t0[1] + u * t1[1] + v * t2[1]))
+                   .w();
+    }
+    if (alpha < a.cutoff) args->valid[i] = 0;
+  }
+}
+
 RTCIntersectContext Context(bool coherent) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
@@ -34,10 +60,9 @@ RTCIntersectContext Context(bool coherent) {
 
 }  // namespace
 
-Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, const std::vector<uint8_t>& moves,
-                                       const std::vector<uint32_t>& surface, int default_material,
-                                       const std::vector<int>& normal_texcoord,
-                                       bool deforming_head) {
+Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, EmbreeBuildOptions options) {
+  const std::vector<uint8_t>& moves = options.moves;
+  const bool deforming_head = options.deforming_head;
   EmbreeScene s;
   // No "threads=" for Embree: with TBB it turns that into a process-wide cap
   // (tbb::global_control), which would also bind every other renderer and the caller's own
@@ -49,7 +74,8 @@ Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, const std::vect
   RTCDevice device = s.device_.get();
   rtcSetDeviceErrorFunction(device, EmbreeError, nullptr);
 
-  s.normal_texcoord_ = normal_texcoord;
+  s.normal_texcoord_ = std::move(options.normal_texcoord);
+  s.cutout_ = std::move(options.cutout);
   for (int k = 0; k < 2; ++k) {
     SceneHandle& part = s.part_scene_[k];
     part = SceneHandle(rtcNewScene(device));
@@ -106,8 +132,13 @@ Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, const std::vect
     md.uvs = p.uvs;
     md.texcoords = p.texcoords;
     if (md.texcoords.empty() && !p.uvs.empty()) md.texcoords.push_back(p.uvs);
-    md.material = p.material >= 0 ? p.material : default_material;
-    md.surface = surface[pi];
+    md.material = p.material >= 0 ? p.material : options.default_material;
+    md.surface = options.surface[pi];
+    if (md.material < static_cast<int>(s.cutout_.size()) && s.cutout_[md.material].enabled) {
+      md.cutout = &s.cutout_[md.material];
+      rtcSetGeometryIntersectFilterFunction(g.get(), AlphaCutoutFilter);
+      rtcSetGeometryOccludedFilterFunction(g.get(), AlphaCutoutFilter);
+    }
     s.UpdateTangents(v, &md);
     const bool refit = is_head && deforming_head;
     if (refit) rtcSetGeometryBuildQuality(g.get(), RTC_BUILD_QUALITY_REFIT);
@@ -126,6 +157,15 @@ Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, const std::vect
     list[id] = std::move(md);
     s.triangles_ += static_cast<int64_t>(p.num_triangles());
   }
+  // The filters' user data: the meshes, now that their lists no longer grow.
+  for (int part = 0; part < 2; ++part)
+    for (size_t id = 0; id < s.part_meshes_[part].size(); ++id) {
+      MeshData& md = s.part_meshes_[part][id];
+      if (!md.cutout) continue;
+      RTCGeometry g = rtcGetGeometry(s.part_scene_[part].get(), static_cast<unsigned>(id));
+      rtcSetGeometryUserData(g, &md);
+      rtcCommitGeometry(g);
+    }
   for (SceneHandle& part : s.part_scene_) rtcCommitScene(part.get());
   s.top_ = SceneHandle(rtcNewScene(device));
   {

@@ -123,6 +123,17 @@ inline void SetShadowLane(RTCRay16& r, int i, const Eigen::Vector3f& org,
 }
 
 // Shading data of one mesh, in world space at the rest pose.
+// A material's alpha mask (glTF alphaMode MASK, §3.9.4): a hit whose alpha, the base colour
+// factor's times the base colour texture's (filtered like the colour, at the hit), is below
+// `cutoff` is no hit, for every ray (camera, shadow, refinement).
+struct AlphaCutout {
+  bool enabled = false;
+  float factor = 1;
+  float cutoff = 0.5f;
+  const Texture* texture = nullptr;  // the base colour texture (outlives the scene), or null
+  int texcoord = 0;                  // its TEXCOORD_n set
+};
+
 struct MeshData {
   int primitive = -1;                         // index into LoadedScene::primitives
   std::vector<float> normals;                 // xyz per vertex, unit
@@ -134,13 +145,28 @@ struct MeshData {
   // The surface it is part of (the pixels' key): the pieces of one skinned primitive, split
   // into moving and static triangles, share theirs, so their seam is no edge.
   uint32_t surface = 0;
-  uint32_t first_vertex = 0;  // of a head mesh: its first vertex in head_vertices()
+  const AlphaCutout* cutout = nullptr;  // its material's alpha mask, or null (opaque)
+  uint32_t first_vertex = 0;            // of a head mesh: its first vertex in head_vertices()
   // The TEXCOORD_n set `set`, or null when the mesh has none.
   const std::vector<float>* Texcoords(int set) const {
     return set >= 0 && set < static_cast<int>(texcoords.size()) && !texcoords[set].empty()
                ? &texcoords[set]
                : nullptr;
   }
+};
+
+// What EmbreeScene::Build needs beside the scene.
+struct EmbreeBuildOptions {
+  std::vector<uint8_t> moves;     // per primitive: != 0 when it moves with the head
+  std::vector<uint32_t> surface;  // per primitive: its MeshData::surface (< 2^31)
+  int default_material = -1;      // the material of primitives without one
+  // Per material: the TEXCOORD_n set of its normal map (-1: none; those meshes get tangents)
+  // and its alpha mask.
+  std::vector<int> normal_texcoord;
+  std::vector<AlphaCutout> cutout;
+  // The head part as a dynamic two-level scene (RTC_BUILD_QUALITY_LOW) of meshes built with
+  // RTC_BUILD_QUALITY_REFIT, whose vertices SetHeadVertices rewrites.
+  bool deforming_head = false;
 };
 
 class EmbreeScene {
@@ -154,17 +180,11 @@ class EmbreeScene {
   EmbreeScene(EmbreeScene&&) = default;
   EmbreeScene& operator=(EmbreeScene&&) = default;
 
-  // Builds the device, one scene per part from the primitives of `scene` (moves[i] != 0:
-  // primitive i moves with the head) and the top scenes. `default_material` is the
-  // material of primitives without one. A singular node transform is an error naming the
-  // file. Runs Embree's builds in the caller's TBB arena.
-  // `normal_texcoord[m]` is the TEXCOORD_n set of material m's normal map (-1: none): those
-  // meshes get tangents. With `deforming_head` the head part is a dynamic two-level scene
-  // (RTC_BUILD_QUALITY_LOW) of meshes built with RTC_BUILD_QUALITY_REFIT, whose vertices
-  // SetHeadVertices rewrites. `surface[i]` is primitive i's MeshData::surface (< 2^31).
-  static Result<EmbreeScene> Build(const LoadedScene& scene, const std::vector<uint8_t>& moves,
-                                   const std::vector<uint32_t>& surface, int default_material,
-                                   const std::vector<int>& normal_texcoord, bool deforming_head);
+  // Builds the device, one scene per part from the primitives of `scene` (split by
+  // `options.moves`) and the top scenes; meshes of an alpha-masked material get Embree
+  // filter functions that drop the cut-out hits. A singular node transform is an error
+  // naming the file. Runs Embree's builds in the caller's TBB arena.
+  static Result<EmbreeScene> Build(const LoadedScene& scene, EmbreeBuildOptions options);
   // A deforming head: fill(primitive, positions, normals) writes each head mesh's world
   // vertices and unit normals; the tangents, the head's vertices and bounds follow, the BVHs
   // are refitted and the top scenes (and with `head_only_too` head_top) re-committed.
@@ -222,6 +242,7 @@ class EmbreeScene {
   std::vector<uint32_t> head_triangles_;
   int64_t triangles_ = 0;
   std::vector<int> normal_texcoord_;
+  std::vector<AlphaCutout> cutout_;  // per material (MeshData::cutout points here)
   // A deforming head: each head mesh's geometry (held by its scene) and vertex buffer.
   std::vector<RTCGeometry> head_geometry_;
   std::vector<float*> head_vertex_buffer_;

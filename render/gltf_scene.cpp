@@ -842,10 +842,17 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
     mat.normal_texcoord = gm.normalTexture.texCoord;
     mat.normal_scale = static_cast<float>(gm.normalTexture.scale);
     mat.alpha_cutoff = static_cast<float>(gm.alphaCutoff);
-    if (gm.alphaMode == "MASK" || gm.alphaMode == "BLEND") {
-      mat.alpha_mode = gm.alphaMode == "MASK" ? AlphaMode::kMask : AlphaMode::kBlend;
-      LogWarning(file + ": material " + std::to_string(m) + " ('" + gm.name + "') has alphaMode " +
-                 gm.alphaMode + ", which this renderer draws opaque (alpha is ignored)");
+    if (gm.alphaMode == "MASK") {
+      mat.alpha_mode = AlphaMode::kMask;
+      if (!(gm.alphaCutoff >= 0))
+        return rd.Error("material " + std::to_string(m) + " has alphaCutoff " +
+                            std::to_string(gm.alphaCutoff) + ", below 0",
+                        "set alphaCutoff to a value >= 0 (glTF's default is 0.5)");
+    } else if (gm.alphaMode == "BLEND") {
+      mat.alpha_mode = AlphaMode::kBlend;
+      LogWarning(file + ": material " + std::to_string(m) + " ('" + gm.name +
+                 "') has alphaMode BLEND, which this renderer draws opaque (alpha blending is "
+                 "not implemented; alphaMode MASK is)");
     } else if (!gm.alphaMode.empty() && gm.alphaMode != "OPAQUE") {
       return rd.Error("material " + std::to_string(m) + " has alphaMode '" + gm.alphaMode +
                       "'; glTF allows OPAQUE, MASK and BLEND");

@@ -61,7 +61,8 @@ struct Texture {
   void FlipRows();
 };
 
-// glTF alpha modes. MASK and BLEND are drawn opaque, with a warning on load.
+// glTF alpha modes. MASK cuts out hits below alpha_cutoff (embree_scene.h AlphaCutout);
+// BLEND is drawn opaque, with a warning on load.
 enum class AlphaMode { kOpaque, kMask, kBlend };
 
 struct Material {

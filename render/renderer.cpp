@@ -48,18 +48,27 @@ Status Renderer::Impl::Build(LoadedScene scene, bool checkerboard_shadows) {
   }
   HW_ASSIGN_OR_RETURN(shading,
                       Shading::Create(config, scene.materials, std::move(scene.textures), height));
-  std::vector<uint8_t> moves(scene.primitives.size());
-  std::vector<uint32_t> surface(scene.primitives.size());
-  for (size_t pi = 0; pi < moves.size(); ++pi) {
-    moves[pi] =
+  EmbreeBuildOptions geometry;
+  geometry.moves.resize(scene.primitives.size());
+  geometry.surface.resize(scene.primitives.size());
+  for (size_t pi = 0; pi < scene.primitives.size(); ++pi) {
+    geometry.moves[pi] =
         skinned ? skinned->moves()[pi] : all_move || scene.IsUnder(scene.primitives[pi].node, head);
-    surface[pi] = static_cast<uint32_t>(skinned ? skinned->source(static_cast<int>(pi)) : pi);
+    geometry.surface[pi] =
+        static_cast<uint32_t>(skinned ? skinned->source(static_cast<int>(pi)) : pi);
   }
-  std::vector<int> normal_texcoord;
-  for (const ShadeMaterial& m : shading.materials)
-    normal_texcoord.push_back(m.normal_texture >= 0 ? m.normal_texcoord : -1);
-  HW_ASSIGN_OR_RETURN(embree, EmbreeScene::Build(scene, moves, surface, shading.default_material(),
-                                                 normal_texcoord, skinned.has_value()));
+  geometry.default_material = shading.default_material();
+  for (const ShadeMaterial& m : shading.materials) {
+    geometry.normal_texcoord.push_back(m.normal_texture >= 0 ? m.normal_texcoord : -1);
+    AlphaCutout& a = geometry.cutout.emplace_back();
+    a.enabled = m.alpha_mask;
+    a.factor = m.alpha_factor;
+    a.cutoff = m.alpha_cutoff;
+    a.texture = m.alpha_texture >= 0 ? &shading.textures[m.alpha_texture] : nullptr;
+    a.texcoord = m.texcoord;
+  }
+  geometry.deforming_head = skinned.has_value();
+  HW_ASSIGN_OR_RETURN(embree, EmbreeScene::Build(scene, std::move(geometry)));
   if (embree.head_bounds().isEmpty()) {
     return InvalidInput(
         config.config_path.string(),

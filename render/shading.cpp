@@ -38,6 +38,10 @@ Result<Shading> Shading::Create(const SceneConfig& config, const std::vector<Mat
       sm.normal_texture = src.normal_texture;
       sm.normal_texcoord = src.normal_texcoord;
       sm.normal_scale = src.normal_scale;
+      sm.alpha_mask = src.alpha_mode == AlphaMode::kMask;
+      sm.alpha_factor = src.base_color.w();
+      sm.alpha_cutoff = src.alpha_cutoff;
+      sm.alpha_texture = src.base_color_texture;
     }
     if (config.base_color_override) {
       sm.base = V3(float((*config.base_color_override)[0]), float((*config.base_color_override)[1]),

@@ -55,6 +55,11 @@ struct ShadeMaterial {
   float roughness_factor = 1, metallic_factor = 0;
   int normal_texture = -1, normal_texcoord = 0;
   float normal_scale = 1;
+  // alphaMode MASK: the alpha (factor times `alpha_texture`'s, the file's base colour
+  // texture, through `texcoord`) below which a hit is cut out (embree_scene.h AlphaCutout).
+  bool alpha_mask = false;
+  float alpha_factor = 1, alpha_cutoff = 0.5f;
+  int alpha_texture = -1;
 };
 
 // The Blinn-Phong exponent of a roughness (alpha = roughness^2).
