@@ -56,34 +56,37 @@ void BM_LogDensityWithGradient(benchmark::State& state) {
 }
 BENCHMARK(BM_LogDensityWithGradient)->Arg(1)->Arg(8)->Arg(16);
 
+// The conditional benchmarks' case: 3 components over 12 dims, dim 0 given the other 11.
+struct ConditionalCase {
+  Eigen::MatrixXd x = Data(1000, 12);
+  Gmm g;
+  std::vector<int> given = std::vector<int>(11);
+  ConditionalCase() {
+    GmmFitOptions o;
+    o.num_components = 3;
+    g = *FitGmm(x, o);
+    for (int j = 0; j < 11; ++j) given[j] = j + 1;
+  }
+};
+
 void BM_ConditionalSample(benchmark::State& state) {
-  const Eigen::MatrixXd x = Data(1000, 12);
-  GmmFitOptions o;
-  o.num_components = 3;
-  const Gmm g = *FitGmm(x, o);
-  std::vector<int> given(11);
-  for (int j = 0; j < 11; ++j) given[j] = j + 1;
-  const GmmConditioner c(g, given);
+  const ConditionalCase k;
+  const GmmConditioner c(k.g, k.given);
   Rng rng(2);
   int i = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(c.Sample(x.row(i++ % 1000).tail(11).transpose(), rng)[0]);
+    benchmark::DoNotOptimize(c.Sample(k.x.row(i++ % 1000).tail(11).transpose(), rng)[0]);
   }
 }
 BENCHMARK(BM_ConditionalSample);
 
 // The same through Gmm::Conditional (recomputes the factors on every call).
 void BM_ConditionalSampleUncached(benchmark::State& state) {
-  const Eigen::MatrixXd x = Data(1000, 12);
-  GmmFitOptions o;
-  o.num_components = 3;
-  const Gmm g = *FitGmm(x, o);
-  std::vector<int> given(11);
-  for (int j = 0; j < 11; ++j) given[j] = j + 1;
+  const ConditionalCase k;
   Rng rng(2);
   int i = 0;
   for (auto _ : state) {
-    const Gmm c = g.Conditional(given, x.row(i++ % 1000).tail(11).transpose());
+    const Gmm c = k.g.Conditional(k.given, k.x.row(i++ % 1000).tail(11).transpose());
     benchmark::DoNotOptimize(c.Sample(rng)[0]);
   }
 }

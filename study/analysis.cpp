@@ -9,7 +9,7 @@
 #include "core/csv.h"
 #include "core/file_util.h"
 #include "core/log.h"
-#include "study/random.h"
+#include "core/random.h"
 
 namespace headwarp::study {
 
@@ -242,7 +242,7 @@ Result<AnalysisResult> Analyze(const StudyKey& key, const std::vector<Answer>& a
     pr.wilson = WilsonInterval(pr.wins_a, n);
     // Stage 4: resample participants. Every pairing uses the same stream position per
     // pairing so results do not depend on how many pairings there are before it.
-    Rng local(DeriveSeed(options.seed, "bootstrap/" + pr.system_a + "/" + pr.system_b));
+    SplitMixRng local(DeriveSeed(options.seed, "bootstrap/" + pr.system_a + "/" + pr.system_b));
     std::vector<double> props;
     const auto& pp = per_participant[idx];
     for (int b = 0; b < options.bootstrap_samples && !pp.empty(); ++b) {

@@ -9,9 +9,9 @@
 #include "core/csv.h"
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/random.h"
 #include "core/resources.h"
 #include "study/page_assets.h"
-#include "study/random.h"
 
 namespace headwarp::study {
 
@@ -272,7 +272,7 @@ Result<StudyPlan> MakePlan(const StudySpec& spec) {
       AttachVideos(spec, item, t, jobs, "");
       trials.push_back(std::move(t));
     }
-    Rng order(DeriveSeed(spec.seed, "order/" + part.id));
+    SplitMixRng order(DeriveSeed(spec.seed, "order/" + part.id));
     order.Shuffle(trials);
     for (int c = 1; c <= spec.attention_checks; ++c) {
       const Item& item = items[static_cast<size_t>(c - 1) % num_items];

@@ -53,6 +53,61 @@ struct BoxResult {
   bool converged = false;  // a tolerance was met (not the iteration limit)
 };
 
+// Steps 1, 3 and 5, shared by both methods.
+namespace box_detail {
+
+template <int N>
+Eigen::Matrix<double, N, 1> Clamp(const Eigen::Matrix<double, N, 1>& v,
+                                  const Eigen::Matrix<double, N, 1>& lower,
+                                  const Eigen::Matrix<double, N, 1>& upper) {
+  return v.cwiseMax(lower).cwiseMin(upper).eval();
+}
+
+// Step 1: the projected gradient at r.x; `active` marks the variables held at a bound.
+template <int N>
+Eigen::Matrix<double, N, 1> ProjectedGradient(const BoxResult<N>& r,
+                                              const Eigen::Matrix<double, N, 1>& lower,
+                                              const Eigen::Matrix<double, N, 1>& upper,
+                                              Eigen::Matrix<bool, N, 1>* active) {
+  Eigen::Matrix<double, N, 1> pg = r.gradient;
+  for (int i = 0; i < N; ++i) {
+    (*active)[i] =
+        (r.x[i] <= lower[i] && r.gradient[i] > 0.0) || (r.x[i] >= upper[i] && r.gradient[i] < 0.0);
+    if ((*active)[i]) pg[i] = 0.0;
+  }
+  return pg;
+}
+
+// Step 3: halves t from 1 until clamp(r.x + t d) passes the Armijo test; value_and_gradient(x,
+// &g) -> f. False when no step passes within max_line_search_steps.
+template <int N, typename F>
+bool LineSearch(F&& value_and_gradient, BoxResult<N>& r, const Eigen::Matrix<double, N, 1>& d,
+                const Eigen::Matrix<double, N, 1>& lower, const Eigen::Matrix<double, N, 1>& upper,
+                const BoxMinimizerOptions& options, Eigen::Matrix<double, N, 1>* x_new,
+                Eigen::Matrix<double, N, 1>* g_new, double* f_new) {
+  double t = 1.0;
+  for (int k = 0; k < options.max_line_search_steps; ++k, t *= 0.5) {
+    *x_new = Clamp<N>(r.x + t * d, lower, upper);
+    *f_new = value_and_gradient(*x_new, g_new);
+    ++r.evaluations;
+    if (std::isfinite(*f_new) &&
+        *f_new <= r.value + options.armijo_c1 * r.gradient.dot(*x_new - r.x)) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// Step 5: the step s was below step_tolerance or the decrease below value_tolerance.
+template <int N>
+bool Stalled(const Eigen::Matrix<double, N, 1>& s, double decrease, double f_old,
+             const BoxMinimizerOptions& options) {
+  return s.cwiseAbs().maxCoeff() < options.step_tolerance ||
+         decrease <= options.value_tolerance * std::max(1.0, std::abs(f_old));
+}
+
+}  // namespace box_detail
+
 // f(x, &gradient) -> value. x0 is clamped into the box first. lower <= upper (per component).
 template <int N, typename F>
 BoxResult<N> MinimizeBox(F&& f, const Eigen::Matrix<double, N, 1>& x0,
@@ -61,10 +116,9 @@ BoxResult<N> MinimizeBox(F&& f, const Eigen::Matrix<double, N, 1>& x0,
                          const BoxMinimizerOptions& options = {}) {
   using Vec = Eigen::Matrix<double, N, 1>;
   using Mat = Eigen::Matrix<double, N, N>;
-  auto clamp = [&](const Vec& v) { return v.cwiseMax(lower).cwiseMin(upper).eval(); };
 
   BoxResult<N> r;
-  r.x = clamp(x0);
+  r.x = box_detail::Clamp<N>(x0, lower, upper);
   r.value = f(r.x, &r.gradient);
   r.evaluations = 1;
   Mat h = Mat::Identity();
@@ -73,12 +127,7 @@ BoxResult<N> MinimizeBox(F&& f, const Eigen::Matrix<double, N, 1>& x0,
   for (r.iterations = 0; r.iterations < options.max_iterations; ++r.iterations) {
     // Step 1.
     Eigen::Matrix<bool, N, 1> active;
-    Vec pg = r.gradient;
-    for (int i = 0; i < N; ++i) {
-      active[i] = (r.x[i] <= lower[i] && r.gradient[i] > 0.0) ||
-                  (r.x[i] >= upper[i] && r.gradient[i] < 0.0);
-      if (active[i]) pg[i] = 0.0;
-    }
+    const Vec pg = box_detail::ProjectedGradient<N>(r, lower, upper, &active);
     if (pg.cwiseAbs().maxCoeff() < options.gradient_tolerance) {
       r.converged = true;
       break;
@@ -102,21 +151,9 @@ BoxResult<N> MinimizeBox(F&& f, const Eigen::Matrix<double, N, 1>& x0,
       if (norm > 1.0) d /= norm;
     }
     // Step 3.
-    double t = 1.0;
     Vec x_new, g_new;
     double f_new = 0.0;
-    bool accepted = false;
-    for (int k = 0; k < options.max_line_search_steps; ++k, t *= 0.5) {
-      x_new = clamp(r.x + t * d);
-      f_new = f(x_new, &g_new);
-      ++r.evaluations;
-      if (std::isfinite(f_new) &&
-          f_new <= r.value + options.armijo_c1 * r.gradient.dot(x_new - r.x)) {
-        accepted = true;
-        break;
-      }
-    }
-    if (!accepted) {
+    if (!box_detail::LineSearch<N>(f, r, d, lower, upper, options, &x_new, &g_new, &f_new)) {
       if (h_is_identity) {
         r.converged = true;  // no decrease even along the projected gradient: at precision
         break;
@@ -142,8 +179,7 @@ BoxResult<N> MinimizeBox(F&& f, const Eigen::Matrix<double, N, 1>& x0,
       h_is_identity = false;
     }
     // Step 5.
-    if (s.cwiseAbs().maxCoeff() < options.step_tolerance ||
-        decrease <= options.value_tolerance * std::max(1.0, std::abs(f_old))) {
+    if (box_detail::Stalled<N>(s, decrease, f_old, options)) {
       r.converged = true;
       ++r.iterations;
       break;
@@ -161,21 +197,15 @@ BoxResult<N> MinimizeBoxNewton(F&& f, const Eigen::Matrix<double, N, 1>& x0,
                                const BoxMinimizerOptions& options = {}) {
   using Vec = Eigen::Matrix<double, N, 1>;
   using Mat = Eigen::Matrix<double, N, N>;
-  auto clamp = [&](const Vec& v) { return v.cwiseMax(lower).cwiseMin(upper).eval(); };
 
   BoxResult<N> r;
-  r.x = clamp(x0);
+  r.x = box_detail::Clamp<N>(x0, lower, upper);
   Mat h;
   r.value = f(r.x, &r.gradient, &h);
   r.evaluations = 1;
   for (r.iterations = 0; r.iterations < options.max_iterations; ++r.iterations) {
     Eigen::Matrix<bool, N, 1> active;
-    Vec pg = r.gradient;
-    for (int i = 0; i < N; ++i) {
-      active[i] = (r.x[i] <= lower[i] && r.gradient[i] > 0.0) ||
-                  (r.x[i] >= upper[i] && r.gradient[i] < 0.0);
-      if (active[i]) pg[i] = 0.0;
-    }
+    const Vec pg = box_detail::ProjectedGradient<N>(r, lower, upper, &active);
     if (pg.cwiseAbs().maxCoeff() < options.gradient_tolerance) {
       r.converged = true;
       break;
@@ -198,21 +228,13 @@ BoxResult<N> MinimizeBoxNewton(F&& f, const Eigen::Matrix<double, N, 1>& x0,
       if (active[i]) d[i] = 0.0;
     }
     if (!(d.dot(pg) < 0.0) || !d.allFinite()) d = -pg;
-    double t = 1.0;
     Vec x_new, g_new;
     double f_new = 0.0;
-    bool accepted = false;
-    for (int k = 0; k < options.max_line_search_steps; ++k, t *= 0.5) {
-      x_new = clamp(r.x + t * d);
-      f_new = f(x_new, &g_new, static_cast<Mat*>(nullptr));
-      ++r.evaluations;
-      if (std::isfinite(f_new) &&
-          f_new <= r.value + options.armijo_c1 * r.gradient.dot(x_new - r.x)) {
-        accepted = true;
-        break;
-      }
-    }
-    if (!accepted) {
+    const auto value_and_gradient = [&](const Vec& x, Vec* g) {
+      return f(x, g, static_cast<Mat*>(nullptr));
+    };
+    if (!box_detail::LineSearch<N>(value_and_gradient, r, d, lower, upper, options, &x_new, &g_new,
+                                   &f_new)) {
       r.converged = true;  // no decrease along a descent direction: at working precision
       break;
     }
@@ -222,8 +244,7 @@ BoxResult<N> MinimizeBoxNewton(F&& f, const Eigen::Matrix<double, N, 1>& x0,
     r.x = x_new;
     r.value = f(r.x, &r.gradient, &h);  // Hessian at the new point (value is f_new again)
     ++r.evaluations;
-    if (s.cwiseAbs().maxCoeff() < options.step_tolerance ||
-        decrease <= options.value_tolerance * std::max(1.0, std::abs(f_old))) {
+    if (box_detail::Stalled<N>(s, decrease, f_old, options)) {
       r.converged = true;
       ++r.iterations;
       break;

@@ -61,7 +61,8 @@
 
 namespace headwarp::baseline {
 
-inline constexpr int kFramewiseModelVersion = 1;
+// Version 2: each GMM in synth/gmm/gmm_json.h's layout (version 1 had its own).
+inline constexpr int kFramewiseModelVersion = 2;
 
 // Vectors and matrices of at most 8 entries per side, on the stack (no heap allocation in the
 // per-frame loop).

@@ -9,6 +9,7 @@
 #include "core/file_util.h"
 #include "core/json_reader.h"
 #include "synth/baseline/framewise.h"
+#include "synth/gmm/gmm_json.h"
 
 namespace headwarp::baseline {
 namespace {
@@ -16,25 +17,6 @@ namespace {
 using nlohmann::json;
 
 constexpr const char* kFormat = "headwarp-framewise-model";
-
-json GmmToJson(const gmm::Gmm& g) {
-  json j;
-  j["weights"] = g.weights();
-  json means = json::array(), covs = json::array();
-  for (int k = 0; k < g.num_components(); ++k) {
-    means.push_back(std::vector<double>(g.means()[k].data(), g.means()[k].data() + g.dims()));
-    json rows = json::array();
-    for (int r = 0; r < g.dims(); ++r) {
-      std::vector<double> row(static_cast<size_t>(g.dims()));
-      for (int c = 0; c < g.dims(); ++c) row[static_cast<size_t>(c)] = g.covariances()[k](r, c);
-      rows.push_back(row);
-    }
-    covs.push_back(rows);
-  }
-  j["means"] = means;
-  j["covariances"] = covs;
-  return j;
-}
 
 json TermToJson(const FramewiseTerm& t, bool voiced) {
   json j;
@@ -49,7 +31,7 @@ json TermToJson(const FramewiseTerm& t, bool voiced) {
                     {"heldout_mean_loglik", t.heldout_mean_loglik},
                     {"train_frames", t.train_frames},
                     {"heldout_frames", t.heldout_frames}};
-  j["gmm"] = GmmToJson(t.gmm);
+  j["gmm"] = gmm::GmmToJson(t.gmm);
   return j;
 }
 
@@ -93,42 +75,6 @@ Result<std::vector<ProvenanceItem>> ReadItems(Reader& rd, const json& items,
     out.push_back(std::move(it));
   }
   return out;
-}
-
-Result<gmm::Gmm> GmmFromJson(Reader& rd, const json& j, const std::string& where, int dims) {
-  HW_RETURN_IF_ERROR(rd.Keys(j, where, {"weights", "means", "covariances"}));
-  HW_ASSIGN_OR_RETURN(const json* w, rd.Field(j, "weights", where));
-  HW_ASSIGN_OR_RETURN(std::vector<double> weights, rd.Numbers(*w, where + ".weights"));
-  HW_ASSIGN_OR_RETURN(const json* m, rd.Field(j, "means", where));
-  HW_ASSIGN_OR_RETURN(const json* c, rd.Field(j, "covariances", where));
-  if (!m->is_array() || m->size() != weights.size() || !c->is_array() ||
-      c->size() != weights.size() || weights.empty()) {
-    return rd.Bad(where, "needs equally many (> 0) weights, means and covariances");
-  }
-  std::vector<Eigen::VectorXd> means;
-  std::vector<Eigen::MatrixXd> covs;
-  for (size_t k = 0; k < weights.size(); ++k) {
-    const std::string wk = where + ".means[" + std::to_string(k) + "]";
-    HW_ASSIGN_OR_RETURN(std::vector<double> mu, rd.Numbers((*m)[k], wk));
-    if (static_cast<int>(mu.size()) != dims) return rd.Bad(wk, "has the wrong length");
-    means.push_back(Eigen::Map<Eigen::VectorXd>(mu.data(), dims));
-    const std::string ck = where + ".covariances[" + std::to_string(k) + "]";
-    const json& rows = (*c)[k];
-    if (!rows.is_array() || static_cast<int>(rows.size()) != dims) {
-      return rd.Bad(ck,
-                    "is not a " + std::to_string(dims) + "x" + std::to_string(dims) + " matrix");
-    }
-    Eigen::MatrixXd s(dims, dims);
-    for (int r = 0; r < dims; ++r) {
-      HW_ASSIGN_OR_RETURN(std::vector<double> row, rd.Numbers(rows[static_cast<size_t>(r)],
-                                                              ck + "[" + std::to_string(r) + "]"));
-      if (static_cast<int>(row.size()) != dims) return rd.Bad(ck, "has a row of the wrong length");
-      for (int cc = 0; cc < dims; ++cc) s(r, cc) = row[static_cast<size_t>(cc)];
-    }
-    covs.push_back(s);
-  }
-  return gmm::Gmm::Create(std::move(weights), std::move(means), std::move(covs),
-                          rd.file() + " " + where);
 }
 
 Result<FramewiseTerm> TermFromJson(Reader& rd, const json& j, const std::string& where,
@@ -180,9 +126,8 @@ Result<FramewiseTerm> TermFromJson(Reader& rd, const json& j, const std::string&
     HW_ASSIGN_OR_RETURN(double v, rd.Number(*sel, "heldout_frames", where + ".selection"));
     t.heldout_frames = static_cast<int>(v);
   }
-  HW_ASSIGN_OR_RETURN(const json* g, rd.Field(j, "gmm", where));
   const int total = static_cast<int>(t.motion_dims.size() + want_acoustic);
-  HW_ASSIGN_OR_RETURN(t.gmm, GmmFromJson(rd, *g, where + ".gmm", total));
+  HW_ASSIGN_OR_RETURN(t.gmm, gmm::GmmFromJson(rd, j, "gmm", where, total));
   HW_ASSIGN_OR_RETURN(double nc, rd.Number(j, "num_components", where));
   if (static_cast<int>(nc) != t.gmm.num_components()) {
     return rd.Bad(where + ".num_components", "disagrees with the GMM's component count");

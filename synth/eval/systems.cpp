@@ -12,6 +12,7 @@
 #include "core/csv.h"
 #include "core/file_util.h"
 #include "core/parallel.h"
+#include "core/system.h"
 #include "synth/baseline/framewise_train.h"
 #include "synth/eval/plot_script.h"
 
@@ -41,8 +42,9 @@ Result<SystemComparison> CompareSystems(const std::vector<ClipSystems>& clips,
   if (clips.empty()) return InvalidInput("", "no clips to compare");
   std::vector<std::string> names;
   for (const SystemCurve& c : clips.front().curves) names.push_back(c.system);
-  if (names.empty() || names.front() != "natural") {
-    return InvalidInput(clips.front().clip, "the first system of every clip must be 'natural'");
+  if (names.empty() || names.front() != kNaturalSystem) {
+    return InvalidInput(clips.front().clip, "the first system of every clip must be '" +
+                                                std::string(kNaturalSystem) + "'");
   }
   SystemComparison out;
   out.analysis_rate_hz = options.kinematics.analysis_rate_hz;
@@ -228,11 +230,11 @@ Result<SystemsEvaluation> EvaluateSystems(const std::vector<model::TrainingClip>
       cs.clip = clip.id;
       cs.group = fold.name;
       cs.track = clip.features;
-      cs.curves.push_back({"natural", clip.motion});
+      cs.curves.push_back({std::string(kNaturalSystem), clip.motion});
       cs.thresholds = options.thresholds;
       if (ev.template_result) {
         const model::EvaluationResult& tr = *ev.template_result;
-        cs.curves.push_back({"template", tr.curves[item]});
+        cs.curves.push_back({std::string(SourceName(SystemSource::kTemplate)), tr.curves[item]});
         if (!tr.adapted_curves.empty()) {
           cs.curves.push_back({"template_adapted", tr.adapted_curves[item]});
         }
@@ -317,7 +319,7 @@ std::string FormatGroupTable(const SystemComparison& c) {
   o << buf;
   const GroupResult* natural = nullptr;
   for (const GroupResult& g : c.groups) {
-    if (g.system == "natural") natural = &g;
+    if (g.system == kNaturalSystem) natural = &g;
     const double sr = natural != nullptr ? g.speed_p50 / natural->speed_p50 : kNaN;
     const double ar = natural != nullptr ? g.amplitude_p50 / natural->amplitude_p50 : kNaN;
     std::snprintf(buf, sizeof buf, "%-16s %-18s %8.1f %10.2f %8.2f %10.2f %8.2f\n", g.group.c_str(),

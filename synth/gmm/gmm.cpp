@@ -571,7 +571,7 @@ Result<Gmm> FitGmmDetailed(const Eigen::MatrixXd& data, const GmmFitOptions& opt
   EmState best;
   GmmFitReport best_report;
   for (int r = 0; r < restarts; ++r) {
-    Rng rng(Rng::DeriveSeed(options.seed, static_cast<uint64_t>(r)));
+    Rng rng(DeriveSeed(options.seed, static_cast<uint64_t>(r)));
     EmState st = KMeansInit(data, k_count, options.kmeans_iterations, psi, var, rng);
     GmmFitReport rep;
     Eigen::MatrixXd resp;

@@ -30,8 +30,8 @@
 
 #include <Eigen/Core>
 
+#include "core/random.h"
 #include "core/status.h"
-#include "synth/gmm/rng.h"
 
 namespace headwarp::gmm {
 

@@ -11,8 +11,9 @@
 #include "core/file_util.h"
 #include "core/log.h"
 #include "core/parallel.h"
+#include "core/random.h"
+#include "core/system.h"
 #include "synth/eval/distributions.h"
-#include "synth/gmm/rng.h"
 
 namespace headwarp::model {
 namespace {
@@ -99,7 +100,7 @@ std::vector<DistributionDistance> CompareDistributions(const std::vector<Templat
                                                        int histogram_bins) {
   std::vector<std::string> systems;
   for (const auto& s : samples) {
-    if (s.system != "natural" &&
+    if (s.system != kNaturalSystem &&
         std::find(systems.begin(), systems.end(), s.system) == systems.end()) {
       systems.push_back(s.system);
     }
@@ -112,7 +113,7 @@ std::vector<DistributionDistance> CompareDistributions(const std::vector<Templat
         for (const auto& s : samples) {
           if (a < kNumAngles && s.angle != a) continue;
           const double v = m == 0 ? s.frequency_hz : s.amplitude_deg;
-          if (s.system == "natural") nat.push_back(v);
+          if (s.system == kNaturalSystem) nat.push_back(v);
           if (s.system == sys) syn.push_back(v);
         }
         DistributionDistance d;
@@ -133,7 +134,7 @@ std::vector<DistributionDistance> CompareDistributions(const std::vector<Templat
 namespace {
 
 // State prediction on the events of `clip` (Table 1) under `model`.
-void ScoreStates(const TemplateModel& model, const TrainingClip& clip, gmm::Rng& rng,
+void ScoreStates(const TemplateModel& model, const TrainingClip& clip, Rng& rng,
                  ConfusionMatrix* most_likely, ConfusionMatrix* sampled) {
   const ClipEvents ce = ExtractEvents(clip, model.inputs(), model.shape(),
                                       model.options().segmentation, model.angle_thresholds());
@@ -219,14 +220,13 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
     res.transition_weight = model->transition_weight();
     res.state_selector = std::string(Name(model->selected_state_selector()));
     res.shape = model->shape();
-    gmm::Rng rng(gmm::Rng::DeriveSeed(options.synthesis_seed, static_cast<uint64_t>(f)));
-    gmm::Rng rng_adapted(
-        gmm::Rng::DeriveSeed(options.synthesis_seed, 5000 + static_cast<uint64_t>(f)));
+    Rng rng(DeriveSeed(options.synthesis_seed, static_cast<uint64_t>(f)));
+    Rng rng_adapted(DeriveSeed(options.synthesis_seed, 5000 + static_cast<uint64_t>(f)));
     for (size_t k = 0; k < fold.scored.size(); ++k) {
       const TrainingClip& clip = fold.scored[k];
       ScoreStates(*model, clip, rng, &res.ml, &res.sampled);
       SynthesisOptions so;
-      so.seed = gmm::Rng::DeriveSeed(options.synthesis_seed, 1000 + first_item[f] + k);
+      so.seed = DeriveSeed(options.synthesis_seed, 1000 + first_item[f] + k);
       auto curve = model->Synthesize(clip.features, so);
       if (!curve.ok()) return curve.status().WithContext("synthesising " + clip.id);
       auto add = [&](const RotationCurve& c, const std::string& system) {
@@ -234,8 +234,8 @@ Result<EvaluationResult> EvaluateFolds(const std::vector<TrainingClip>& clips,
                                 model->angle_thresholds());
         res.templates.insert(res.templates.end(), t.begin(), t.end());
       };
-      add(clip.motion, "natural");
-      add(*curve, "template");
+      add(clip.motion, std::string(kNaturalSystem));
+      add(*curve, std::string(SourceName(SystemSource::kTemplate)));
       res.curves.push_back(std::move(*curve));
       if (adapted.has_value()) {
         ScoreStates(*adapted, clip, rng_adapted, &res.ml_adapted, &res.sampled_adapted);

@@ -92,7 +92,7 @@ Result<std::array<gmm::Gmm, kNumAngles>> FitInputModels(
     }
     HW_ASSIGN_OR_RETURN(
         out[a], FitShrunk(InputRows(events, own, u_dims), pool_mean, pool_cov, choice.components,
-                          options, gmm::Rng::DeriveSeed(seed, static_cast<uint64_t>(a))));
+                          options, DeriveSeed(seed, static_cast<uint64_t>(a))));
   }
   return out;
 }

@@ -5,7 +5,7 @@
 #include <string>
 
 #include "core/parallel.h"
-#include "synth/gmm/rng.h"
+#include "core/random.h"
 #include "synth/model/fitting.h"
 
 namespace headwarp::model {
@@ -43,10 +43,9 @@ Result<InputModelSelection> SelectInputModel(const std::vector<ChangeEvent>& eve
       Eigen::VectorXd pm;
       Eigen::MatrixXd pc;
       InputPool(events, train, train_all, u_dims, options.covariance_floor_relative, &pm, &pc);
-      HW_ASSIGN_OR_RETURN(
-          const auto models,
-          FitInputModels(events, train, candidates[c], pm, pc, options,
-                         gmm::Rng::DeriveSeed(seed, static_cast<uint64_t>(c * 1000 + held))));
+      HW_ASSIGN_OR_RETURN(const auto models,
+                          FitInputModels(events, train, candidates[c], pm, pc, options,
+                                         DeriveSeed(seed, static_cast<uint64_t>(c * 1000 + held))));
       for (int i : test) total += models[events[i].angle].LogDensity(events[i].inputs);
       count += static_cast<int64_t>(test.size());
     }
@@ -88,9 +87,8 @@ Result<TransitionSelection> SelectTransitionWeight(
       Eigen::VectorXd pm;
       Eigen::MatrixXd pc;
       InputPool(events, train[s], train_all, u_dims, options.covariance_floor_relative, &pm, &pc);
-      auto models =
-          FitInputModels(events, train[s], choices[s], pm, pc, options,
-                         gmm::Rng::DeriveSeed(seed, static_cast<uint64_t>(held * kNumStates + s)));
+      auto models = FitInputModels(events, train[s], choices[s], pm, pc, options,
+                                   DeriveSeed(seed, static_cast<uint64_t>(held * kNumStates + s)));
       if (!models.ok()) return models.status();
       for (int i : test) log_lik[i][s] = (*models)[events[i].angle].LogDensity(events[i].inputs);
     }

@@ -182,9 +182,9 @@ std::string TemplateModel::ToJson() const {
       sj["max_log_duration"] = sm.max_log_duration;
       sj["min_log_amplitude"] = sm.min_log_amplitude;
       sj["max_log_amplitude"] = sm.max_log_amplitude;
-      sj["input_model"] = GmmJson(sm.input_model);
-      sj["duration_model"] = GmmJson(sm.duration_model);
-      sj["amplitude_model"] = GmmJson(sm.amplitude_model);
+      sj["input_model"] = gmm::GmmToJson(sm.input_model);
+      sj["duration_model"] = gmm::GmmToJson(sm.duration_model);
+      sj["amplitude_model"] = gmm::GmmToJson(sm.amplitude_model);
       states.push_back(sj);
     }
     aj["states"] = states;
@@ -537,9 +537,11 @@ Result<TemplateModel> TemplateModel::FromJson(std::string_view text, const std::
           !(sm.min_log_amplitude <= sm.max_log_amplitude)) {
         return r.Bad(sp, "has a minimum above its maximum");
       }
-      HW_ASSIGN_OR_RETURN(sm.input_model, r.Gmm(sj, "input_model", sp, u_dims));
-      HW_ASSIGN_OR_RETURN(sm.duration_model, r.Gmm(sj, "duration_model", sp, u_dims + 1));
-      HW_ASSIGN_OR_RETURN(sm.amplitude_model, r.Gmm(sj, "amplitude_model", sp, u_dims + 2));
+      HW_ASSIGN_OR_RETURN(sm.input_model, gmm::GmmFromJson(r, sj, "input_model", sp, u_dims));
+      HW_ASSIGN_OR_RETURN(sm.duration_model,
+                          gmm::GmmFromJson(r, sj, "duration_model", sp, u_dims + 1));
+      HW_ASSIGN_OR_RETURN(sm.amplitude_model,
+                          gmm::GmmFromJson(r, sj, "amplitude_model", sp, u_dims + 2));
     }
   }
   m.BuildConditioners();

@@ -7,7 +7,7 @@
 
 #include "core/check.h"
 #include "core/clock.h"
-#include "synth/gmm/rng.h"
+#include "core/random.h"
 #include "synth/model/fitting.h"
 #include "synth/model/state_selector.h"
 #include "synth/model/template_model.h"
@@ -109,7 +109,7 @@ Result<RotationCurve> TemplateModel::Synthesize(const features::FeatureTrack& tr
   const double end_s = FrameTime(n - 1, rate);
   const FeatureNormalisation norm = ComputeNormalisation(track);
   const double min_amp = min_amplitude_rad();
-  gmm::Rng rng(options.seed);
+  Rng rng(options.seed);
 
   std::array<std::vector<Template>, kNumAngles> tl;
   std::array<std::vector<MotionState>, kNumAngles> states;

@@ -9,7 +9,7 @@
 
 #include "core/check.h"
 #include "core/parallel.h"
-#include "synth/gmm/rng.h"
+#include "core/random.h"
 #include "synth/model/fitting.h"
 #include "synth/model/heldout.h"
 #include "synth/model/state_selector.h"
@@ -193,7 +193,7 @@ class ModelTrainer {
       const auto fail = [&](const Status& st) {
         return st.WithContext("state-selection model, state " + StateName(s));
       };
-      const uint64_t seed = gmm::Rng::DeriveSeed(options_.seed, 1000 + static_cast<uint64_t>(s));
+      const uint64_t seed = DeriveSeed(options_.seed, 1000 + static_cast<uint64_t>(s));
       InputModelSelection choice;
       choice.pooling = options_.input_model.value_or(InputPooling::kAngle);
       choice.components = options_.input_components;
@@ -231,8 +231,7 @@ class ModelTrainer {
           sm.max_log_amplitude = range_rows.col(0).maxCoeff();
           sm.min_log_duration = range_rows.col(1).minCoeff();
           sm.max_log_duration = range_rows.col(1).maxCoeff();
-          const uint64_t seed =
-              gmm::Rng::DeriveSeed(options_.seed, static_cast<uint64_t>(task) * 3);
+          const uint64_t seed = DeriveSeed(options_.seed, static_cast<uint64_t>(task) * 3);
           // Duration model p(log d, u | s): the trailing u_dims + 1 columns.
           std::vector<int> du_cols(u_dims + 1);
           std::iota(du_cols.begin(), du_cols.end(), 1);
@@ -293,7 +292,7 @@ class ModelTrainer {
       HW_ASSIGN_OR_RETURN(
           transition_scores,
           SelectTransitionWeight(set_.events, set_.clip_of, set_.num_clips, m_.input_selection_,
-                                 set_.u_dims, options_, gmm::Rng::DeriveSeed(options_.seed, 2000)));
+                                 set_.u_dims, options_, DeriveSeed(options_.seed, 2000)));
       if (options_.transition.is_select()) m_.transition_selection_ = *transition_scores;
     }
     const SelectorTrainingSet training_set{set_.events, set_.clip_of, set_.num_clips, options_,

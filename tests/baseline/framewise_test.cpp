@@ -352,15 +352,19 @@ TEST(FramewiseIoTest, LoadRejectsBrokenFiles) {
     return s.replace(p, from.size(), to);
   };
   expect_error("{not json", "not valid JSON");
-  expect_error(replace("\"version\": 1", "\"version\": 7"), "version 7");
+  expect_error(replace("\"version\": 2", "\"version\": 7"), "version 7");
   expect_error(replace("\"rate_hz\"", "\"rate_hz_typo\""), "rate_hz_typo");
   expect_error(replace("\"variant\": \"joint\"", "\"variant\": \"other\""), "other");
-  expect_error(replace("\"weights\": [", "\"weights\": [\"x\","), "weights");
+  // A mixture weight that is not a number (the first "weight" is the first component's).
+  std::string text_weight = good;
+  const size_t w = text_weight.find("\"weight\": ") + 10;
+  text_weight.replace(w, text_weight.find_first_of(",\n", w) - w, "\"x\"");
+  expect_error(text_weight, "components[0].weight is not a number");
   // A covariance that is not positive definite: a huge off-diagonal entry.
-  const size_t cov = good.find("\"covariances\"");
+  const size_t cov = good.find("\"covariance\"");
   ASSERT_NE(cov, std::string::npos);
   std::string bad = good;
-  const size_t first_row = bad.find("[", bad.find("[", bad.find("[", cov) + 1) + 1);
+  const size_t first_row = bad.find("[", bad.find("[", cov) + 1);
   const size_t comma = bad.find(",", first_row);
   bad.replace(comma + 1, bad.find(",", comma + 1) - comma - 1, "1e6");
   EXPECT_FALSE(FramewiseModel::FromJson(bad, "m.json").ok());

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "synth/gmm/rng.h"
+#include "core/random.h"
 
 namespace headwarp::gmm {
 namespace {

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "synth/gmm/rng.h"
+#include "core/random.h"
 
 namespace headwarp::model {
 namespace {
@@ -23,7 +23,7 @@ struct Softmax {
 };
 
 void Draw(const Softmax& truth, int n, uint64_t seed, Eigen::MatrixXd* x, std::vector<int>* y) {
-  gmm::Rng rng(seed);
+  Rng rng(seed);
   x->resize(n, 2);
   y->resize(n);
   for (int i = 0; i < n; ++i) {
@@ -97,7 +97,7 @@ std::array<double, 3> Recalls(const LogisticRegression& m, const Eigen::MatrixXd
 
 TEST(LogisticRegressionTest, ClassWeightsBalanceRecall) {
   // Overlapping 1-D Gaussian classes with proportions 80 / 15 / 5 %.
-  gmm::Rng rng(11);
+  Rng rng(11);
   const int n = 6000;
   Eigen::MatrixXd x(n, 1);
   std::vector<int> y(n);

@@ -7,8 +7,8 @@
 #include <optional>
 #include <vector>
 
+#include "core/random.h"
 #include "synth/features/feature_track.h"
-#include "synth/gmm/rng.h"
 #include "synth/model/template_model.h"
 #include "synth/motion/templates.h"
 
@@ -37,7 +37,7 @@ struct GeneratedMotion {
 inline GeneratedMotion GenerateKnownMotion(const KnownProcess& p, double duration_s,
                                            uint64_t seed) {
   GeneratedMotion g;
-  gmm::Rng rng(seed);
+  Rng rng(seed);
   const double rate = 100.0;
   const int64_t n = static_cast<int64_t>(duration_s * rate);
   Eigen::VectorXd w(3);
@@ -87,7 +87,7 @@ inline GeneratedMotion GenerateKnownMotion(const KnownProcess& p, double duratio
 
 inline features::FeatureTrack SyntheticFeatures(int64_t frames, uint64_t seed) {
   features::FeatureTrack t;
-  gmm::Rng rng(seed);
+  Rng rng(seed);
   t.rate_hz = 100.0;
   double e = 0, f = 0;
   for (int64_t i = 0; i < frames; ++i) {

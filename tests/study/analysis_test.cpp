@@ -5,7 +5,7 @@
 #include <cmath>
 #include <map>
 
-#include "study/random.h"
+#include "core/random.h"
 #include "tests/common/test_support.h"
 #include "tests/study/study_test_util.h"
 
@@ -47,7 +47,7 @@ using Truth = std::map<std::pair<std::string, std::string>, double>;
 
 std::vector<Answer> Simulate(const StudyPlan& plan, const Truth& truth, uint64_t seed,
                              double left_bias = 0.0) {
-  Rng rng(seed);
+  SplitMixRng rng(seed);
   std::vector<Answer> answers;
   for (const auto& p : plan.participants) {
     for (const auto& t : p.trials) {

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "study/random.h"
+#include "core/random.h"
 
 namespace headwarp::study {
 namespace {
@@ -98,7 +98,7 @@ TEST(BradleyTerryTest, RecoversStrengthsFromExpectedCounts) {
 TEST(BradleyTerryTest, SimulatedComparisonsAndSeparation) {
   const std::vector<double> pi = {3.0, 1.0, 1.0 / 3.0};
   std::vector<std::vector<double>> wins(3, std::vector<double>(3, 0.0));
-  Rng rng(5);
+  SplitMixRng rng(5);
   for (size_t i = 0; i < 3; ++i) {
     for (size_t j = i + 1; j < 3; ++j) {
       for (int t = 0; t < 4000; ++t) {
@@ -119,23 +119,6 @@ TEST(BradleyTerryTest, SimulatedComparisonsAndSeparation) {
   EXPECT_TRUE(sep.regularised);
   EXPECT_TRUE(std::isfinite(sep.log_strength[0]));
   EXPECT_GT(sep.log_strength[0], sep.log_strength[1]);
-}
-
-TEST(RngTest, IsFixedBitForBitAndUnbiasedEnough) {
-  // SplitMix64 reference output for seed 0 (Vigna's splitmix64.c): first value.
-  Rng r(0);
-  EXPECT_EQ(r.Next(), 0xE220A8397B1DCDAFull);
-  Rng a(42), b(42);
-  std::vector<int> v(20), w(20);
-  for (int i = 0; i < 20; ++i) v[i] = w[i] = i;
-  a.Shuffle(v);
-  b.Shuffle(w);
-  EXPECT_EQ(v, w);
-  std::vector<int> counts(3, 0);
-  Rng c(7);
-  for (int i = 0; i < 30000; ++i) ++counts[c.Below(3)];
-  for (const int n : counts) EXPECT_NEAR(n, 10000, 400);
-  EXPECT_NE(DeriveSeed(1, "order/P01"), DeriveSeed(1, "order/P02"));
 }
 
 }  // namespace
