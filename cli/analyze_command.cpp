@@ -8,6 +8,8 @@
 
 #include "cli/commands.h"
 #include "core/file_util.h"
+#include "core/interrupt.h"
+#include "core/limits.h"
 #include "core/log.h"
 #include "study/analysis.h"
 #include "study/page_assets.h"
@@ -35,6 +37,8 @@ std::string Percent(double v) {
 }
 
 Status RunAnalyze(const AnalyzeArgs& a) {
+  if (a.bootstrap < 0) return InvalidInput("", "--bootstrap must be >= 0 (0: no bootstrap)");
+  HW_RETURN_IF_ERROR(CheckCap("", "--bootstrap", a.bootstrap, limits::kMaxBootstrapSamples));
   HW_ASSIGN_OR_RETURN(const study::StudyKey key, study::ReadKey(a.key));
   std::vector<std::filesystem::path> files(a.answers.begin(), a.answers.end());
   HW_ASSIGN_OR_RETURN(const std::vector<study::Answer> answers, study::ReadAnswers(files));
@@ -71,12 +75,37 @@ Status RunAnalyze(const AnalyzeArgs& a) {
     if (const char* env = std::getenv("HEADWARP_PYTHON")) pythons.push_back(env);
     pythons.push_back("/usr/bin/python3");
     pythons.push_back("python3");
+    // Drawn into preferences.png.part and renamed once it is a complete PNG (its last chunk
+    // is IEND): a full disk never leaves a truncated figure under the final name.
+    const auto part = PartPath(png);
+    RegisterPartFile(part);
     Status s;
+    std::string write_failure;  // a python that ran matplotlib but could not write the file
     for (const auto& py : pythons) {
       s = study::RunProgram({py, script.string(),
                              (std::filesystem::path(a.out) / "summary.json").string(), "-o",
-                             png.string()});
+                             part.string()});
       if (s.ok()) break;
+      if (write_failure.empty() && s.message().find("[Errno ") != std::string::npos) {
+        write_failure = s.message();
+      }
+    }
+    std::error_code part_ec;
+    const bool part_written = std::filesystem::exists(part, part_ec);
+    const auto bytes = part_written ? ReadFile(part) : Result<std::string>(NotFound("", ""));
+    static constexpr std::string_view kIend("IEND\xae\x42\x60\x82", 8);
+    const bool complete = bytes.ok() && bytes->size() > 8 &&
+                          std::string_view(*bytes).substr(bytes->size() - 8) == kIend;
+    if (complete) {
+      std::filesystem::rename(part, png, part_ec);
+      if (part_ec) s = IoError(png.string(), "cannot rename the figure: " + part_ec.message());
+    }
+    std::filesystem::remove(part, part_ec);
+    UnregisterPartFile(part);
+    if ((part_written && !complete) || (!complete && !write_failure.empty())) {
+      std::filesystem::remove(script, part_ec);
+      return IoError(png.string(), "the figure could not be written completely",
+                     "is the disk full? nothing was written under this name");
     }
     std::error_code ec;
     std::filesystem::remove(script, ec);
@@ -86,7 +115,10 @@ Status RunAnalyze(const AnalyzeArgs& a) {
   }
   LogInfo("wrote " + a.out + "/{pairings.csv, participants.csv, summary.json" +
           (result->have_bradley_terry ? ", bradley_terry.csv" : "") +
-          (a.no_plot ? "" : ", preferences.png") + "}");
+          (std::filesystem::exists(std::filesystem::path(a.out) / "preferences.png")
+               ? ", preferences.png"
+               : "") +
+          "}");
   return Status::Ok();
 }
 

@@ -1,4 +1,5 @@
-// Exit codes of every headwarp executable: 0 ok, 1 usage, 2 bad input, 3 internal error.
+// Exit codes of every headwarp executable: 0 ok, 1 usage, 2 bad input, 3 internal error;
+// 130 / 143 after SIGINT / SIGTERM (128 + the signal, core/interrupt.h). docs/reliability.md.
 #pragma once
 
 #include "core/status.h"

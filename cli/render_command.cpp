@@ -15,6 +15,7 @@
 #include "cli/commands.h"
 #include "core/csv.h"
 #include "core/curve.h"
+#include "core/limits.h"
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/resources.h"
@@ -39,32 +40,47 @@ struct RenderArgs {
   bool skip_existing = false;
 };
 
-Result<Vec3> ParseTriple(const std::string& text, const std::string& flag) {
+// Exactly three finite numbers "x,y,z", each within +-max_abs.
+Result<Vec3> ParseTriple(const std::string& text, const std::string& flag, double max_abs) {
+  std::vector<std::string> parts;
   std::stringstream ss(text);
   std::string part;
-  Vec3 v;
-  int n = 0;
-  while (std::getline(ss, part, ',')) {
-    if (n >= 3) break;
-    try {
-      size_t used = 0;
-      v[n] = std::stod(part, &used);
-      if (used != part.size() || !std::isfinite(v[n])) throw std::invalid_argument(part);
-    } catch (const std::exception&) {
-      return InvalidInput("", flag + " '" + text + "': '" + part + "' is not a number",
-                          "give three numbers: rx,ry,rz");
-    }
-    ++n;
-  }
-  if (n != 3 || std::getline(ss, part, ',')) {
+  while (std::getline(ss, part, ',')) parts.push_back(part);
+  if (!text.empty() && text.back() == ',') parts.push_back("");
+  if (parts.size() != 3) {
     return InvalidInput("", flag + " '" + text + "' must be three comma-separated numbers",
                         "e.g. " + flag + " 0,20,0");
+  }
+  Vec3 v;
+  for (int n = 0; n < 3; ++n) {
+    try {
+      size_t used = 0;
+      v[n] = std::stod(parts[n], &used);
+      if (used != parts[n].size() || !std::isfinite(v[n])) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      return InvalidInput("", flag + " '" + text + "': '" + parts[n] + "' is not a finite number",
+                          "give three numbers: rx,ry,rz");
+    }
+    HW_RETURN_IF_ERROR(CheckCap("", flag + " component", std::abs(v[n]), max_abs));
   }
   return v;
 }
 
+// 0 (the scene's size) or a side the renderer accepts.
+Status CheckSide(int px, const std::string& flag) {
+  if (px == 0 || (px >= limits::kMinImageSidePx && px <= limits::kMaxImageSidePx)) {
+    return Status::Ok();
+  }
+  return InvalidInput("",
+                      flag + " " + std::to_string(px) + " must be " +
+                          std::to_string(limits::kMinImageSidePx) + " to " +
+                          std::to_string(limits::kMaxImageSidePx) + " pixels",
+                      "or leave it out for the scene's size");
+}
+
 Result<RotationCurve> ReadCurveCsv(const fs::path& path) {
   HW_ASSIGN_OR_RETURN(CsvTable t, ReadCsv(path));
+  HW_RETURN_IF_ERROR(t.CheckUniqueColumns());
   HW_ASSIGN_OR_RETURN(int ct, t.RequireColumn("time_s"));
   HW_ASSIGN_OR_RETURN(int cx, t.RequireColumn("rx"));
   HW_ASSIGN_OR_RETURN(int cy, t.RequireColumn("ry"));
@@ -105,6 +121,8 @@ Status RunRender(const RenderArgs& a) {
   if (a.out.empty()) return InvalidInput("", "-o is required");
   const int sources = int(!a.curve.empty()) + int(!a.pose.empty()) + int(!a.pose_deg.empty());
   if (sources != 1) return InvalidInput("", "give exactly one of --curve, --pose or --pose-deg");
+  HW_RETURN_IF_ERROR(CheckSide(a.width, "--width"));
+  HW_RETURN_IF_ERROR(CheckSide(a.height, "--height"));
   HW_ASSIGN_OR_RETURN(
       render::SceneConfig config,
       render::LoadSceneConfig(a.scene.empty() ? DefaultScenePath() : fs::path(a.scene)));
@@ -121,10 +139,14 @@ Status RunRender(const RenderArgs& a) {
   if (!a.curve.empty()) {
     if (!(a.fps > 0 && a.fps <= 1000)) return InvalidInput("", "--fps must be in (0, 1000]");
     HW_ASSIGN_OR_RETURN(RotationCurve c, ReadCurveCsv(a.curve));
+    HW_RETURN_IF_ERROR(
+        CheckCap(a.curve, "the curve's duration (s)", c.duration_s(), limits::kMaxMotionDurationS));
     frames = Resample(c, a.fps);
   } else {
-    HW_ASSIGN_OR_RETURN(Vec3 p, a.pose.empty() ? ParseTriple(a.pose_deg, "--pose-deg")
-                                               : ParseTriple(a.pose, "--pose"));
+    HW_ASSIGN_OR_RETURN(
+        Vec3 p, a.pose.empty()
+                    ? ParseTriple(a.pose_deg, "--pose-deg", RadToDeg(limits::kMaxRotationRad))
+                    : ParseTriple(a.pose, "--pose", limits::kMaxRotationRad));
     if (!a.pose_deg.empty()) p = Vec3(DegToRad(p.x()), DegToRad(p.y()), DegToRad(p.z()));
     frames.r.push_back(p);
   }

@@ -1,10 +1,10 @@
 // render-compare STORY: the comparison MP4s of a story (pipeline/render_compare.h). Both
 // `headwarp render-compare` and the standalone `render-compare` executable use this.
-#include <csignal>
 #include <cstdio>
 #include <memory>
 
 #include "cli/commands.h"
+#include "core/interrupt.h"
 #include "core/log.h"
 #include "pipeline/render_compare.h"
 #include "synth/motion/motion_io.h"
@@ -25,8 +25,6 @@ struct RenderCompareArgs {
   motion::MotionReadOptions motion_read;
   bool labels = false, force = false, pad = false;
 };
-
-extern "C" void OnInterrupt(int) { pipeline::RequestCancel(); }
 
 Result<std::pair<int, int>> ParseSize(const std::string& text) {
   int w = 0, h = 0;
@@ -66,8 +64,8 @@ Status Run(const RenderCompareArgs& a) {
   o.x264_preset = a.x264_preset;
   o.x264_threads = a.x264_threads;
 
-  std::signal(SIGINT, OnInterrupt);
-  std::signal(SIGTERM, OnInterrupt);
+  // SIGINT / SIGTERM stop at the next frame; finished files stay (core/interrupt.h).
+  SetInterruptCooperative(true);
   HW_ASSIGN_OR_RETURN(pipeline::RenderCompareReport r, pipeline::RenderCompare(o));
   int made = 0, kept = 0;
   for (const auto& f : r.files) (f.made ? made : kept) += 1;

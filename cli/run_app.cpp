@@ -1,10 +1,13 @@
 #include "cli/run_app.h"
 
+#include <csignal>
 #include <cstdio>
 #include <exception>
+#include <new>
 
 #include "cli/commands.h"
 #include "cli/exit_codes.h"
+#include "core/interrupt.h"
 
 namespace headwarp::cli {
 namespace {
@@ -21,11 +24,21 @@ int RunApp(CLI::App& app, int argc, char** argv, const char* program) {
     return code == 0 ? kExitOk : kExitUsage;
   }
   if (!g_action) return kExitUsage;
+  InstallInterruptHandlers();
   Status status;
   try {
     status = g_action();
+  } catch (const std::bad_alloc&) {
+    // Bad input is caught at the parser boundaries (core/limits.h); reaching this is a bug.
+    status = Internal("out of memory outside any input check (please report this)");
   } catch (const std::exception& e) {
-    status = Internal(std::string("unexpected exception: ") + e.what());
+    status = Internal(std::string("unexpected exception: ") + e.what() + " (please report this)");
+  }
+  if (InterruptRequested()) {
+    // Cooperative commands unwound; their part files are gone, finished files kept.
+    std::fprintf(stderr, "%s: %s; unfinished files removed\n", program,
+                 InterruptSignal() == SIGINT ? "interrupted (SIGINT)" : "terminated (SIGTERM)");
+    return InterruptExitCode();
   }
   if (!status.ok()) std::fprintf(stderr, "%s: error: %s\n", program, status.ToString().c_str());
   return ExitCodeFor(status);

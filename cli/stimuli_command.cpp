@@ -9,8 +9,10 @@
 
 #include "cli/commands.h"
 #include "core/csv.h"
+#include "core/interrupt.h"
 #include "core/log.h"
 #include "core/resources.h"
+#include "media/audio.h"
 #include "pipeline/render_compare.h"
 #include "study/plan.h"
 #include "study/preview_render.h"
@@ -89,8 +91,20 @@ Status CheckStudyMotion(const study::StudySpec& spec, const std::string& study_p
   return Status::Ok();
 }
 
+// Every story's audio opens as audio before the plan is written (its render jobs would fail
+// hours later otherwise); its motion is read by CheckStudyMotion.
+Status CheckStoryAudio(const study::StudySpec& spec, const std::string& study_path) {
+  for (const auto& st : spec.stories) {
+    auto audio = media::AudioReader::Open(st.audio, 0.0);
+    if (!audio.ok())
+      return audio.status().WithContext(study_path + ": story '" + st.id + "' audio");
+  }
+  return Status::Ok();
+}
+
 Status RunPlan(const PlanArgs& a) {
   HW_ASSIGN_OR_RETURN(const study::StudySpec spec, study::LoadStudySpec(a.study));
+  HW_RETURN_IF_ERROR(CheckStoryAudio(spec, a.study));
   HW_RETURN_IF_ERROR(CheckStudyMotion(spec, a.study));
   HW_ASSIGN_OR_RETURN(const study::StudyPlan plan, study::MakePlan(spec));
   study::SlurmScriptOptions slurm;
@@ -163,6 +177,9 @@ Status RunRender(const RenderArgs& a) {
     };
     options.renderer_id = pipeline::StimulusRendererId();
   }
+  // SIGINT / SIGTERM stop every job at its next frame; finished videos stay
+  // (core/interrupt.h).
+  SetInterruptCooperative(true);
   options.jobs = a.jobs;
   options.only_job = a.job;
   options.threads_total = a.threads;

@@ -2,6 +2,7 @@
 // templates -> training tuples -> the template-warping model (synth/model/template_model.h),
 // saved as a versioned JSON model file with its provenance (docs/model.md).
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -75,8 +76,10 @@ Status RunTrain(TrainArgs args) {
   const auto scores = [](const auto& by_name) {
     std::string text;
     for (const auto& [name, ba] : by_name) {
-      text += " " + std::string(model::Name(name)) + " " + std::to_string(100.0 * ba).substr(0, 4) +
-              " %";
+      // A score below 0 or not finite means nothing was held out (one clip).
+      text += " " + std::string(model::Name(name)) + " " +
+              (std::isfinite(ba) && ba >= 0 ? std::to_string(100.0 * ba).substr(0, 4) + " %"
+                                            : std::string("n/a (needs two or more clips)"));
     }
     return text.empty() ? text : ", held-out balanced accuracy:" + text;
   };

@@ -13,6 +13,7 @@ pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libavuti
                   libswscale)
 # npz archives (motion import).
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+find_package(ZLIB REQUIRED)  # CRC-32 of stored npz members
 # Rendering: Embree 3 has no pkg-config file; its CMake config gives the target `embree`.
 find_package(embree 3 REQUIRED)
 # OpenImageIO's CMake config is broken as shipped in Debian 12; pkg-config works.
@@ -33,6 +34,13 @@ if(HEADWARP_BUILD_BENCH)
 endif()
 
 # No -ffast-math anywhere: images are compared bit for bit and curves byte for byte.
+if(HEADWARP_FUZZ)
+  # libFuzzer targets (tests/fuzz): every library instrumented for coverage and the
+  # sanitizers; only the targets link libFuzzer's main (-fsanitize=fuzzer).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(HEADWARP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)

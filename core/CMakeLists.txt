@@ -9,8 +9,8 @@ endif()
 configure_file(version.h.in "${PROJECT_BINARY_DIR}/generated/core/version.h" @ONLY)
 
 headwarp_add_library(core
-  SOURCES clock.cpp csv.cpp curve.cpp file_util.cpp image.cpp log.cpp parallel.cpp progress.cpp
-          resources.cpp rotation.cpp status.cpp system.cpp
+  SOURCES clock.cpp csv.cpp curve.cpp file_util.cpp image.cpp interrupt.cpp log.cpp parallel.cpp
+          progress.cpp resources.cpp rotation.cpp status.cpp system.cpp
   PUBLIC_DEPS Eigen3::Eigen Threads::Threads
   PRIVATE_DEPS OpenSSL::Crypto TBB::tbb)
 target_include_directories(headwarp_core PUBLIC "${PROJECT_BINARY_DIR}/generated")

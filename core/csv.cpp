@@ -2,10 +2,35 @@
 
 #include <charconv>
 #include <cmath>
+#include <string_view>
+#include <unordered_map>
 
 #include "core/file_util.h"
 
 namespace headwarp {
+
+namespace {
+
+// A field as it may appear in a message: printable ASCII kept, other bytes as \xNN, at most
+// 40 characters (a binary file given as CSV never dumps its bytes into the terminal).
+std::string Printable(std::string_view s) {
+  static const char* kHex = "0123456789abcdef";
+  std::string out;
+  for (const char c : s.substr(0, 40)) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u < 0x7f) {
+      out += c;
+    } else {
+      out += "\\x";
+      out += kHex[u >> 4];
+      out += kHex[u & 15];
+    }
+  }
+  if (s.size() > 40) out += "...";
+  return out;
+}
+
+}  // namespace
 
 int CsvTable::Column(std::string_view name) const {
   for (size_t i = 0; i < header.size(); ++i) {
@@ -18,9 +43,25 @@ Result<int> CsvTable::RequireColumn(std::string_view name) const {
   const int c = Column(name);
   if (c >= 0) return c;
   std::string present;
-  for (const auto& h : header) present += (present.empty() ? "" : ", ") + h;
+  for (const auto& h : header) present += (present.empty() ? "" : ", ") + Printable(h);
   return InvalidInput(path, "missing column '" + std::string(name) + "'",
                       "the header has: " + present);
+}
+
+Status CsvTable::CheckUniqueColumns() const {
+  std::unordered_map<std::string_view, size_t> seen;
+  for (size_t i = 0; i < header.size(); ++i) {
+    if (header[i].empty()) continue;
+    const auto [it, fresh] = seen.emplace(header[i], i);
+    if (!fresh) {
+      return InvalidInput(path,
+                          "column '" + Printable(header[i]) + "' appears twice (columns " +
+                              std::to_string(it->second + 1) + " and " + std::to_string(i + 1) +
+                              ")",
+                          "rename or remove one of them");
+    }
+  }
+  return Status::Ok();
 }
 
 Result<double> CsvTable::Number(size_t row, int column) const {
@@ -38,10 +79,12 @@ Result<double> CsvTable::Number(size_t row, int column) const {
   if (b < e && *b == '+') ++b;
   const auto [ptr, ec] = std::from_chars(b, e, v);
   if (ec != std::errc() || ptr != e || b == e) {
-    return InvalidInput(where(), "column '" + header[column] + "': '" + f + "' is not a number");
+    return InvalidInput(where(), "column '" + Printable(header[column]) + "': '" + Printable(f) +
+                                     "' is not a number");
   }
   if (!std::isfinite(v)) {
-    return InvalidInput(where(), "column '" + header[column] + "': '" + f + "' is not finite");
+    return InvalidInput(where(), "column '" + Printable(header[column]) + "': '" + Printable(f) +
+                                     "' is not finite");
   }
   return v;
 }
@@ -105,6 +148,11 @@ Result<CsvTable> ParseCsv(std::string_view text, std::string path_for_messages) 
   CsvTable t;
   t.path = std::move(path_for_messages);
   if (text.size() >= 3 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // BOM
+  if (const size_t nul = text.find('\0'); nul != std::string_view::npos) {
+    return InvalidInput(
+        t.path, "is not a text CSV file (a zero byte at offset " + std::to_string(nul) + ")",
+        "give the CSV export, not a binary file");
+  }
   size_t pos = 0;
   int line = 0;
   std::vector<std::string> fields;

@@ -28,6 +28,9 @@ struct CsvTable {
   Result<int> RequireColumn(std::string_view name) const;
   // The field parsed as a finite double, or an error with file, line and column.
   Result<double> Number(size_t row, int column) const;
+  // An error naming the first non-empty column name that appears twice (for tables whose
+  // header row names the columns; a Motive export's metadata row repeats values).
+  Status CheckUniqueColumns() const;
 };
 
 Result<CsvTable> ParseCsv(std::string_view text, std::string path_for_messages);

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <string>
 
+#include "core/limits.h"
+
 namespace headwarp {
 
 Vec3 RotationCurve::At(double t_s) const {
@@ -45,6 +47,10 @@ Status ValidateCurve(const RotationCurve& curve, std::string_view what) {
   for (size_t i = 0; i < curve.r.size(); ++i) {
     if (!curve.r[i].allFinite()) {
       return InvalidInput(what, "frame " + std::to_string(i) + " has a non-finite rotation");
+    }
+    if (curve.r[i].cwiseAbs().maxCoeff() > limits::kMaxRotationRad) {
+      return CheckCap(what, "frame " + std::to_string(i) + "'s largest rotation component (rad)",
+                      curve.r[i].cwiseAbs().maxCoeff(), limits::kMaxRotationRad);
     }
   }
   return Status::Ok();

@@ -8,6 +8,8 @@
 #include <memory>
 #include <system_error>
 
+#include "core/interrupt.h"
+
 namespace headwarp {
 
 namespace fs = std::filesystem;
@@ -56,15 +58,19 @@ AtomicFile::~AtomicFile() {
     std::error_code ec;
     fs::remove(part_path_, ec);
   }
+  if (registered_) UnregisterPartFile(part_path_);
 }
 
+// Messages name the final file (what the user asked for), not the part file.
 Status AtomicFile::Open() {
   std::error_code ec;
   if (final_path_.has_parent_path()) fs::create_directories(final_path_.parent_path(), ec);
+  RegisterPartFile(part_path_);  // before it exists: an interrupt never misses it
+  registered_ = true;
   file_ = std::fopen(part_path_.c_str(), "wb");
   if (file_ == nullptr) {
-    return IoError(part_path_.string(), std::string("cannot be created: ") + std::strerror(errno),
-                   "check that the output directory exists and is writable");
+    return IoError(final_path_.string(), std::string("cannot be created: ") + std::strerror(errno),
+                   "check that the output folder exists and is writable");
   }
   return Status::Ok();
 }
@@ -72,8 +78,8 @@ Status AtomicFile::Open() {
 Status AtomicFile::Write(std::string_view bytes) {
   HW_CHECK(file_ != nullptr) << "AtomicFile::Write before Open: " << final_path_;
   if (std::fwrite(bytes.data(), 1, bytes.size(), file_) != bytes.size()) {
-    return IoError(part_path_.string(), std::string("write failed: ") + std::strerror(errno),
-                   "is the disk full?");
+    return IoError(final_path_.string(), std::string("cannot be written: ") + std::strerror(errno),
+                   "is the disk full? nothing was written under this name");
   }
   return Status::Ok();
 }
@@ -81,12 +87,16 @@ Status AtomicFile::Write(std::string_view bytes) {
 Status AtomicFile::Commit() {
   HW_CHECK(file_ != nullptr) << "AtomicFile::Commit before Open: " << final_path_;
   const bool flush_failed = std::fflush(file_) != 0;
+  const int flush_errno = errno;
   const bool close_failed = std::fclose(file_) != 0;
   file_ = nullptr;
   if (flush_failed || close_failed) {
-    return IoError(part_path_.string(), std::string("write failed: ") + std::strerror(errno),
-                   "is the disk full?");
+    return IoError(
+        final_path_.string(),
+        std::string("cannot be written: ") + std::strerror(flush_failed ? flush_errno : errno),
+        "is the disk full? nothing was written under this name");
   }
+  // An interrupt after this point must not leave a truncated file: the part file is complete.
   std::error_code ec;
   fs::rename(part_path_, final_path_, ec);
   if (ec) return IoError(final_path_.string(), "cannot rename the finished file: " + ec.message());

@@ -3,6 +3,7 @@
 // Outputs are atomic (docs/architecture.md): AtomicFile writes `name.part` and renames it to
 // `name` on Commit(); destroyed without Commit() it removes the part file, so an interrupted
 // run never leaves a truncated file under a final name and never touches an existing one.
+// Errors name the final file; an interrupt (core/interrupt.h) removes the part file.
 #pragma once
 
 #include <cstdio>
@@ -45,6 +46,7 @@ class AtomicFile {
   std::filesystem::path part_path_;
   std::FILE* file_ = nullptr;
   bool committed_ = false;
+  bool registered_ = false;  // with the interrupt handler (core/interrupt.h)
 };
 
 // Writes `bytes` to `path` atomically.

@@ -3,11 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <span>
 #include <sstream>
 #include <vector>
 
 #include "core/check.h"
+#include "core/csv.h"
+#include "core/limits.h"
 #include "core/log.h"
 #include "media/ffmpeg_util.h"
 
@@ -124,7 +127,68 @@ class MonoConverter {
   std::vector<float> buf_;
 };
 
+// An in-memory file read by libavformat through a custom AVIO context.
+class MemoryFile {
+ public:
+  explicit MemoryFile(std::string bytes) : bytes_(std::move(bytes)) {}
+  ~MemoryFile() {
+    if (avio_ != nullptr) {
+      av_freep(&avio_->buffer);
+      avio_context_free(&avio_);
+    }
+  }
+  MemoryFile(const MemoryFile&) = delete;
+  MemoryFile& operator=(const MemoryFile&) = delete;
+
+  AVIOContext* Context() {
+    if (avio_ == nullptr) {
+      constexpr int kBufferBytes = 1 << 16;
+      auto* buffer = static_cast<unsigned char*>(av_malloc(kBufferBytes));
+      if (buffer == nullptr) return nullptr;
+      avio_ = avio_alloc_context(buffer, kBufferBytes, 0, this, &MemoryFile::Read, nullptr,
+                                 &MemoryFile::Seek);
+      if (avio_ == nullptr) av_free(buffer);
+    }
+    return avio_;
+  }
+  size_t size() const { return bytes_.size(); }
+
+ private:
+  static int Read(void* opaque, uint8_t* buf, int size) {
+    auto* m = static_cast<MemoryFile*>(opaque);
+    const int64_t left = static_cast<int64_t>(m->bytes_.size()) - m->pos_;
+    if (left <= 0) return AVERROR_EOF;
+    const int n = static_cast<int>(std::min<int64_t>(size, left));
+    std::memcpy(buf, m->bytes_.data() + m->pos_, static_cast<size_t>(n));
+    m->pos_ += n;
+    return n;
+  }
+  static int64_t Seek(void* opaque, int64_t offset, int whence) {
+    auto* m = static_cast<MemoryFile*>(opaque);
+    const auto size = static_cast<int64_t>(m->bytes_.size());
+    if (whence == AVSEEK_SIZE) return size;
+    whence &= ~AVSEEK_FORCE;
+    int64_t base = 0;
+    if (whence == SEEK_CUR) {
+      base = m->pos_;
+    } else if (whence == SEEK_END) {
+      base = size;
+    } else if (whence != SEEK_SET) {
+      return AVERROR(EINVAL);
+    }
+    if (offset > size - base || base + offset < 0) return AVERROR(EINVAL);
+    m->pos_ = base + offset;
+    return m->pos_;
+  }
+
+  std::string bytes_;
+  int64_t pos_ = 0;
+  AVIOContext* avio_ = nullptr;
+};
+
 struct OpenedAudio {
+  std::unique_ptr<MemoryFile> memory;  // declared first: outlives fmt, which reads from it
+  int64_t input_bytes = 0;             // of the file (bounds the length estimate)
   InputFormatPtr fmt;
   CodecContextPtr dec;
   int stream = -1;
@@ -145,10 +209,9 @@ std::string DescribeStreams(const AVFormatContext* fmt) {
   return s.str();
 }
 
-Result<OpenedAudio> OpenAudio(const std::filesystem::path& path) {
+// The stream, the decoder and the checks of a just-opened input (file or memory).
+Status FinishOpen(OpenedAudio& a, const std::filesystem::path& path) {
   const std::string name = path.string();
-  OpenedAudio a;
-  HW_ASSIGN_OR_RETURN(a.fmt, internal::OpenInput(path));
   const int stream = av_find_best_stream(a.fmt.get(), AVMEDIA_TYPE_AUDIO, -1, -1, nullptr, 0);
   if (stream < 0) {
     return InvalidInput(name, "has no audio stream (" + DescribeStreams(a.fmt.get()) + ")",
@@ -174,6 +237,54 @@ Result<OpenedAudio> OpenAudio(const std::filesystem::path& path) {
     return InvalidInput(name, "the audio stream has no sample rate or no channels",
                         "the file header may be corrupt");
   }
+  if (a.info.source_rate_hz < limits::kMinAudioRateHz ||
+      a.info.source_rate_hz > limits::kMaxAudioRateHz) {
+    return InvalidInput(name,
+                        "the sample rate " + FormatDouble(a.info.source_rate_hz) +
+                            " Hz is outside the " + std::to_string(limits::kMinAudioRateHz) +
+                            " to " + std::to_string(limits::kMaxAudioRateHz) +
+                            " Hz of recorded speech",
+                        "the file header may be corrupt; re-export the audio");
+  }
+  return Status::Ok();
+}
+
+Result<OpenedAudio> OpenAudio(const std::filesystem::path& path) {
+  OpenedAudio a;
+  HW_ASSIGN_OR_RETURN(a.fmt, internal::OpenInput(path));
+  std::error_code ec;
+  a.input_bytes = static_cast<int64_t>(std::filesystem::file_size(path, ec));
+  HW_RETURN_IF_ERROR(FinishOpen(a, path));
+  return a;
+}
+
+Result<OpenedAudio> OpenAudioMemory(std::string bytes, const std::string& name) {
+  if (bytes.empty()) {
+    return InvalidInput(name, "is empty (0 bytes)", "re-export or re-copy the file");
+  }
+  OpenedAudio a;
+  a.input_bytes = static_cast<int64_t>(bytes.size());
+  a.memory = std::make_unique<MemoryFile>(std::move(bytes));
+  AVIOContext* avio = a.memory->Context();
+  AVFormatContext* raw = avformat_alloc_context();
+  if (avio == nullptr || raw == nullptr) {
+    avformat_free_context(raw);
+    return Internal("out of memory opening " + name);
+  }
+  raw->pb = avio;
+  raw->flags |= AVFMT_FLAG_CUSTOM_IO;
+  int err = avformat_open_input(&raw, name.c_str(), nullptr, nullptr);  // frees raw on failure
+  if (err < 0) {
+    return InvalidInput(name, "not a media file FFmpeg can read (" + AvError(err) + ")",
+                        "check that it is an audio/video file and not truncated");
+  }
+  a.fmt.reset(raw);
+  err = avformat_find_stream_info(raw, nullptr);
+  if (err < 0) {
+    return InvalidInput(name, "cannot read the stream information (" + AvError(err) + ")",
+                        "the file may be truncated or corrupt");
+  }
+  HW_RETURN_IF_ERROR(FinishOpen(a, name));
   return a;
 }
 
@@ -427,6 +538,17 @@ AudioReader::~AudioReader() = default;
 Result<AudioReader> AudioReader::Open(const std::filesystem::path& path, double target_rate_hz) {
   auto impl = std::make_unique<Impl>();
   HW_ASSIGN_OR_RETURN(impl->a, OpenAudio(path));
+  return Start(std::move(impl), target_rate_hz);
+}
+
+Result<AudioReader> AudioReader::OpenMemory(std::string bytes, const std::string& name,
+                                            double target_rate_hz) {
+  auto impl = std::make_unique<Impl>();
+  HW_ASSIGN_OR_RETURN(impl->a, OpenAudioMemory(std::move(bytes), name));
+  return Start(std::move(impl), target_rate_hz);
+}
+
+Result<AudioReader> AudioReader::Start(std::unique_ptr<Impl> impl, double target_rate_hz) {
   const std::string& name = impl->a.info.path;
   // <= 0: the header's rate (also when the decoder reports another: then the decoded audio
   // is resampled to it, with a warning).
@@ -442,8 +564,11 @@ Result<AudioReader> AudioReader::Open(const std::filesystem::path& path, double 
   } else if (impl->a.fmt->duration != AV_NOPTS_VALUE && impl->a.fmt->duration > 0) {
     expected_s = static_cast<double>(impl->a.fmt->duration) / AV_TIME_BASE;
   }
-  if (expected_s > 0 && expected_s < 1e6) {
-    impl->estimated = static_cast<int64_t>(expected_s * impl->out_rate);
+  if (expected_s > 0 && expected_s < limits::kMaxAudioDurationS) {
+    // A header may claim any length: the estimate (used only to reserve memory) is held to
+    // what the file's bytes can hold, 64 output samples a byte (6 kbit/s Opus at 48 kHz).
+    impl->estimated = std::min(static_cast<int64_t>(expected_s * impl->out_rate),
+                               64 * std::max<int64_t>(impl->a.input_bytes, 1));
   }
   // The first frame: the converter's input format, the decoded rate, and the zero-samples
   // error all come from it.

@@ -66,6 +66,10 @@ class AudioReader {
   // before its first sample (missing file, no audio stream, zero samples, bad target rate,
   // unknown codec) is given here.
   static Result<AudioReader> Open(const std::filesystem::path& path, double target_rate_hz);
+  // The same for a file's bytes held in memory (read through a custom AVIO context); `name`
+  // is used in messages.
+  static Result<AudioReader> OpenMemory(std::string bytes, const std::string& name,
+                                        double target_rate_hz);
 
   AudioReader(AudioReader&&) noexcept;
   AudioReader& operator=(AudioReader&&) noexcept;
@@ -97,6 +101,8 @@ class AudioReader {
  private:
   struct Impl;
   explicit AudioReader(std::unique_ptr<Impl> impl);
+  // The common part of Open and OpenMemory once impl->a is open.
+  static Result<AudioReader> Start(std::unique_ptr<Impl> impl, double target_rate_hz);
   std::unique_ptr<Impl> impl_;
 };
 

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/file_util.h"
+#include "core/interrupt.h"
 #include "core/log.h"
 #include "media/audio.h"
 #include "media/ffmpeg_util.h"
@@ -160,6 +161,19 @@ Result<std::shared_ptr<AacTrack>> AacTrack::Create(const std::string& name, cons
   } else {
     t.audio = audio.samples;
   }
+  // AAC codes [-1, 1]: louder float sources (accepted by the decoder with a warning) are
+  // clipped here, as any player would, instead of sending the encoder values it rejects or
+  // spins on (a peak of 1e10).
+  float peak = 0.0f;
+  for (float& v : t.audio) {
+    peak = std::max(peak, std::fabs(v));
+    v = std::clamp(v, -1.0f, 1.0f);
+  }
+  if (peak > 1.0f + 1e-6f) {
+    std::ostringstream msg;
+    msg << name << ": the audio peaks at " << peak << "; clipped to [-1, 1] for AAC";
+    LogWarning(msg.str());
+  }
   // The native AAC encoder, mono, float planar, with the global header mp4 wants.
   t.enc.reset(avcodec_alloc_context3(aac));
   AVCodecContext* a = t.enc.get();
@@ -235,6 +249,7 @@ struct Mp4Writer::Impl {
       std::error_code ec;
       std::filesystem::remove(part_path, ec);
     }
+    if (!part_path.empty()) UnregisterPartFile(part_path);
   }
 
   void StopThread(bool abort_now) {
@@ -514,10 +529,11 @@ Result<std::unique_ptr<Mp4Writer>> Mp4Writer::CreateWithTrack(
   }
   impl->packet = internal::MakePacket();
 
+  RegisterPartFile(impl->part_path);  // an interrupt removes it (core/interrupt.h)
   err = avio_open(&oc->pb, part.c_str(), AVIO_FLAG_WRITE);
   if (err < 0) {
-    return IoError(part, "cannot open for writing (" + AvError(err) + ")",
-                   "check that the directory is writable");
+    return IoError(impl->name, "cannot open for writing (" + AvError(err) + ")",
+                   "check that the folder exists and is writable");
   }
   AVDictionary* mux_opts = nullptr;
   av_dict_set(&mux_opts, "movflags", "+faststart", 0);

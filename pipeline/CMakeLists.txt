@@ -4,4 +4,4 @@ headwarp_add_library(pipeline
   SOURCES render_compare.cpp synthesis.cpp
   PUBLIC_DEPS headwarp::core headwarp::features headwarp::motion
   PRIVATE_DEPS headwarp::media headwarp::model headwarp::baseline headwarp::render
-               nlohmann_json::nlohmann_json TBB::tbb)
+               headwarp::study nlohmann_json::nlohmann_json TBB::tbb)

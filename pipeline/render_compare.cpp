@@ -21,6 +21,7 @@
 #include "core/csv.h"
 #include "core/curve.h"
 #include "core/file_util.h"
+#include "core/interrupt.h"
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/resources.h"
@@ -33,6 +34,8 @@
 #include "render/compose.h"
 #include "render/renderer.h"
 #include "render/scene_config.h"
+#include "study/mp4_check.h"
+#include "study/render_jobs.h"
 #include "synth/features/extract.h"
 #include "synth/motion/motion_io.h"
 
@@ -76,7 +79,24 @@ void ReleaseFreeHeap() {
 }  // namespace
 
 void RequestCancel() { g_cancel = true; }
-bool CancelRequested() { return g_cancel; }
+bool CancelRequested() { return g_cancel || InterruptRequested(); }
+
+namespace {
+
+// An existing video that a re-run may keep: a structurally complete MP4 (study::InspectMp4)
+// lasting the segment's duration, to the tolerance `stimuli render` uses (AAC priming and
+// frame rounding make a file a little longer).
+bool CompleteVideo(const fs::path& path, double duration_s) {
+  if (!fs::exists(path)) return false;
+  auto info = study::InspectMp4(path);
+  if (!info.ok()) {
+    LogWarning(info.status().message() + "; it is made again");
+    return false;
+  }
+  return std::abs(info->duration_s - duration_s) <= study::RenderJobsOptions{}.duration_tolerance_s;
+}
+
+}  // namespace
 
 Result<std::vector<System>> ParseSystemList(std::string_view text) {
   std::vector<System> out;
@@ -621,7 +641,9 @@ Result<RenderCompareReport> RenderCompare(const RenderCompareOptions& options) {
     if (!o.force)
       HW_RETURN_IF_ERROR(CheckExistingManifest(o.out_dir / seg.name / "manifest.json", settings));
     for (PlannedFile& f : w.files) {
-      f.file.made = o.force || !fs::exists(o.out_dir / f.file.path);
+      // Kept only when the file itself is a complete MP4 of the segment's length: the
+      // manifest alone does not prove that (a file may have been truncated since).
+      f.file.made = o.force || !CompleteVideo(o.out_dir / f.file.path, seg.duration_s);
       w.any_missing |= f.file.made;
     }
     if (!fs::exists(o.out_dir / seg.name / "manifest.json")) w.any_missing = true;

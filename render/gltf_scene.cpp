@@ -18,6 +18,7 @@
 
 #include "core/file_util.h"
 #include "core/image.h"
+#include "core/limits.h"
 #include "core/log.h"
 #include "render/skin.h"
 
@@ -719,6 +720,15 @@ Result<Texture> LoadTextureFile(const fs::path& path) {
                         "use a PNG or JPEG file");
   const OIIO::ImageSpec& spec = in->spec();
   const int w = spec.width, h = spec.height, ch = spec.nchannels;
+  // Before the buffer: the header's size against the image cap (core/limits.h).
+  if (w < 1 || h < 1 || ch < 1 || ch > 4 || int64_t{w} * h > limits::kMaxTexturePixels) {
+    return InvalidInput(path.string(),
+                        "image of " + std::to_string(w) + "x" + std::to_string(h) + "x" +
+                            std::to_string(ch) + " is outside 1 to " +
+                            std::to_string(limits::kMaxTexturePixels) +
+                            " pixels of 1 to 4 channels",
+                        "resize the texture");
+  }
   std::vector<unsigned char> pixels(size_t(w) * h * ch);
   const bool ok = in->read_image(0, 0, 0, ch, OIIO::TypeDesc::UINT8, pixels.data());
   in->close();
@@ -727,11 +737,40 @@ Result<Texture> LoadTextureFile(const fs::path& path) {
   return TextureFromPixels(pixels.data(), w, h, ch, 8, path.filename().string(), path.string());
 }
 
+// tinygltf's file reader for buffers and images, held to the model's folder: a URI such as
+// "../../../../etc/passwd" is refused before anything is opened. A file elsewhere can be
+// used by linking it into the folder (the user's explicit choice).
+namespace {
+
+struct ModelFolder {
+  fs::path dir;         // absolute, normalised
+  std::string refused;  // the first URI path refused
+};
+
+bool ReadInsideModelFolder(std::vector<unsigned char>* out, std::string* err,
+                           const std::string& filepath, void* user_data) {
+  auto* folder = static_cast<ModelFolder*>(user_data);
+  const fs::path p = fs::absolute(fs::path(filepath)).lexically_normal();
+  const fs::path rel = p.lexically_relative(folder->dir);
+  if (rel.empty() || *rel.begin() == "..") {
+    if (folder->refused.empty()) folder->refused = filepath;
+    if (err != nullptr) *err += "'" + filepath + "' is outside the model's folder\n";
+    return false;
+  }
+  return tinygltf::ReadWholeFile(out, err, filepath, nullptr);
+}
+
+}  // namespace
+
 Result<LoadedScene> LoadGltf(const fs::path& path) {
   const std::string file = path.string();
   HW_RETURN_IF_ERROR(CheckReadableFile(path));
   tinygltf::Model model;
   tinygltf::TinyGLTF loader;
+  ModelFolder folder{fs::absolute(path).parent_path().lexically_normal(), {}};
+  loader.SetFsCallbacks(tinygltf::FsCallbacks{&tinygltf::FileExists, &tinygltf::ExpandFilePath,
+                                              &ReadInsideModelFolder, &tinygltf::WriteWholeFile,
+                                              &folder});
   std::string err, warn;
   std::string ext = path.extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -750,6 +789,12 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
       if (c == '\n') c = ';';
     return s;
   };
+  if (!folder.refused.empty()) {
+    return InvalidInput(file,
+                        "a buffer or image URI resolves to " + folder.refused +
+                            ", outside the model's folder " + folder.dir.string(),
+                        "copy the file next to the model (or link it into the model's folder)");
+  }
   if (!ok) {
     return InvalidInput(
         file, "glTF parse failed: " + trim(err.empty() ? warn : err),

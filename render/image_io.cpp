@@ -1,5 +1,6 @@
 #include "render/image_io.h"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <system_error>
@@ -12,31 +13,28 @@ namespace fs = std::filesystem;
 
 Status WriteImage(const fs::path& path, const ImageU8& image) {
   if (image.empty()) return InvalidInput(path.string(), "the image to write is empty");
-  std::error_code ec;
-  if (!path.parent_path().empty()) fs::create_directories(path.parent_path(), ec);
-  // The part file keeps the real extension at the end's front so OIIO picks the format:
-  // "frame.png" is written as "frame.png.part" with the PNG writer named explicitly.
-  const fs::path part = PartPath(path);
+  // Encoded in memory, then written through AtomicFile: every write, the flush and the close
+  // are checked there (a full disk is an error naming `path`, never a truncated image), and
+  // an interrupt removes the part file.
   auto out = OIIO::ImageOutput::create(path.string());
   if (!out) return Unsupported(path.string(), "no image writer for this extension", "use .png");
+  if (!out->supports("ioproxy")) {
+    return Unsupported(path.string(), "this image format cannot be encoded in memory", "use .png");
+  }
   OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
   if (path.extension() == ".png") spec.attribute("png:compressionLevel", 3);
-  if (!out->open(part.string(), spec)) {
-    return IoError(path.string(), "cannot open for writing: " + out->geterror(),
-                   "check the folder exists and is writable");
+  OIIO::Filesystem::IOVecOutput encoded;
+  out->set_ioproxy(&encoded);
+  if (!out->open(path.string(), spec)) {
+    return IoError(path.string(), "cannot encode the image: " + out->geterror());
   }
   const bool ok = out->write_image(OIIO::TypeDesc::UINT8, image.data.data());
   const bool closed = out->close();
-  if (!ok || !closed) {
-    fs::remove(part, ec);
-    return IoError(path.string(), "writing the image failed: " + out->geterror());
-  }
-  fs::rename(part, path, ec);
-  if (ec) {
-    fs::remove(part, ec);
-    return IoError(path.string(), "cannot rename the finished image: " + ec.message());
-  }
-  return Status::Ok();
+  if (!ok || !closed)
+    return IoError(path.string(), "encoding the image failed: " + out->geterror());
+  const std::vector<unsigned char>& bytes = encoded.buffer();
+  return WriteFileAtomic(
+      path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 Result<ImageU8> ReadImage(const fs::path& path) {

@@ -18,6 +18,7 @@
 #include <atomic>
 #include <string>
 
+#include "core/limits.h"
 #include "render/frame.h"
 #include "render/gltf_scene.h"
 
@@ -319,10 +320,15 @@ Result<std::unique_ptr<Renderer>> Renderer::Create(const SceneConfig& config,
   impl->config = config;
   impl->width = options.width_px > 0 ? options.width_px : config.width_px;
   impl->height = options.height_px > 0 ? options.height_px : config.height_px;
-  if (impl->width < 1 || impl->height < 1 || impl->width > 16384 || impl->height > 16384) {
-    return InvalidInput(config.config_path.string(), "image size " + std::to_string(impl->width) +
-                                                         "x" + std::to_string(impl->height) +
-                                                         " is out of range");
+  if (impl->width < limits::kMinImageSidePx || impl->height < limits::kMinImageSidePx ||
+      impl->width > limits::kMaxImageSidePx || impl->height > limits::kMaxImageSidePx ||
+      int64_t{impl->width} * impl->height > limits::kMaxImagePixels) {
+    return InvalidInput(config.config_path.string(),
+                        "image size " + std::to_string(impl->width) + "x" +
+                            std::to_string(impl->height) + " is out of range: each side " +
+                            std::to_string(limits::kMinImageSidePx) + " to " +
+                            std::to_string(limits::kMaxImageSidePx) + " pixels, at most " +
+                            std::to_string(limits::kMaxImagePixels) + " pixels in all");
   }
   impl->threads = std::max(0, options.threads);
   impl->quality = options.quality.value_or(config.quality);
@@ -336,9 +342,19 @@ Result<std::unique_ptr<Renderer>> Renderer::Create(const SceneConfig& config,
   return std::unique_ptr<Renderer>(new Renderer(std::move(impl)));
 }
 
-Status Renderer::Render(const Vec3& r, ImageU8* out) {
+namespace {
+
+Status CheckPose(const Vec3& r) {
   if (!r.allFinite())
     return InvalidInput("", "the head pose is not finite", "check the rotation curve");
+  return CheckCap("", "the head pose's largest rotation component (rad)", r.cwiseAbs().maxCoeff(),
+                  limits::kMaxRotationRad, "check the rotation curve");
+}
+
+}  // namespace
+
+Status Renderer::Render(const Vec3& r, ImageU8* out) {
+  HW_RETURN_IF_ERROR(CheckPose(r));
   impl_->InArena([&] {
     impl_->SetPose(r);
     impl_->RenderFrame();
@@ -348,8 +364,7 @@ Status Renderer::Render(const Vec3& r, ImageU8* out) {
 }
 
 Status Renderer::RenderWithLayers(const Vec3& r, RenderLayers* layers) {
-  if (!r.allFinite())
-    return InvalidInput("", "the head pose is not finite", "check the rotation curve");
+  HW_RETURN_IF_ERROR(CheckPose(r));
   Impl& m = *impl_;
   m.InArena([&] {
     m.SetPose(r);
@@ -366,8 +381,7 @@ Status Renderer::RenderWithLayers(const Vec3& r, RenderLayers* layers) {
 }
 
 Status Renderer::TracePrimaryOnly(const Vec3& r, int64_t* hits) {
-  if (!r.allFinite())
-    return InvalidInput("", "the head pose is not finite", "check the rotation curve");
+  HW_RETURN_IF_ERROR(CheckPose(r));
   Impl& m = *impl_;
   std::atomic<int64_t> count{0};
   m.InArena([&] {

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "core/file_util.h"
+#include "core/limits.h"
 
 namespace headwarp::render {
 namespace {
@@ -78,6 +79,10 @@ class KeyReader {
     for (int i = 0; i < 3; ++i) {
       if (!v[i].is_number() || !std::isfinite(v[i].get<double>()))
         return Error(key, "must be an array of 3 finite numbers");
+      // Embree needs ray origins well inside float range; no real scene is 1000 km wide.
+      if (std::abs(v[i].get<double>()) > limits::kMaxSceneCoordinateM)
+        return Error(key, "component " + v[i].dump() + " is beyond the limit of +-" +
+                              FormatD(limits::kMaxSceneCoordinateM) + " (metres)");
       (*out)[i] = v[i].get<double>();
     }
     return Status::Ok();
@@ -211,7 +216,7 @@ Result<SceneConfig> ParseSceneConfig(std::string_view json_text, const fs::path&
   json root;
   try {
     root = json::parse(json_text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for 1e999
     return InvalidInput(file, std::string("is not valid JSON: ") + e.what(), "fix the syntax");
   }
   if (!root.is_object()) return InvalidInput(file, "must hold a JSON object");
@@ -347,8 +352,10 @@ Result<SceneConfig> ParseSceneConfig(std::string_view json_text, const fs::path&
     const json& oj = r.Get("output");
     HW_RETURN_IF_ERROR(RequireObject(oj, "output", file));
     KeyReader orr(oj, "output", file);
-    HW_RETURN_IF_ERROR(orr.Int("width_px", &c.width_px, 8, 16384));
-    HW_RETURN_IF_ERROR(orr.Int("height_px", &c.height_px, 8, 16384));
+    HW_RETURN_IF_ERROR(
+        orr.Int("width_px", &c.width_px, limits::kMinImageSidePx, limits::kMaxImageSidePx));
+    HW_RETURN_IF_ERROR(
+        orr.Int("height_px", &c.height_px, limits::kMinImageSidePx, limits::kMaxImageSidePx));
     std::string q;
     HW_RETURN_IF_ERROR(orr.String("quality", &q));
     if (!q.empty()) {
@@ -366,7 +373,8 @@ Result<SceneConfig> ParseSceneConfig(std::string_view json_text, const fs::path&
 
 Result<SceneConfig> LoadSceneConfig(const fs::path& path) {
   HW_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
-  return ParseSceneConfig(text, path, path.parent_path());
+  return GuardParser(path.string(),
+                     [&] { return ParseSceneConfig(text, path, path.parent_path()); });
 }
 
 }  // namespace headwarp::render

@@ -9,6 +9,8 @@ set -euo pipefail
 packages=(
   # toolchain
   build-essential cmake ninja-build pkg-config git clang-format time ccache
+  # the fuzz preset: clang 14 with libFuzzer and the sanitizer runtimes
+  clang libclang-rt-14-dev
   # libraries named by the project
   libeigen3-dev libtinygltf-dev libembree-dev libopenimageio-dev
   libavcodec-dev libavformat-dev libavutil-dev libswresample-dev libswscale-dev

@@ -81,7 +81,7 @@ def main():
         ax.spines[side].set_visible(False)
     fig.tight_layout()
     fig.subplots_adjust(left=0.2, right=0.8)
-    fig.savefig(args.output)
+    fig.savefig(args.output, format="png")  # the output may be name.png.part
     return 0
 
 

@@ -8,6 +8,7 @@
 
 #include "core/csv.h"
 #include "core/file_util.h"
+#include "core/limits.h"
 #include "core/log.h"
 #include "core/random.h"
 
@@ -74,6 +75,9 @@ int CountPercentile(std::vector<double>& v, double q, double& out) {
 
 Result<AnalysisResult> Analyze(const StudyKey& key, const std::vector<Answer>& answers,
                                const AnalysisOptions& options) {
+  if (options.bootstrap_samples < 0) return InvalidInput("", "bootstrap_samples must be >= 0");
+  HW_RETURN_IF_ERROR(
+      CheckCap("", "bootstrap_samples", options.bootstrap_samples, limits::kMaxBootstrapSamples));
   std::map<std::string, const Trial*> by_id;
   for (const auto& t : key.trials) by_id[t.trial_id] = &t;
   std::map<std::string, int> system_index;

@@ -290,7 +290,9 @@ Result<StudyPlan> MakePlan(const StudySpec& spec) {
       trials[i].participant = part.id;
       trials[i].position = static_cast<int>(i);
       if (!trial_ids.insert(trials[i].trial_id).second) {
-        return Internal("opaque trial id collision for " + trials[i].trial_id);
+        // 48-bit ids: about one chance in 7000 at the largest plan (limits::kMaxPlanTrials).
+        return InvalidInput("", "two trials got the same opaque id " + trials[i].trial_id,
+                            "change the study's \"seed\"");
       }
     }
     part.trials = std::move(trials);

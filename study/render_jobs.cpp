@@ -18,6 +18,7 @@
 
 #include "core/csv.h"
 #include "core/file_util.h"
+#include "core/interrupt.h"
 #include "core/log.h"
 #include "core/progress.h"
 #include "study/mp4_check.h"
@@ -323,7 +324,7 @@ Result<RenderJobsReport> RunStimulusJobs(const std::vector<StimulusJob>& jobs,
   auto work = [&] {
     for (;;) {
       const size_t k = next.fetch_add(1);
-      if (k >= pending.size()) return;
+      if (k >= pending.size() || InterruptRequested()) return;  // core/interrupt.h
       const StimulusJob& job = jobs[pending[k]];
       std::string note;
       Outcome outcome = Outcome::kFailed;

@@ -9,6 +9,7 @@
 
 #include "core/csv.h"
 #include "core/file_util.h"
+#include "core/limits.h"
 
 namespace headwarp::study {
 
@@ -362,6 +363,15 @@ Status ValidateStudySpec(const StudySpec& spec, const std::string& path) {
   }
   const int n = spec.comparisons_per_participant;
   if (n < 1) return InvalidInput(path, "comparisons_per_participant must be at least 1");
+  // Before a plan is made: its size (docs/reliability.md lists the caps).
+  HW_RETURN_IF_ERROR(CheckCap(path, "\"participants\"", spec.participants, limits::kMaxParticipants,
+                              "split the study into several plans"));
+  HW_RETURN_IF_ERROR(
+      CheckCap(path, "\"comparisons_per_participant\"", n, limits::kMaxComparisonsPerParticipant));
+  HW_RETURN_IF_ERROR(
+      CheckCap(path, "the plan's trials (participants x (comparisons + attention checks))",
+               int64_t{spec.participants} * (int64_t{n} + std::max(0, spec.attention_checks)),
+               limits::kMaxPlanTrials, "split the study into several plans"));
   const size_t m = spec.systems.size();
   const size_t conditions = m * (m - 1);
   if (static_cast<size_t>(n) > items * conditions) {
@@ -430,7 +440,7 @@ Result<StudySpec> ParseStudySpec(std::string_view json_text, const std::string& 
   json j;
   try {
     j = json::parse(json_text.begin(), json_text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for 1e999
     return InvalidInput(path, std::string("not valid JSON: ") + e.what());
   }
   HW_RETURN_IF_ERROR(CheckKeys(j,

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/file_util.h"
+#include "core/limits.h"
 #include "core/parallel.h"
 
 namespace headwarp::model {
@@ -151,11 +152,17 @@ Result<std::vector<LoadedClip>> LoadClips(const Corpus& corpus,
                                           int threads) {
   const int64_t n = static_cast<int64_t>(corpus.items.size());
   std::vector<LoadedClip> out(n);
-  HW_RETURN_IF_ERROR(ParallelFor(n, threads, corpus.path.string(), [&](int64_t i) -> Status {
+  auto load = [&](int64_t i) -> Status {
     const CorpusItem& item = corpus.items[i];
     auto fail = [&](const Status& s) { return s.WithContext("corpus item " + item.id); };
     auto track = features::ExtractFromFile(item.audio, feature_options);
     if (!track.ok()) return fail(track.status());
+    if (track->size() < 2) {
+      return fail(InvalidInput(item.audio.string(),
+                               "the audio gives " + std::to_string(track->size()) +
+                                   " feature frame(s); an item needs at least 20 ms of speech",
+                               "remove the item or give the whole recording"));
+    }
     auto curve = motion::ReadMotion(item.motion, item.motion_options);
     if (!curve.ok()) return fail(curve.status());
     if (std::abs(curve->rate_hz - track->rate_hz) > 1e-9) {
@@ -178,6 +185,11 @@ Result<std::vector<LoadedClip>> LoadClips(const Corpus& corpus,
     lc.speaker = item.speaker;
     lc.split = item.split;
     return Status::Ok();
+  };
+  // The parser boundary for the whole item: any exception names its files.
+  HW_RETURN_IF_ERROR(ParallelFor(n, threads, corpus.path.string(), [&](int64_t i) -> Status {
+    const CorpusItem& item = corpus.items[i];
+    return GuardParser(item.audio.string() + " / " + item.motion.string(), [&] { return load(i); });
   }));
   return out;
 }

@@ -5,6 +5,9 @@
 #include <charconv>
 #include <cmath>
 
+#include "core/csv.h"
+#include "core/limits.h"
+
 namespace headwarp::motion {
 
 namespace {
@@ -138,6 +141,11 @@ class HierarchyParser {
       }
     }
     j.first_channel = out_.num_channels;
+    if (out_.num_channels + static_cast<int64_t>(j.channels.size()) > limits::kMaxBvhChannels) {
+      return CheckCap(name_ + ":" + std::to_string(Line()), "the channel count",
+                      out_.num_channels + static_cast<int64_t>(j.channels.size()),
+                      limits::kMaxBvhChannels);
+    }
     out_.num_channels += static_cast<int>(j.channels.size());
     const int index = static_cast<int>(out_.joints.size());
     out_.joints.push_back(std::move(j));
@@ -277,16 +285,36 @@ Result<BvhFile> ParseBvh(std::string_view text, const std::string& name) {
   HW_RETURN_IF_ERROR(header_value("Frames:", frames_d));
   if (frames_d < 1 || frames_d != std::floor(frames_d)) {
     return InvalidInput(where(line - 1),
-                        "'Frames:' must be a positive integer, not " + std::to_string(frames_d),
+                        "'Frames:' must be a positive integer, not " + FormatDouble(frames_d),
                         "a BVH file needs at least one frame of motion");
+  }
+  // Before any reservation: the cap, then what the rest of the file can hold (a row of C
+  // values takes at least 2C bytes with its separators and newline).
+  HW_RETURN_IF_ERROR(CheckCap(where(line - 1), "'Frames:'", frames_d,
+                              static_cast<double>(limits::kMaxMotionFrames)));
+  const auto frames = static_cast<int64_t>(frames_d);
+  const int64_t row_bytes = 2 * std::max(1, bvh.num_channels);
+  const auto rest = static_cast<int64_t>(text.size() - pos);
+  if (frames > (rest + 1) / row_bytes) {
+    return InvalidInput(where(line - 1),
+                        "'Frames: " + std::to_string(frames) + "' but the rest of the file (" +
+                            std::to_string(rest) + " bytes) can hold at most " +
+                            std::to_string((rest + 1) / row_bytes) + " rows of " +
+                            std::to_string(bvh.num_channels) + " values",
+                        "the file is truncated or the frame count is wrong");
   }
   HW_RETURN_IF_ERROR(header_value("Frame Time:", bvh.frame_time_s));
   if (!(bvh.frame_time_s > 0)) {
     return InvalidInput(where(line - 1), "'Frame Time:' must be > 0 seconds",
                         "write the sampling interval, e.g. 0.0333333 for 30 fps");
   }
-  const auto frames = static_cast<int64_t>(frames_d);
-  if (frames > (int64_t{1} << 28)) return InvalidInput(name, "too many frames");
+  if (!(bvh.frame_time_s >= limits::kMinFrameTimeS && bvh.frame_time_s <= limits::kMaxFrameTimeS)) {
+    return InvalidInput(where(line - 1),
+                        "'Frame Time: " + FormatDouble(bvh.frame_time_s) + "' must be between " +
+                            FormatDouble(limits::kMinFrameTimeS) + " and " +
+                            FormatDouble(limits::kMaxFrameTimeS) + " seconds",
+                        "write the sampling interval, e.g. 0.0333333 for 30 fps");
+  }
   bvh.frames.reserve(static_cast<size_t>(frames));
   std::vector<double> row;
   while (pos < text.size()) {

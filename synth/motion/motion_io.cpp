@@ -8,6 +8,7 @@
 
 #include "core/csv.h"
 #include "core/file_util.h"
+#include "core/limits.h"
 #include "core/log.h"
 #include "synth/motion/bvh.h"
 #include "synth/motion/markers.h"
@@ -98,6 +99,7 @@ Result<double> CsvRate(const CsvTable& table, const MotionReadOptions& options) 
 Result<RotationCurve> ParseRotationCsv(std::string_view bytes, const std::string& name,
                                        const MotionReadOptions& options) {
   HW_ASSIGN_OR_RETURN(CsvTable table, ParseCsv(bytes, name));
+  HW_RETURN_IF_ERROR(table.CheckUniqueColumns());
   if (table.rows.empty()) {
     return InvalidInput(name, "no data rows", "the file needs a header and at least one row");
   }
@@ -249,6 +251,7 @@ Result<RotationCurve> ParseMarkerCsv(std::string_view bytes, const std::string& 
     metres_per_unit = take.metres_per_unit;
   } else {
     HW_ASSIGN_OR_RETURN(table, ParseCsv(bytes, name));
+    HW_RETURN_IF_ERROR(table.CheckUniqueColumns());
     if (table.rows.empty()) return InvalidInput(name, "no data rows");
     HW_ASSIGN_OR_RETURN(rate, CsvRate(table, options));
   }
@@ -534,8 +537,10 @@ RotationCurve LowpassMotion(const RotationCurve& curve, double cutoff_hz) {
   return out;
 }
 
-Result<RotationCurve> ParseMotion(std::string_view bytes, const std::string& name,
-                                  const MotionReadOptions& options) {
+namespace {
+
+Result<RotationCurve> ParseMotionUnguarded(std::string_view bytes, const std::string& name,
+                                           const MotionReadOptions& options) {
   if (options.rate_hz < 0 || !std::isfinite(options.rate_hz)) {
     return InvalidInput(name, "output rate must be >= 0 Hz (0 keeps the source rate)");
   }
@@ -562,6 +567,23 @@ Result<RotationCurve> ParseMotion(std::string_view bytes, const std::string& nam
   RotationCurve c = std::move(curve).value();
   if (c.empty()) return InvalidInput(name, "no frames of motion");
   HW_RETURN_IF_ERROR(ValidateCurve(c, name));
+  if (!(c.rate_hz >= 1.0 / limits::kMaxFrameTimeS && c.rate_hz <= 1.0 / limits::kMinFrameTimeS)) {
+    return InvalidInput(name,
+                        "the frame rate " + FormatDouble(c.rate_hz) + " Hz (a step of " +
+                            FormatDouble(1.0 / c.rate_hz) + " s) is outside " +
+                            FormatDouble(1.0 / limits::kMaxFrameTimeS) + " to " +
+                            FormatDouble(1.0 / limits::kMinFrameTimeS) + " Hz",
+                        "check the time column's unit (seconds) or the declared rate");
+  }
+  // Before resampling allocates: the duration, and the frames it becomes at the output rate.
+  HW_RETURN_IF_ERROR(CheckCap(name, "the motion's duration (s)", c.duration_s(),
+                              limits::kMaxMotionDurationS, "split the recording"));
+  if (options.rate_hz > 0) {
+    HW_RETURN_IF_ERROR(CheckCap(name, "the frame count at " + FormatDouble(options.rate_hz) + " Hz",
+                                c.duration_s() * options.rate_hz,
+                                static_cast<double>(limits::kMaxMotionFrames),
+                                "choose a lower --rate-hz"));
+  }
   c = ResampleMotion(c, options.rate_hz);
   if (options.lowpass) {
     if (!(options.lowpass_cutoff_hz > 0 && options.lowpass_cutoff_hz < 0.5 * c.rate_hz)) {
@@ -571,6 +593,13 @@ Result<RotationCurve> ParseMotion(std::string_view bytes, const std::string& nam
     c = LowpassMotion(c, options.lowpass_cutoff_hz);
   }
   return c;
+}
+
+}  // namespace
+
+Result<RotationCurve> ParseMotion(std::string_view bytes, const std::string& name,
+                                  const MotionReadOptions& options) {
+  return GuardParser(name, [&] { return ParseMotionUnguarded(bytes, name, options); });
 }
 
 Result<RotationCurve> ReadMotion(const std::filesystem::path& path,

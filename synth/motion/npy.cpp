@@ -1,6 +1,7 @@
 #include "synth/motion/npy.h"
 
 #include <zip.h>
+#include <zlib.h>
 
 #include <bit>
 #include <cctype>
@@ -9,6 +10,7 @@
 #include <memory>
 
 #include "core/file_util.h"
+#include "core/limits.h"
 
 namespace headwarp::motion {
 
@@ -171,9 +173,16 @@ Result<NpyArray> ParseNpy(std::string_view bytes, const std::string& name, bool 
                        std::string("store little-endian float32 ('<f4') or float64 ('<f8')") +
                            (allow_integers ? " or a little-endian integer" : ""));
   }
+  HW_RETURN_IF_ERROR(CheckCap(name, "the number of dimensions", shape.size(),
+                              static_cast<size_t>(limits::kMaxArrayDims)));
   int64_t count = 1;
   for (int64_t d : shape) {
-    if (d > 0 && count > (int64_t{1} << 40) / d) return InvalidInput(name, "array too large");
+    if (d > 0 && count > limits::kMaxArrayElements / d) {
+      return InvalidInput(name,
+                          "the array's shape holds more than " +
+                              std::to_string(limits::kMaxArrayElements) + " elements",
+                          "headwarp reads arrays up to that size");
+    }
     count *= d;
   }
   const size_t data_start = header_start + header_len;
@@ -289,7 +298,8 @@ struct MemberBytes {
   std::string_view view() const { return {data.get(), size}; }
 };
 
-Result<MemberBytes> ReadMember(zip_t* z, const std::string& name, const std::string& key) {
+Result<MemberBytes> ReadMember(zip_t* z, const std::string& name, const std::string& key,
+                               uint64_t archive_bytes) {
   const std::string member = key + ".npy";
   const zip_int64_t index = zip_name_locate(z, member.c_str(), 0);
   if (index < 0) {
@@ -299,6 +309,10 @@ Result<MemberBytes> ReadMember(zip_t* z, const std::string& name, const std::str
       const char* nm = zip_get_name(z, static_cast<zip_uint64_t>(i), 0);
       if (nm != nullptr) present += (present.empty() ? "" : ", ") + std::string(nm);
     }
+    if (present.empty()) {
+      return NotFound(name, "no array '" + key + "' in the archive: the archive is empty",
+                      "re-export the file with numpy.savez");
+    }
     return NotFound(name, "no array '" + key + "' in the archive", "it has: " + present);
   }
   zip_stat_t st;
@@ -307,7 +321,16 @@ Result<MemberBytes> ReadMember(zip_t* z, const std::string& name, const std::str
       !(st.valid & ZIP_STAT_SIZE)) {
     return InvalidInput(name, "cannot read the size of member '" + member + "'");
   }
-  if (st.size > (uint64_t{1} << 34)) return InvalidInput(name, "member '" + member + "' too large");
+  // Before the buffer: a stored member cannot be larger than the archive, a deflated one
+  // not more than deflate's 1032:1 (and no array is larger than the element cap allows).
+  const bool stored = (st.valid & ZIP_STAT_COMP_METHOD) && st.comp_method == ZIP_CM_STORE;
+  const uint64_t max_bytes =
+      std::min<uint64_t>(stored ? archive_bytes : 1032 * archive_bytes + 1024,
+                         static_cast<uint64_t>(limits::kMaxArrayElements) * 16 + 65536);
+  if (st.size > max_bytes) {
+    return CheckCap(name, "member '" + member + "' size (bytes)", st.size, max_bytes,
+                    "the archive is damaged or holds an array too large for headwarp");
+  }
   std::unique_ptr<zip_file_t, ZipFileCloser> f(
       zip_fopen_index(z, static_cast<zip_uint64_t>(index), 0));
   if (!f) {
@@ -330,6 +353,14 @@ Result<MemberBytes> ReadMember(zip_t* z, const std::string& name, const std::str
     return InvalidInput(name, "member '" + member + "' is truncated (" + std::to_string(got) +
                                   " of " + std::to_string(st.size) + " bytes)");
   }
+  // libzip checks the CRC of deflated members only; stored ones (what numpy.savez writes)
+  // are checked here.
+  if ((st.valid & ZIP_STAT_CRC) &&
+      crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(bytes.data.get()),
+            static_cast<uInt>(bytes.size)) != st.crc) {
+    return InvalidInput(name, "member '" + member + "' is damaged (its CRC-32 does not match)",
+                        "re-download or re-export the file");
+  }
   return bytes;
 }
 
@@ -339,7 +370,7 @@ Result<NpyArray> ReadNpzArrayFromMemory(std::string_view archive, const std::str
                                         const std::string& key, bool allow_integers,
                                         int64_t leading_columns) {
   HW_ASSIGN_OR_RETURN(ZipPtr z, OpenZipMemory(archive, name));
-  HW_ASSIGN_OR_RETURN(MemberBytes bytes, ReadMember(z.get(), name, key));
+  HW_ASSIGN_OR_RETURN(MemberBytes bytes, ReadMember(z.get(), name, key, archive.size()));
   return ParseNpy(bytes.view(), name + ": " + key, allow_integers, leading_columns);
 }
 

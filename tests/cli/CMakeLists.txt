@@ -11,3 +11,12 @@ headwarp_add_test(cli_args_test
   DEPS headwarp::core
   LABELS e2e)
 add_dependencies(cli_args_test headwarp)
+
+# Tests of the headwarp CLI as a user runs it: hostile input (issue 23, docs/reliability.md).
+headwarp_add_test(hostile_input_test
+  SOURCES hostile_input_test.cpp
+  DEPS headwarp::core headwarp::motion
+  LABELS e2e
+  TIMEOUT 1200)
+target_compile_definitions(hostile_input_test PRIVATE HEADWARP_CLI_PATH="$<TARGET_FILE:headwarp>")
+add_dependencies(hostile_input_test headwarp)
