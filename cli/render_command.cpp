@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <sstream>
+#include <stdexcept>
 
 #include "cli/commands.h"
 #include "core/csv.h"
@@ -53,12 +54,20 @@ Result<Vec3> ParseTriple(const std::string& text, const std::string& flag, doubl
   }
   Vec3 v;
   for (int n = 0; n < 3; ++n) {
+    bool number = false;
     try {
       size_t used = 0;
       v[n] = std::stod(parts[n], &used);
-      if (used != parts[n].size() || !std::isfinite(v[n])) throw std::invalid_argument(part);
+      number = used == parts[n].size();
+    } catch (const std::out_of_range&) {
+      number = true;  // e.g. 1e999
+      v[n] = HUGE_VAL;
     } catch (const std::exception&) {
-      return InvalidInput("", flag + " '" + text + "': '" + parts[n] + "' is not a finite number",
+    }
+    if (!number || !std::isfinite(v[n])) {
+      return InvalidInput("",
+                          flag + " '" + text + "': '" + parts[n] + "' is not a " +
+                              (number ? "finite number" : "number"),
                           "give three numbers: rx,ry,rz");
     }
     HW_RETURN_IF_ERROR(CheckCap("", flag + " component", std::abs(v[n]), max_abs));

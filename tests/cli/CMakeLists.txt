@@ -15,7 +15,7 @@ add_dependencies(cli_args_test headwarp)
 # Tests of the headwarp CLI as a user runs it: hostile input (issue 23, docs/reliability.md).
 headwarp_add_test(hostile_input_test
   SOURCES hostile_input_test.cpp
-  DEPS headwarp::core headwarp::motion
+  DEPS headwarp::core headwarp::motion headwarp::study
   LABELS e2e
   TIMEOUT 1200)
 target_compile_definitions(hostile_input_test PRIVATE HEADWARP_CLI_PATH="$<TARGET_FILE:headwarp>")

@@ -15,6 +15,7 @@
 
 #include "core/csv.h"
 #include "core/file_util.h"
+#include "study/mp4_check.h"
 #include "synth/motion/npy.h"
 #include "tests/common/test_support.h"
 
@@ -503,15 +504,19 @@ TEST(HostileInput, StudyStoriesMustBeMediaAndPlansAreCapped) {
   EXPECT_FALSE(fs::exists(dir / "plan"));
 }
 
-// Runs `command` in the background and sends it SIG`sig` `after_s` seconds after it catches
-// SIGINT and SIGTERM (its handlers are installed: SigCgt in /proc/PID/status; a loaded
-// machine can take seconds to start a large binary); prints "exit=<status>".
-std::string InterruptWhenReady(const std::string& command, const std::string& sig, double after_s) {
+// Runs `command` in the background and sends it SIG`sig` once it catches SIGINT and SIGTERM
+// (its handlers are installed: SigCgt in /proc/PID/status; a loaded machine can take seconds to
+// start a large binary) and the shell condition `ready` holds (evidence that the work to
+// interrupt is under way; polled, never a fixed delay). Prints "ready" when both held before
+// the command ended, then "exit=<status>".
+std::string InterruptWhenReady(const std::string& command, const std::string& sig,
+                               const std::string& ready = "true") {
   return "ulimit -v 6000000; " + command +
-         " & pid=$!; for i in $(seq 300); do m=$(awk '/SigCgt/{print $2}' /proc/$pid/status "
-         "2>/dev/null); [ -n \"$m\" ] && [ $(( 0x$m & 0x4002 )) -eq 16386 ] && break; "
-         "sleep 0.1; done; sleep " +
-         std::to_string(after_s) + "; kill -" + sig + " $pid; wait $pid; echo exit=$?";
+         " & pid=$!; for i in $(seq 6000); do m=$(awk '/^State/{z=($2==\"Z\")} "
+         "/^SigCgt/{c=$2} END{if(!z)print c}' /proc/$pid/status 2>/dev/null); "
+         "[ -z \"$m\" ] && break; [ $(( 0x$m & 0x4002 )) -eq 16386 ] && { " +
+         ready + "; } && { echo ready; break; }; sleep 0.05; done; kill -" + sig +
+         " $pid; wait $pid; echo exit=$?";
 }
 
 // Message item 8: an interrupted command exits 130 (SIGINT) or 143 (SIGTERM), never 2, and
@@ -521,8 +526,9 @@ TEST(HostileInput, InterruptedCommandsExit130Or143WithoutPartFiles) {
   WriteFloatWav(dir / "long.wav", 16000, 600.0, 0.5);
   for (const std::string sig : {"INT", "TERM"}) {
     const auto r = RunCommand(InterruptWhenReady(
-        Cli() + " features " + (dir / "long.wav").string() + " -o " + (dir / "f.csv").string(), sig,
-        0.5));
+        Cli() + " features " + (dir / "long.wav").string() + " -o " + (dir / "f.csv").string(),
+        sig));
+    ASSERT_TRUE(Contains(r.output, "ready")) << r.output;
     EXPECT_TRUE(Contains(r.output, sig == "INT" ? "exit=130" : "exit=143")) << r.output;
     EXPECT_FALSE(fs::exists(dir / "f.csv"));
     EXPECT_TRUE(PartFiles(dir.path()).empty()) << r.output;
@@ -569,25 +575,45 @@ TEST(HostileInput, RenderCompareOnAnAbsurdlyLoudStoryFinishes) {
 }
 
 // Finding 5: after template.mp4 was truncated, a re-run said "segment_000 is complete; kept".
-// Interruption: SIGTERM mid-render exits 143 and leaves no part file; the re-run completes.
-TEST(HostileInput, RenderCompareChecksKeptFilesAndStopsOnSigterm) {
+TEST(HostileInput, RenderCompareChecksKeptFiles) {
   TempDir dir;
   WriteFloatWav(dir / "a.wav", 16000, 3.0, 0.5);
-  const std::string cmd = Cli() + " render-compare " + (dir / "a.wav").string() +
-                          " --segment-s 2 --size 64x72 --out " + (dir / "out").string();
-  const auto first = RunCli(cmd.substr(Cli().size() + 1), 300);
+  const std::string args = "render-compare " + (dir / "a.wav").string() +
+                           " --segment-s 2 --size 64x72 --out " + (dir / "out").string();
+  const auto first = RunCli(args, 300);
   ASSERT_EQ(first.exit_code, 0) << first.output;
   const auto video = dir / "out" / "segment_000" / "template.mp4";
   const auto size = fs::file_size(video);
   fs::resize_file(video, size / 2);
-  const auto again = RunCli(cmd.substr(Cli().size() + 1), 300);
+  const auto again = RunCli(args, 300);
   EXPECT_EQ(again.exit_code, 0) << again.output;
   EXPECT_FALSE(Contains(again.output, "is complete; kept")) << again.output;
   EXPECT_GE(fs::file_size(video), size * 9 / 10) << again.output;
+  EXPECT_TRUE(study::InspectMp4(video).ok());
+}
 
-  const auto term = RunCommand(InterruptWhenReady(cmd + " --force", "TERM", 1.0));
+// Interruption: SIGTERM while render-compare encodes a video exits 143, removes the part files
+// and leaves no truncated file at a final name. The story is long (2 x 60 s segments, each
+// 1,500 frames per system) and the signal is sent only once a video's part file exists, so
+// rendering is under way whatever the machine's speed.
+TEST(HostileInput, RenderCompareStopsOnSigtermWhileRendering) {
+  TempDir dir;
+  WriteFloatWav(dir / "long.wav", 16000, 120.0, 0.5);
+  const auto out = dir / "out";
+  const auto term = RunCommand(InterruptWhenReady(
+      Cli() + " render-compare " + (dir / "long.wav").string() +
+          " --segment-s 60 --size 64x72 --out " + out.string(),
+      "TERM", "[ -n \"$(find " + out.string() + " -name '*.mp4.part' 2>/dev/null)\" ]"));
+  ASSERT_TRUE(Contains(term.output, "ready")) << term.output;
   EXPECT_TRUE(Contains(term.output, "exit=143")) << term.output;
   EXPECT_TRUE(PartFiles(dir.path()).empty()) << term.output;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(out, ec);
+       it != fs::recursive_directory_iterator(); ++it) {
+    if (it->path().extension() == ".mp4") {
+      EXPECT_TRUE(study::InspectMp4(it->path()).ok()) << it->path() << " is not complete";
+    }
+  }
 }
 
 }  // namespace

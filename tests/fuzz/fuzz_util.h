@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <unistd.h>
 
@@ -30,6 +31,22 @@ inline void RequireNotInternal(const Status& s) {
 template <typename T>
 void RequireNotInternal(const Result<T>& r) {
   if (!r.ok()) RequireNotInternal(r.status());
+}
+
+// Opens `bytes` as audio (media::AudioReader::OpenMemory, passed in as `open` so this header
+// needs no media) and reads it to its end, at most 64 blocks of 65,536 samples.
+template <typename Open>
+void DecodeAll(const Open& open) {
+  auto reader = open();
+  RequireNotInternal(reader);
+  if (!reader.ok()) return;
+  std::vector<float> out;
+  for (int i = 0; i < 64; ++i) {
+    out.clear();
+    auto got = reader->Read(1 << 16, out);
+    RequireNotInternal(got);
+    if (!got.ok() || *got == 0) break;
+  }
 }
 
 // A file holding the input, for the parsers whose public entry point takes a path (and reads

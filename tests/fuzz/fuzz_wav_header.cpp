@@ -4,7 +4,6 @@
 // media::AudioReader::OpenMemory (the rate and channel checks of docs/reliability.md) and is
 // read to its end at 16 kHz.
 #include <cstring>
-#include <vector>
 
 #include "media/audio.h"
 #include "tests/fuzz/fuzz_util.h"
@@ -38,15 +37,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   b += "data";
   u32(data_size);
   b += payload;
-  auto reader = media::AudioReader::OpenMemory(std::move(b), "fuzz.wav", resample ? 16000.0 : 0.0);
-  fuzz::RequireNotInternal(reader);
-  if (!reader.ok()) return 0;
-  std::vector<float> out;
-  for (int i = 0; i < 64; ++i) {
-    out.clear();
-    auto got = reader->Read(1 << 16, out);
-    fuzz::RequireNotInternal(got);
-    if (!got.ok() || *got == 0) break;
-  }
+  fuzz::DecodeAll([&] {
+    return media::AudioReader::OpenMemory(std::move(b), "fuzz.wav", resample ? 16000.0 : 0.0);
+  });
   return 0;
 }
