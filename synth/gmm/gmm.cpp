@@ -9,6 +9,7 @@
 #include <Eigen/Cholesky>
 
 #include "core/check.h"
+#include "core/csv.h"
 
 namespace headwarp::gmm {
 namespace {
@@ -66,7 +67,7 @@ Result<Gmm> Gmm::Create(std::vector<double> weights, std::vector<Eigen::VectorXd
   for (size_t k = 0; k < weights.size(); ++k) {
     const std::string comp = "component " + std::to_string(k);
     if (!std::isfinite(weights[k]) || weights[k] < 0.0) {
-      return InvalidInput(w, comp + " has weight " + std::to_string(weights[k]),
+      return InvalidInput(w, comp + " has weight " + FormatDouble(weights[k]),
                           "weights must be finite and >= 0");
     }
     total += weights[k];

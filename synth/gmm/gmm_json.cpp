@@ -75,7 +75,8 @@ Result<Gmm> GmmFromJson(const JsonReader<json>& rd, const json& obj, const std::
     mu.push_back(std::move(mk));
     cov.push_back(std::move(sk));
   }
-  auto gm = Gmm::Create(std::move(w), std::move(mu), std::move(cov), p);
+  // No `what` for Create: rd.Bad names the file and the field once.
+  auto gm = Gmm::Create(std::move(w), std::move(mu), std::move(cov), "");
   if (!gm.ok()) return rd.Bad(p, "is not a valid mixture: " + gm.status().message());
   return gm;
 }

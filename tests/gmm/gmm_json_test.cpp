@@ -61,6 +61,15 @@ TEST(GmmJsonTest, ErrorsNameTheFileAndTheField) {
   json indefinite = good;
   indefinite["m"]["components"][0]["covariance"][1][1] = -1.0;
   EXPECT_NE(error(indefinite, 3).find("model.m is not a valid mixture"), std::string::npos);
+  // The file and the field once each, the weight as its shortest text.
+  json negative = good;
+  negative["m"]["components"][0]["weight"] = -1e300;
+  const std::string msg = error(negative, 3);
+  EXPECT_NE(msg.find("model.m is not a valid mixture: component 0 has weight -1e+300"),
+            std::string::npos)
+      << msg;
+  EXPECT_EQ(msg.find("model.m"), msg.rfind("model.m")) << msg;
+  EXPECT_EQ(msg.find("g.json"), msg.rfind("g.json")) << msg;
   EXPECT_NE(error(json{{"n", 1}}, 3).find("model.m is missing"), std::string::npos);
 }
 
