@@ -14,11 +14,7 @@
 namespace headwarp::eval {
 namespace {
 
-using headwarp::testing::BinDir;
-using headwarp::testing::DataPath;
-using headwarp::testing::RunCommand;
-using headwarp::testing::SourceDir;
-using headwarp::testing::TempDir;
+using namespace headwarp::testing;  // the shared test helpers (test_support.h)
 
 const char* const kClips[] = {"feifeili_clip1", "feifeili_clip2_short", "feifeili_clip3",
                               "KristiNoem"};

@@ -12,9 +12,7 @@
 namespace headwarp::media {
 namespace {
 
-using headwarp::testing::BinDir;
-using headwarp::testing::RunCommand;
-using headwarp::testing::TempDir;
+using namespace headwarp::testing;  // the shared test helpers (test_support.h)
 
 // BinDir()/cli/headwarp; the path CMake compiled in when HEADWARP_BIN_DIR is not set.
 std::string Cli() {

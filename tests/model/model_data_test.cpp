@@ -13,10 +13,7 @@
 namespace headwarp::model {
 namespace {
 
-using headwarp::testing::BinDir;
-using headwarp::testing::RunCommand;
-using headwarp::testing::SourceDir;
-using headwarp::testing::TempDir;
+using namespace headwarp::testing;  // the shared test helpers (test_support.h)
 
 TEST(ModelDataTest, TrainSynthEvaluateOnTheSharedCorpus) {
   HW_REQUIRE_DATA("mocap_speech_beat2/2_scott_0_1_1.npz");

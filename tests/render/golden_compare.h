@@ -12,6 +12,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -33,6 +34,25 @@ inline OIIO::ImageBuf ToBuf(const ImageU8& img) {
   return buf;
 }
 
+// The comparator's verdict on an image against its reference (same size).
+struct GoldenVerdict {
+  uint64_t failing_pixels = 0;  // pixels with a channel off by more than kPixelThreshold
+  double failing_fraction = 0;
+  double max_error = 0;  // the largest channel difference, in [0, 1]
+  bool pass = false;     // failing_fraction <= kFailFraction and max_error <= kHardBound
+};
+
+inline GoldenVerdict CompareToGolden(const ImageU8& actual, const ImageU8& ref) {
+  const OIIO::ImageBufAlgo::CompareResults cmp =
+      OIIO::ImageBufAlgo::compare(ToBuf(actual), ToBuf(ref), kPixelThreshold, kHardBound);
+  GoldenVerdict v;
+  v.failing_pixels = cmp.nfail;
+  v.failing_fraction = static_cast<double>(cmp.nfail) / (double(actual.width) * actual.height);
+  v.max_error = cmp.maxerror;
+  v.pass = v.failing_fraction <= kFailFraction && v.max_error <= kHardBound;
+  return v;
+}
+
 // Compares `actual` with the reference PNG `ref_path` (named `name` in messages), or
 // rewrites the reference when HEADWARP_UPDATE_GOLDEN is set (and skips).
 inline void ExpectMatchesGolden(const std::string& name, const ImageU8& actual,
@@ -45,12 +65,8 @@ inline void ExpectMatchesGolden(const std::string& name, const ImageU8& actual,
   ASSERT_TRUE(ref.ok()) << ref.status().ToString() << " (regenerate with HEADWARP_UPDATE_GOLDEN=1)";
   ASSERT_EQ(ref->width, actual.width);
   ASSERT_EQ(ref->height, actual.height);
-  OIIO::ImageBuf a = ToBuf(actual), b = ToBuf(*ref);
-  const OIIO::ImageBufAlgo::CompareResults cmp =
-      OIIO::ImageBufAlgo::compare(a, b, kPixelThreshold, kHardBound);
-  const double npx = double(actual.width) * actual.height;
-  const double failing = static_cast<double>(cmp.nfail) / npx;
-  if (failing <= kFailFraction && cmp.maxerror <= kHardBound) return;
+  const GoldenVerdict v = CompareToGolden(actual, *ref);
+  if (v.pass) return;
   const auto out_dir = headwarp::testing::BinDir() / "golden_failures";
   std::filesystem::create_directories(out_dir);
   const auto actual_path = out_dir / (name + ".actual.png");
@@ -62,10 +78,10 @@ inline void ExpectMatchesGolden(const std::string& name, const ImageU8& actual,
         static_cast<uint8_t>(std::min(255, 8 * std::abs(int(actual.data[i]) - int(ref->data[i]))));
   }
   EXPECT_TRUE(WriteImage(diff_path, diff).ok());
-  ADD_FAILURE() << name << ": " << cmp.nfail << " pixels (" << 100 * failing << " %, allowed "
-                << 100 * kFailFraction << " %) differ by more than " << kPixelThreshold * 255
-                << "/255; max difference " << cmp.maxerror * 255 << "/255 (hard bound "
-                << kHardBound * 255 << "/255).\n  actual: " << actual_path
+  ADD_FAILURE() << name << ": " << v.failing_pixels << " pixels (" << 100 * v.failing_fraction
+                << " %, allowed " << 100 * kFailFraction << " %) differ by more than "
+                << kPixelThreshold * 255 << "/255; max difference " << v.max_error * 255
+                << "/255 (hard bound " << kHardBound * 255 << "/255).\n  actual: " << actual_path
                 << "\n  diff (x8): " << diff_path << "\n  reference: " << ref_path
                 << "\n  If the change is intended: HEADWARP_UPDATE_GOLDEN=1";
 }

@@ -10,11 +10,7 @@
 namespace headwarp::render {
 namespace {
 
-using headwarp::testing::BinDir;
-using headwarp::testing::RunCommand;
-using headwarp::testing::SourceDir;
-using headwarp::testing::TempDir;
-using headwarp::testing::WriteText;
+using namespace headwarp::testing;  // the shared test helpers (test_support.h)
 namespace fs = std::filesystem;
 
 std::string Cli() { return (BinDir() / "cli" / "headwarp").string(); }

@@ -19,10 +19,7 @@
 namespace headwarp::render {
 namespace {
 
-using headwarp::testing::DataPath;
-using headwarp::testing::SourceDir;
-using headwarp::testing::TempDir;
-using headwarp::testing::WriteText;
+using namespace headwarp::testing;  // the shared test helpers (test_support.h)
 
 const std::string kSamples = "gltf_samples";
 const std::string kAssimp = "gltf_samples/assimp_glTF2/";

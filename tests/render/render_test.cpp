@@ -20,9 +20,7 @@
 namespace headwarp::render {
 namespace {
 
-using headwarp::testing::SourceDir;
-using headwarp::testing::TempDir;
-using headwarp::testing::WriteText;
+using namespace headwarp::testing;  // the shared test helpers (test_support.h)
 using namespace headwarp::render::testing;
 
 std::unique_ptr<Renderer> MakeRenderer(const std::filesystem::path& config_path,

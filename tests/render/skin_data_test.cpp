@@ -14,9 +14,7 @@
 namespace headwarp::render {
 namespace {
 
-using headwarp::testing::DataPath;
-using headwarp::testing::SourceDir;
-using headwarp::testing::TempDir;
+using namespace headwarp::testing;  // the shared test helpers (test_support.h)
 using namespace headwarp::render::testing;
 
 const std::string kAvatar = "avatar_quaternius_male/Superhero_Male_FullBody.glb";

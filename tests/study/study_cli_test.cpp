@@ -17,10 +17,7 @@ namespace headwarp::study {
 namespace {
 
 namespace fs = std::filesystem;
-using headwarp::testing::BinDir;
-using headwarp::testing::RunCommand;
-using headwarp::testing::TempDir;
-using headwarp::testing::WriteText;
+using namespace headwarp::testing;  // the shared test helpers (test_support.h)
 
 std::string Cli() { return (BinDir() / "cli" / "headwarp").string(); }
 
@@ -46,6 +43,16 @@ void WriteStudy(const TempDir& dir, const std::string& extra = "") {
                 ",\"systems\":[{\"id\":\"natural\",\"source\":\"mocap\"},{\"id\":\"template\"},"
                 "{\"id\":\"framewise\"}],\"stories\":[" +
                 stories + "]}");
+}
+
+// WriteStudy, then `stimuli plan` into dir/plan: the plan folder.
+std::string PlanStudy(const TempDir& dir) {
+  WriteStudy(dir);
+  const std::string plan = (dir / "plan").string();
+  const auto r =
+      RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " + plan);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  return plan;
 }
 
 int CountVideos(const fs::path& dir) {
@@ -95,17 +102,15 @@ TEST(StudyCliTest, ShortMocapIsRefusedWhenPlanning) {
 
 TEST(StudyCliTest, PlanRenderOneJobThenAllThenSkip) {
   TempDir dir;
-  WriteStudy(dir);
-  const std::string plan = (dir / "plan").string();
-  auto r = RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " + plan);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string plan = PlanStudy(dir);
+  ASSERT_FALSE(::testing::Test::HasFailure());
   // The Slurm script runs one job: emulate an array task with a wrapper that adds --preview.
   WriteText(dir / "hw.sh", "#!/bin/sh\nexec " + Cli() + " \"$@\" --preview\n");
   fs::permissions(dir / "hw.sh", fs::perms::owner_all);
-  r = RunCommand("cd " + dir.path().string() +
-                 " && SLURM_ARRAY_TASK_ID=1 SLURM_CPUS_PER_TASK=1 "
-                 "HEADWARP=" +
-                 (dir / "hw.sh").string() + " bash " + plan + "/render_array.sbatch " + plan);
+  auto r = RunCommand("cd " + dir.path().string() +
+                      " && SLURM_ARRAY_TASK_ID=1 SLURM_CPUS_PER_TASK=1 "
+                      "HEADWARP=" +
+                      (dir / "hw.sh").string() + " bash " + plan + "/render_array.sbatch " + plan);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(CountVideos(dir / "plan" / "videos"), 1);
   r = RunCommand(Cli() + " stimuli render " + plan + " --preview --jobs 2");
@@ -127,11 +132,8 @@ TEST(StudyCliTest, PlanRenderOneJobThenAllThenSkip) {
 // still renders): every video is complete with its .done, each rendered by one of them.
 TEST(StudyCliTest, TwoOverlappingProcessesLeaveEveryVideoComplete) {
   TempDir dir;
-  WriteStudy(dir);
-  const std::string plan = (dir / "plan").string();
-  ASSERT_EQ(RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " + plan)
-                .exit_code,
-            0);
+  const std::string plan = PlanStudy(dir);
+  ASSERT_FALSE(::testing::Test::HasFailure());
   const std::string render = Cli() + " stimuli render " + plan + " --preview --jobs 1";
   const auto r = RunCommand("(" + render + " > " + (dir / "a.log").string() + " 2>&1 & " + render +
                             " > " + (dir / "b.log").string() + " 2>&1 & wait)");
@@ -160,11 +162,8 @@ TEST(StudyCliTest, TwoOverlappingProcessesLeaveEveryVideoComplete) {
 
 TEST(StudyCliTest, AnalyzeNamesRowsThatDoNotMatchTheKey) {
   TempDir dir;
-  WriteStudy(dir);
-  const std::string plan = (dir / "plan").string();
-  ASSERT_EQ(RunCommand(Cli() + " stimuli plan " + (dir / "study.json").string() + " -o " + plan)
-                .exit_code,
-            0);
+  const std::string plan = PlanStudy(dir);
+  ASSERT_FALSE(::testing::Test::HasFailure());
   WriteText(dir / "answers.csv",
             "participant,trial_id,answer\nP01,tnothere,left\nP01,tnothere2,right\n");
   auto r = RunCommand(Cli() + " analyze " + (dir / "answers.csv").string() + " --key " + plan +
