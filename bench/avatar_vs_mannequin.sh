@@ -5,7 +5,7 @@
 # (mannequin, avatar, mannequin, avatar, ...) so that both see the same load of a shared
 # host. The figure is CPU time (user + system), which the other processes on the host
 # disturb far less than wall time: the ratio of the medians, and of each interleaved pair.
-# Target (issue 21): a one-minute story with the avatar <= 1.5x the mannequin.
+# Target (docs/performance.md): a one-minute story with the avatar <= 1.5x the mannequin.
 #
 #   [STORY_S=15] [RUNS=2] bench/avatar_vs_mannequin.sh BUILD_DIR [WORK_DIR]
 # STORY_S=15 (the default) takes about 10 minutes on a loaded 2-core host; STORY_S=60 is the

@@ -12,7 +12,7 @@ headwarp_add_test(cli_args_test
   LABELS e2e)
 add_dependencies(cli_args_test headwarp)
 
-# Tests of the headwarp CLI as a user runs it: hostile input (issue 23, docs/reliability.md).
+# Tests of the headwarp CLI as a user runs it: hostile input (docs/reliability.md).
 headwarp_add_test(hostile_input_test
   SOURCES hostile_input_test.cpp
   DEPS headwarp::core headwarp::motion headwarp::study

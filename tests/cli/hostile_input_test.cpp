@@ -1,4 +1,4 @@
-// End-to-end regression tests of issue 23 (label e2e): hostile but realistic input given to the
+// End-to-end regression tests of hostile input (label e2e): bad but realistic input given to the
 // CLI never aborts, hangs, allocates without bound or leaves a partial file. Every reproducer
 // is generated here; each test asserts the exit code of the contract (docs/reliability.md:
 // 0 ok, 1 usage, 2 bad input, 3 internal error) and the message naming the file and field.
