@@ -37,6 +37,8 @@ inline constexpr int64_t kMaxBvhChannels = 10'000;
 inline constexpr int kMinAudioRateHz = 4000;
 inline constexpr int kMaxAudioRateHz = 768000;
 inline constexpr double kMaxAudioDurationS = 24 * 3600.0;
+// Channels of an audio stream: FFmpeg's resampler mixes at most 64.
+inline constexpr int kMaxAudioChannels = 64;
 
 // Arrays in .npy / .npz files: one gibibyte of elements, 8 dimensions.
 inline constexpr int64_t kMaxArrayElements = int64_t{1} << 27;

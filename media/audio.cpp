@@ -237,6 +237,9 @@ Status FinishOpen(OpenedAudio& a, const std::filesystem::path& path) {
     return InvalidInput(name, "the audio stream has no sample rate or no channels",
                         "the file header may be corrupt");
   }
+  HW_RETURN_IF_ERROR(CheckCap(name, "the audio stream's channel count", a.info.channels,
+                              limits::kMaxAudioChannels,
+                              "the file header may be corrupt; re-export the audio"));
   if (a.info.source_rate_hz < limits::kMinAudioRateHz ||
       a.info.source_rate_hz > limits::kMaxAudioRateHz) {
     return InvalidInput(name,

@@ -348,6 +348,33 @@ TEST(DecodeAudio, WarnsAboutFloatSamplesBeyondFullScale) {
   EXPECT_NEAR(*std::max_element(d->wave.samples.begin(), d->wave.samples.end()), 1.5, 1e-3);
 }
 
+TEST(DecodeAudioBadInput, MoreChannelsThanTheMixerTakes) {
+  // 65 channels is over FFmpeg's resampler's 64: exit 2 naming the count, not an internal
+  // error from swr_alloc_set_opts2. 64 still decodes to the plain average.
+  TempDir dir;
+  for (const int ch : {64, 65}) {
+    const int64_t n = 800;
+    std::vector<double> x(static_cast<size_t>(n * ch));
+    const auto t = Tone(300.0, 0.5, 16000, n);
+    for (int64_t i = 0; i < n; ++i)
+      for (int c = 0; c < ch; ++c) x[static_cast<size_t>(i * ch + c)] = t[i];
+    const auto path = dir / ("ch" + std::to_string(ch) + ".wav");
+    WriteWav(path, WavFormat::kS16, 16000, ch, x);
+    auto d = DecodeAudio(path, 16000.0);
+    if (ch == 64) {
+      ASSERT_TRUE(d.ok()) << d.status().ToString();
+      EXPECT_EQ(d->info.channels, 64);
+      EXPECT_EQ(d->wave.size(), n);
+    } else {
+      ASSERT_FALSE(d.ok());
+      EXPECT_EQ(d.status().code(), StatusCode::kInvalidInput) << d.status().ToString();
+      EXPECT_NE(d.status().message().find("channel count is 65; the limit is 64"),
+                std::string::npos)
+          << d.status().ToString();
+    }
+  }
+}
+
 TEST(DecodeAudioBadInput, BadTargetRate) {
   TempDir dir;
   WriteWav(dir / "a.wav", WavFormat::kS16, 16000, 1, Tone(100, 0.5, 16000, 100));
