@@ -210,6 +210,7 @@ Result<NpyArray> ParseNpy(std::string_view bytes, const std::string& name, bool 
   a.file_shape = shape;
   if (shape.size() == 2) a.shape[1] = keep;
   a.data.resize(static_cast<size_t>(rows * keep));
+  if (a.data.empty()) return a;  // no element: nothing to copy (and no buffer to copy into)
   const unsigned char* d = u + data_start;
   auto convert = [&](int64_t src) {
     const uint64_t bits = ReadLe(d + static_cast<size_t>(src) * static_cast<size_t>(item), item);

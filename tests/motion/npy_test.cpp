@@ -43,6 +43,20 @@ TEST(Npy, ReadsFloat64AndFloat32) {
   EXPECT_EQ(s->data, std::vector<double>{30.0});
 }
 
+TEST(Npy, EmptyArraysReadAsEmpty) {
+  // No element to convert: an empty result with the file's shape (a copy into the empty
+  // buffer was undefined behaviour, which UBSan reports).
+  for (const auto& shape : std::vector<std::vector<int64_t>>{{0}, {3, 0}, {0, 3}}) {
+    auto a = ParseNpy(FormatNpyF8(shape, {}), "e.npy");
+    ASSERT_TRUE(a.ok()) << a.status().ToString();
+    EXPECT_EQ(a->shape, shape);
+    EXPECT_TRUE(a->data.empty());
+    auto b = ParseNpy(FormatNpyF4(shape, {}), "e.npy", false, 1);
+    ASSERT_TRUE(b.ok()) << b.status().ToString();
+    EXPECT_TRUE(b->data.empty());
+  }
+}
+
 TEST(Npy, IntegersOnlyWhenAllowed) {
   std::string raw = {30, 0, 0, 0};
   const std::string npy = FormatNpy("<i4", {}, raw);
