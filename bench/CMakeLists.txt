@@ -41,3 +41,4 @@ headwarp_add_bench(baseline_bench DEPS headwarp::baseline benchmark::benchmark S
 # motion: import + resample + segmentation of one hour of motion per format (target
 # < 1 s), against parsing the same CSV's numbers alone, measured in the same run.
 headwarp_add_bench(motion_bench DEPS headwarp::motion benchmark::benchmark)
+headwarp_add_bench(frame_profile DEPS headwarp::render SOURCE_DIR)

@@ -153,6 +153,7 @@ struct Renderer::Impl {
 
   // incremental.cpp.
   void BuildCache();
+  void BlockFarthestHits();  // inc.block_far, in BuildCache
   void ComputeMasks();
   void RestoreFromCache();
   // A block whose camera rays miss the head but whose shadow rays may not. With the

@@ -74,11 +74,13 @@ void Renderer::Impl::BuildCache() {
   inc.building = true;
   RenderFrame();
   inc.building = false;
+  BlockFarthestHits();
   embree.SetHeadEnabled(true);
   inc.cache = cur;
   // Each block's static surface points as seen along the soft light (its shadow rays start a
   // little off the surface: shadow_eps along the normal).
   inc.hit_light.assign(inc.hit_boxes.size(), Eigen::AlignedBox2f());
+  inc.hit_height.assign(inc.hit_boxes.size(), 0.0f);
   if (soft.light >= 0) {
     const Light& l = shading.lights[soft.light];
     const float grow = 2 * shadow_eps + 1e-6f * embree.scene_scale();
@@ -87,9 +89,11 @@ void Renderer::Impl::BuildCache() {
       for (int c = 0; c < 8; ++c) {
         const V3 q = inc.hit_boxes[b].corner(static_cast<Eigen::AlignedBox3f::CornerType>(c));
         inc.hit_light[b].extend(Eigen::Vector2f(q.dot(l.t1), q.dot(l.t2)));
+        inc.hit_height[b] = c == 0 ? q.dot(l.dir) : std::min(inc.hit_height[b], q.dot(l.dir));
       }
       inc.hit_light[b].min().array() -= grow;
       inc.hit_light[b].max().array() += grow;
+      inc.hit_height[b] -= grow;
     }
   }
   inc.hit_boxes.clear();
@@ -99,6 +103,62 @@ void Renderer::Impl::BuildCache() {
   inc.prev_trace.Clear();
   inc.prev_post.Clear();
   inc.ready = true;
+}
+
+// Per block, the farthest static hit of its pixel centres (pass 1's, in the depth layer) and
+// of every refinement sample position of its pixels (traced here with the packets'
+// arithmetic, against the static scene; their hit points join the block's box). Blocks with
+// a centre that misses are infinite without tracing.
+void Renderer::Impl::BlockFarthestHits() {
+  inc.block_far.assign(size_t(blocks_x) * blocks_y, kRayInf);
+  tbb::parallel_for(tbb::blocked_range<int>(0, blocks_y, 1), [&](const tbb::blocked_range<int>& r) {
+    ScopedFtzDaz ftz;
+    for (int by = r.begin(); by < r.end(); ++by) {
+      for (int bx = 0; bx < blocks_x; ++bx) {
+        const int b = by * blocks_x + bx;
+        const int x0 = bx * kBlock, x1 = std::min(width, x0 + kBlock);
+        const int y0 = by * kBlock, y1 = std::min(height, y0 + kBlock);
+        float far = 0;
+        for (int y = y0; y < y1; ++y)
+          for (int x = x0; x < x1; ++x) far = std::max(far, cur.depth[size_t(y) * width + x]);
+        for (int k = 0; k < qs.extra_samples && far < kRayInf; ++k) {
+          const auto off = SubpixelOffset(k);
+          alignas(64) int valid[16];
+          alignas(64) RTCRayHit16 rh;
+          F16 fx, fy;
+          int n = 0;
+          for (int y = y0; y < y1; ++y)
+            for (int x = x0; x < x1; ++x, ++n) {
+              fx[n] = x + off[0];
+              fy[n] = y + off[1];
+            }
+          for (int i = 0; i < 16; ++i) {
+            valid[i] = i < n ? -1 : 0;
+            if (i >= n) fx[i] = fy[i] = 0.5f;
+          }
+          F16 dx, dy, dz;
+          camera.PixelRays16(fx, fy, &dx, &dy, &dz);
+          const V3& o = camera.pos;
+          SetRayPacket(rh.ray, F16::Constant(o.x()), F16::Constant(o.y()), F16::Constant(o.z()), dx,
+                       dy, dz, F16::Constant(kRayInf));
+          for (int i = 0; i < 16; ++i) {
+            rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+            rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+          }
+          embree.Intersect16(valid, EmbreeScene::Target::kAll, &rh);
+          for (int i = 0; i < n; ++i) {
+            if (!EmbreeScene::Hit(rh, i)) {
+              far = kRayInf;
+              break;
+            }
+            far = std::max(far, rh.ray.tfar[i]);
+            inc.hit_boxes[b].extend(o + rh.ray.tfar[i] * V3(dx[i], dy[i], dz[i]));
+          }
+        }
+        inc.block_far[b] = far;
+      }
+    }
+  });
 }
 
 // The trace mask: the blocks covered by the pixel boxes of the posed head's triangles (camera
@@ -111,6 +171,8 @@ void Renderer::Impl::ComputeMasks() {
   const size_t nv = head_rest.size();
   inc.head_px.resize(nv);
   inc.head_light.resize(nv);
+  inc.head_height.resize(nv);
+  inc.head_near.resize(nv);
   std::atomic<bool> behind{false};
   const Light* l = soft.light >= 0 ? &shading.lights[soft.light] : nullptr;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 2048),
@@ -121,9 +183,26 @@ void Renderer::Impl::ComputeMasks() {
                           behind = true;
                           inc.head_px[i] = Eigen::Vector2f::Zero();
                         }
-                        if (l) inc.head_light[i] = Eigen::Vector2f(w.dot(l->t1), w.dot(l->t2));
+                        if (l) {
+                          inc.head_light[i] = Eigen::Vector2f(w.dot(l->t1), w.dot(l->t2));
+                          inc.head_height[i] = w.dot(l->dir);
+                        }
+                        inc.head_near[i] = (w - camera.pos).norm();
                       }
                     });
+  // Each vertex's distance less its longest edge: every point of a triangle lies within its
+  // longest edge of each of its vertices.
+  std::vector<float>& edge = inc.head_edge;
+  edge.assign(nv, 0.0f);
+  for (size_t t = 0; t + 2 < head_tris.size(); t += 3) {
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t a = head_tris[t + k], b = head_tris[t + (k + 1) % 3];
+      const float len = (head_rot * (head_rest[a] - head_rest[b])).norm();
+      edge[a] = std::max(edge[a], len);
+      edge[b] = std::max(edge[b], len);
+    }
+  }
+  for (size_t i = 0; i < nv; ++i) inc.head_near[i] -= edge[i] * (1 + 1e-4f);
   if (behind) {
     primary_mask.SetAll();
     trace_mask = primary_mask;
@@ -135,13 +214,18 @@ void Renderer::Impl::ComputeMasks() {
     const size_t half = 3 * (tris.size() / 6);
     inc.primary_half.Clear();
     tbb::parallel_invoke(
-        [&] { MarkTriangleBoxes(inc.head_px, tris.first(half), kBlock, 1.0f, &primary_mask); },
         [&] {
-          MarkTriangleBoxes(inc.head_px, tris.subspan(half), kBlock, 1.0f, &inc.primary_half);
+          MarkTriangleBoxes(inc.head_px, tris.first(half), kBlock, 1.0f, &primary_mask,
+                            inc.head_near.data(), inc.block_far.data());
+        },
+        [&] {
+          MarkTriangleBoxes(inc.head_px, tris.subspan(half), kBlock, 1.0f, &inc.primary_half,
+                            inc.head_near.data(), inc.block_far.data());
         },
         [&] {
           if (l)
-            inc.shadow_grid.Build(inc.head_light, head_tris, 128, 1e-4f * embree.scene_scale(), 2);
+            inc.shadow_grid.Build(inc.head_light, head_tris, 128, 1e-4f * embree.scene_scale(), 2,
+                                  inc.head_height);
         });
     primary_mask.Add(inc.primary_half);
     trace_mask = primary_mask;
@@ -152,7 +236,8 @@ void Renderer::Impl::ComputeMasks() {
               for (int bx = 0; bx < blocks_x; ++bx) {
                 const int b = by * blocks_x + bx;
                 if (primary_mask.bits()[b] || inc.hit_light[b].isEmpty()) continue;
-                if (inc.shadow_grid.AnyInBox(inc.hit_light[b].min(), inc.hit_light[b].max()))
+                if (inc.shadow_grid.AnyInBox(inc.hit_light[b].min(), inc.hit_light[b].max(),
+                                             inc.hit_height[b]))
                   trace_mask.Set(bx, by);
               }
           });

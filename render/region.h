@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -45,36 +46,49 @@ class BlockMask {
   std::vector<uint8_t> bits_;
 };
 
-// Marks the blocks (`block_px` pixels square) that the pixel-space bounding box of any
-// triangle, grown by `margin_px`, overlaps. `pixels` holds each vertex's image position.
-// A ray through an image point can only hit a triangle (all of whose vertices are in front
-// of a pinhole camera) when the point lies in the triangle's projection. `indices` may be a
-// slice of a mesh's (whole triangles): slices marked into separate masks and added give the
-// same mask as the whole list.
+// Marks the blocks (`block_px` pixels square) that any triangle, grown by `margin_px` (the
+// block grown by it, tested against the triangle's bounding box and its edges), overlaps. `pixels`
+// holds each vertex's image position. A ray through an image point can only hit a triangle (all of
+// whose vertices are in front of a pinhole camera) when the point lies in the triangle's
+// projection. `indices` may be a slice of a mesh's (whole triangles): slices marked into separate
+// masks and added give the same mask as the whole list. With `near` (per vertex, a lower bound on
+// the camera distance of its triangles' points) and `block_far` (per block, the farthest static hit
+// of any ray cast through it), a block where the triangle lies wholly behind the static scene is
+// not marked.
 void MarkTriangleBoxes(const std::vector<Eigen::Vector2f>& pixels,
                        std::span<const uint32_t> indices, int block_px, float margin_px,
-                       BlockMask* mask);
+                       BlockMask* mask, const float* near = nullptr,
+                       const float* block_far = nullptr);
 
 // Which cells of a plane the triangles' 2-D bounding boxes cover, with a summed-area table
-// for box queries: the head's footprint as seen along a directional light.
+// for box queries: the head's footprint as seen along a directional light. With heights
+// (each point's coordinate along the light, towards it), each cell also keeps the highest
+// vertex of the triangles covering it: a point lower than that minus the margin may be
+// shadowed there, a point above every covering triangle cannot be (a shadow ray only rises).
 class CoverageGrid {
  public:
   // The grid spans the points' bounding box (grown by `margin`) with about `cells` cells
   // along its longer side. With `parts` > 1 the triangles are covered in that many slices
-  // at once (TBB, in the caller's arena); the grid is the same.
+  // at once (TBB, in the caller's arena); the grid is the same. `heights` is empty or one
+  // per point.
   void Build(const std::vector<Eigen::Vector2f>& points, const std::vector<uint32_t>& indices,
-             int cells, float margin, int parts = 1);
-  // Whether any covered cell overlaps the box [lo, hi].
-  bool AnyInBox(const Eigen::Vector2f& lo, const Eigen::Vector2f& hi) const;
+             int cells, float margin, int parts = 1, const std::vector<float>& heights = {});
+  // Whether any covered cell overlaps the box [lo, hi] (with heights: and holds a triangle
+  // vertex at or above `min_height` - margin).
+  bool AnyInBox(const Eigen::Vector2f& lo, const Eigen::Vector2f& hi,
+                float min_height = -std::numeric_limits<float>::infinity()) const;
   bool empty() const { return nx_ == 0; }
 
  private:
   Eigen::Vector2f origin_ = Eigen::Vector2f::Zero();
   float cell_ = 1, inv_cell_ = 1;
   int nx_ = 0, ny_ = 0;
+  float margin_ = 0;
   std::vector<uint8_t> covered_;
   std::vector<std::vector<uint8_t>> part_covered_;  // parts 1.. of a sliced Build
-  std::vector<int32_t> sat_;                        // (nx + 1) x (ny + 1)
+  std::vector<float> top_;                          // per cell: the highest vertex (heights)
+  std::vector<std::vector<float>> part_top_;
+  std::vector<int32_t> sat_;  // (nx + 1) x (ny + 1)
 };
 
 }  // namespace headwarp::render

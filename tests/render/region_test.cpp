@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 #include <span>
 #include <vector>
@@ -12,6 +13,7 @@ namespace headwarp::render {
 namespace {
 
 using V2 = Eigen::Vector2f;
+constexpr float kInf = std::numeric_limits<float>::infinity();
 
 TEST(Region, DilateAndMinus) {
   BlockMask m(10, 8);
@@ -66,8 +68,10 @@ TEST(Region, TriangleBoxesMarkEveryCoveredBlock) {
   MarkTriangleBoxes(t.pts, t.idx, 4, 0.0f, &m);
   int64_t points = 0;
   ForPointsInTriangles(t, [&](const V2& p) {
+    // Points off the image (negative coordinates truncate to block 0) belong to no block.
+    if (p.x() < 0 || p.y() < 0) return;
     const int bx = static_cast<int>(p.x() / 4), by = static_cast<int>(p.y() / 4);
-    if (bx < 0 || by < 0 || bx >= 40 || by >= 30) return;
+    if (bx >= 40 || by >= 30) return;
     ++points;
     EXPECT_TRUE(m.Get(bx, by)) << p.transpose();
   });
@@ -142,6 +146,68 @@ TEST(Region, CoverageGridFindsEveryBoxThatOverlapsATriangle) {
   none.Build({}, {}, 64, 0);
   EXPECT_TRUE(none.empty());
   EXPECT_FALSE(none.AnyInBox(V2(0, 0), V2(1, 1)));
+}
+
+// A long thin diagonal triangle: its box holds many blocks it misses, which stay unmarked,
+// while every block holding one of its points (or within the margin of one) is marked.
+TEST(Region, ThinTrianglesMarkOnlyTheBlocksTheyCross) {
+  const Triangles t{{V2(2, 2), V2(150, 110), V2(153, 108)}, {0, 1, 2}};
+  for (const float margin : {0.0f, 1.0f}) {
+    BlockMask m(40, 30);
+    MarkTriangleBoxes(t.pts, t.idx, 4, margin, &m);
+    int64_t points = 0;
+    ForPointsInTriangles(t, [&](const V2& p) {
+      for (const V2& d : {V2(0, 0), V2(margin, 0), V2(-margin, 0), V2(0, margin), V2(0, -margin)}) {
+        const V2 q = p + d;
+        ++points;
+        EXPECT_TRUE(m.Get(static_cast<int>(q.x() / 4), static_cast<int>(q.y() / 4)))
+            << q.transpose() << " margin " << margin;
+      }
+    });
+    EXPECT_GT(points, 60);
+    EXPECT_LT(m.Count(), 39 * 28 / 5) << margin;  // the box has 39 x 28 blocks
+    EXPECT_FALSE(m.Get(35, 2));                   // far off the diagonal, inside the box
+  }
+}
+
+// With per-vertex nearest distances and per-block farthest static hits, a block where the
+// triangle lies behind the static scene is left out; nearer, or with no static hit, kept.
+TEST(Region, TrianglesBehindTheStaticSceneAreHidden) {
+  const Triangles t{{V2(1, 1), V2(7, 1), V2(1, 7)}, {0, 1, 2}};  // blocks (0..1, 0..1)
+  const std::vector<float> near = {2.0f, 2.5f, 2.2f};            // every point at 2.5 or more
+  std::vector<float> far(40 * 30, 3.0f);
+  far[0] = 2.4f;   // block (0, 0): the static scene is nearer than the triangle
+  far[1] = 2.5f;   // block (1, 0): within the slack
+  far[40] = kInf;  // block (0, 1): a ray there misses the static scene
+  BlockMask m(40, 30);
+  MarkTriangleBoxes(t.pts, t.idx, 4, 1.0f, &m, near.data(), far.data());
+  EXPECT_FALSE(m.Get(0, 0));
+  EXPECT_TRUE(m.Get(1, 0));
+  EXPECT_TRUE(m.Get(0, 1));
+  EXPECT_TRUE(m.Get(1, 1));
+  BlockMask all(40, 30);
+  MarkTriangleBoxes(t.pts, t.idx, 4, 1.0f, &all);
+  EXPECT_TRUE(all.Get(0, 0));
+}
+
+// With heights along the light, a box whose points all lie above every triangle covering its
+// cells (nearer the light) cannot be shadowed: no; at or below the highest vertex: yes.
+TEST(Region, CoverageGridHeightsLeaveOutPointsAboveTheTriangles) {
+  const std::vector<V2> pts = {V2(0, 0), V2(1, 0), V2(0, 1), V2(2, 2), V2(3, 2), V2(2, 3)};
+  const std::vector<uint32_t> idx = {0, 1, 2, 3, 4, 5};
+  const std::vector<float> heights = {0.1f, 0.3f, 0.2f, 5.0f, 5.0f, 5.0f};
+  for (const int parts : {1, 2}) {
+    CoverageGrid g;
+    g.Build(pts, idx, 64, 1e-3f, parts, heights);
+    const V2 lo(0.2f, 0.2f), hi(0.3f, 0.3f);  // over the first triangle only
+    EXPECT_TRUE(g.AnyInBox(lo, hi));
+    EXPECT_TRUE(g.AnyInBox(lo, hi, 0.3f));
+    EXPECT_TRUE(g.AnyInBox(lo, hi, -1.0f));
+    EXPECT_FALSE(g.AnyInBox(lo, hi, 0.31f)) << parts;
+    EXPECT_TRUE(g.AnyInBox(V2(2.2f, 2.2f), V2(2.3f, 2.3f), 4.0f));
+    EXPECT_FALSE(g.AnyInBox(V2(2.2f, 2.2f), V2(2.3f, 2.3f), 6.0f));
+    EXPECT_FALSE(g.AnyInBox(V2(1.5f, 0.1f), V2(1.6f, 0.2f), -1.0f));  // no triangle there
+  }
 }
 
 }  // namespace
