@@ -18,8 +18,8 @@ Exit-2 messages that name neither a file of the case nor a flag are listed (not 
   tests/hostile/sweep.py --cli build/asan/cli/headwarp --report out/sweep [--jobs 2]
       [--mutants 1500] [--only CATEGORY,...] [--quick] [--seed 1]
 
-Prints a summary table and writes REPORT/report.json and REPORT/cases.csv. Exit status 0 when
-every case passed, 1 otherwise.
+Prints a summary table and writes REPORT/report.json and REPORT/cases.csv (REPORT/cases.jsonl
+grows as cases end). Exit status 0 when every case passed, 1 otherwise.
 """
 
 import argparse
@@ -1161,6 +1161,7 @@ def main():
         len(cases), len({c.command for c in cases}), args.jobs, cli), flush=True)
     results = []
     lock = threading.Lock()
+    (report / "cases.jsonl").write_text("")
 
     def one(c):
         try:
@@ -1171,6 +1172,8 @@ def main():
                  "failures": ["harness: %s" % e], "unnamed_message": False, "stderr_tail": ""}
         with lock:
             results.append(r)
+            with open(report / "cases.jsonl", "a") as f:  # as they end, for a run cut short
+                f.write(json.dumps(r) + "\n")
             if r["failures"]:
                 print("FAIL c%05d %s [%s] %s: %s" % (r["id"], r["command"], r["category"],
                                                      r["note"], "; ".join(r["failures"])),
