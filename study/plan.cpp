@@ -1,6 +1,8 @@
 #include "study/plan.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -648,6 +650,31 @@ Status WritePlan(const StudyPlan& plan, const fs::path& dir, const SlurmScriptOp
   return WriteFileAtomic(plan_path, plan_json);
 }
 
+namespace {
+
+// A whole number from 0 to INT_MAX in plan.json or a key (a position, a segment index, a
+// size in pixels): anything else is bad input, never cast (casting an out-of-range double to
+// int is undefined behaviour).
+Result<int> WholeNumber(double v, const std::string& where, std::string_view field) {
+  constexpr int kMax = std::numeric_limits<int>::max();
+  if (!(v >= 0 && v <= kMax) || v != std::floor(v)) {
+    return InvalidInput(where,
+                        std::string(field) + " is " + FormatDouble(v) +
+                            ", not a whole number from 0 to " + std::to_string(kMax),
+                        "re-create it with `headwarp stimuli plan`");
+  }
+  return static_cast<int>(v);
+}
+Result<int> WholeNumber(const nlohmann::json& v, const std::string& where, std::string_view field) {
+  if (!v.is_number()) {
+    return InvalidInput(where, std::string(field) + " is not a number",
+                        "re-create it with `headwarp stimuli plan`");
+  }
+  return WholeNumber(v.get<double>(), where, field);
+}
+
+}  // namespace
+
 Result<std::vector<StimulusJob>> LoadJobs(const fs::path& plan_dir) {
   const fs::path path = plan_dir / "plan.json";
   HW_ASSIGN_OR_RETURN(const std::string text, ReadFile(path));
@@ -680,11 +707,16 @@ Result<std::vector<StimulusJob>> LoadJobs(const fs::path& plan_dir) {
       job.right_motion_sha256 = e.at("right_motion_sha256").get<std::string>();
       job.scene = e.at("scene").get<std::string>();
       job.scene_sha256 = e.at("scene_sha256").get<std::string>();
-      job.width_px = e.at("width_px").get<int>();
-      job.height_px = e.at("height_px").get<int>();
+      HW_ASSIGN_OR_RETURN(job.width_px, WholeNumber(e.at("width_px"), path.string(), "width_px"));
+      HW_ASSIGN_OR_RETURN(job.height_px,
+                          WholeNumber(e.at("height_px"), path.string(), "height_px"));
       job.pad = e.at("pad").get<bool>();
       job.overlay_text = e.at("overlay_text").get<std::string>();
       job.output_path = plan_dir / e.at("output").get<std::string>();
+      if (!e.at("seed").is_number_unsigned()) {
+        return InvalidInput(path.string(), "a job's seed is not a whole number",
+                            "re-create it with `headwarp stimuli plan`");
+      }
       job.seed = e.at("seed").get<uint64_t>();
       job.fps = e.at("fps").get<double>();
       if (e.contains("motion_read")) {
@@ -719,11 +751,12 @@ Result<StudyKey> ReadKey(const fs::path& path) {
       Trial t;
       t.trial_id = f(0);
       t.participant = f(1);
+      const std::string line = path.string() + ":" + std::to_string(table.line_numbers[r]);
       HW_ASSIGN_OR_RETURN(const double pos, table.Number(r, col[2]));
-      t.position = static_cast<int>(pos);
+      HW_ASSIGN_OR_RETURN(t.position, WholeNumber(pos, line, "position"));
       t.story_id = f(3);
       HW_ASSIGN_OR_RETURN(const double seg, table.Number(r, col[4]));
-      t.segment_index = static_cast<int>(seg);
+      HW_ASSIGN_OR_RETURN(t.segment_index, WholeNumber(seg, line, "segment"));
       HW_ASSIGN_OR_RETURN(t.start_s, table.Number(r, col[5]));
       HW_ASSIGN_OR_RETURN(t.duration_s, table.Number(r, col[6]));
       t.left_system = f(7);
@@ -752,7 +785,9 @@ Result<StudyKey> ReadKey(const fs::path& path) {
     }
     key.study = j.at("study").get<std::string>();
     key.allow_equal = j.at("allow_equal").get<bool>();
-    key.max_failed_attention_checks = j.at("max_failed_attention_checks").get<int>();
+    HW_ASSIGN_OR_RETURN(key.max_failed_attention_checks,
+                        WholeNumber(j.at("max_failed_attention_checks"), path.string(),
+                                    "max_failed_attention_checks"));
     for (const auto& s : j.at("systems")) {
       SystemSpec sys;
       sys.id = s.at("id").get<std::string>();
@@ -766,9 +801,9 @@ Result<StudyKey> ReadKey(const fs::path& path) {
       Trial t;
       t.trial_id = e.at("trial_id").get<std::string>();
       t.participant = e.at("participant").get<std::string>();
-      t.position = e.at("position").get<int>();
+      HW_ASSIGN_OR_RETURN(t.position, WholeNumber(e.at("position"), path.string(), "position"));
       t.story_id = e.at("story").get<std::string>();
-      t.segment_index = e.at("segment").get<int>();
+      HW_ASSIGN_OR_RETURN(t.segment_index, WholeNumber(e.at("segment"), path.string(), "segment"));
       t.start_s = e.at("start_s").get<double>();
       t.duration_s = e.at("duration_s").get<double>();
       t.left_system = e.at("left_system").get<std::string>();

@@ -193,7 +193,19 @@ Result<StorySpec> ParseStory(const json& j, const std::string& path, const fs::p
     }
   } else if (j.contains("duration_s")) {
     HW_ASSIGN_OR_RETURN(const double d, GetNumber(j, "duration_s", path, where));
-    const int n = static_cast<int>(std::floor(d / segment_duration_s + 1e-9));
+    // Before the segments are made: a story is at most a day of audio, and has no more
+    // segments than a plan has trials (docs/reliability.md).
+    if (!(d >= 0)) {
+      return InvalidInput(path, where + ".duration_s is " + FormatDouble(d),
+                          "a story's duration is non-negative seconds");
+    }
+    HW_RETURN_IF_ERROR(CheckCap(path, where + ".duration_s (s)", d, limits::kMaxAudioDurationS,
+                                "a story is at most a day of audio"));
+    const double segments = std::floor(d / segment_duration_s + 1e-9);
+    HW_RETURN_IF_ERROR(CheckCap(path, where + "'s segments (duration_s / segment_duration_s)",
+                                segments, static_cast<double>(limits::kMaxPlanTrials),
+                                "use a longer segment_duration_s"));
+    const int n = static_cast<int>(segments);
     for (int i = 0; i < n; ++i) s.segment_starts_s.push_back(i * segment_duration_s);
     if (n == 0) {
       return InvalidInput(path,

@@ -5,6 +5,7 @@
 #include <map>
 #include <set>
 
+#include "core/check.h"
 #include "core/file_util.h"
 #include "core/log.h"
 #include "core/resources.h"
@@ -282,6 +283,55 @@ TEST(PlanTest, WritePlanOutputsAndKeyRoundTrip) {
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("different plan"), std::string::npos);
   EXPECT_TRUE(WritePlan(*other, out, /*overwrite=*/true).ok());
+}
+
+TEST(PlanTest, OutOfRangeNumbersInKeyAndPlanAreBadInput) {
+  // Positions, segment indices and sizes are whole numbers from 0 to INT_MAX: 3e29 in
+  // key.csv or key.json, or in plan.json's width_px, was cast to int (undefined behaviour).
+  TempDir dir;
+  auto plan = MakePlan(Spec(dir, "\"design\":\"paper\",\"participants\":2", 4, 3));
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  const auto out = dir / "plan";
+  ASSERT_TRUE(WritePlan(*plan, out).ok());
+  // edited/`name`: `file` with the value after the first `key` behind `after` replaced.
+  auto edit = [&](const char* file, const char* name, const std::string& key,
+                  const std::string& value, const std::string& after = "") {
+    auto text = ReadFile(out / file);
+    HW_CHECK(text.ok());
+    const size_t at = text->find(key, text->find(after));
+    HW_CHECK(at != std::string::npos) << key;
+    const size_t begin = at + key.size(), end = text->find_first_of(",\n}", begin);
+    headwarp::testing::WriteText(dir / "edited" / name,
+                                 text->substr(0, begin) + value + text->substr(end));
+    return dir / "edited" / name;
+  };
+  std::filesystem::create_directories(dir / "edited");
+  // key.csv: the first row's third field is its position.
+  auto csv = ReadFile(out / "key.csv");
+  ASSERT_TRUE(csv.ok());
+  const size_t row = csv->find('\n') + 1;
+  const size_t f2 = csv->find(',', csv->find(',', row) + 1) + 1;
+  const size_t f3 = csv->find(',', f2);
+  headwarp::testing::WriteText(dir / "edited" / "key.csv",
+                               csv->substr(0, f2) + "3e29" + csv->substr(f3));
+  for (const auto& [path, needle] : std::vector<std::pair<std::filesystem::path, std::string>>{
+           {dir / "edited" / "key.csv", "key.csv:2: position is 3e+29, not a whole number"},
+           {edit("key.json", "position.json", "\"position\": ", "1e30"),
+            "position is 1e+30, not a whole number"},
+           {edit("key.json", "segment.json", "\"segment\": ", "-2"),
+            "segment is -2, not a whole number"}}) {
+    auto key = ReadKey(path);
+    ASSERT_FALSE(key.ok()) << path;
+    EXPECT_EQ(key.status().code(), StatusCode::kInvalidInput) << key.status().ToString();
+    EXPECT_NE(key.status().message().find(needle), std::string::npos) << key.status().ToString();
+  }
+  edit("plan.json", "plan.json", "\"width_px\": ", "1e30", "\"jobs\"");
+  auto jobs = LoadJobs(dir / "edited");
+  ASSERT_FALSE(jobs.ok());
+  EXPECT_EQ(jobs.status().code(), StatusCode::kInvalidInput) << jobs.status().ToString();
+  EXPECT_NE(jobs.status().message().find("width_px is 1e+30, not a whole number"),
+            std::string::npos)
+      << jobs.status().ToString();
 }
 
 TEST(PlanTest, SystemModelsReachJobsPlanKeyAndFingerprint) {

@@ -195,6 +195,40 @@ TEST(StudySpecTest, ImpossibleBalanceIsRejectedBeforePlanning) {
       << ap.status().message();
 }
 
+TEST(StudySpecTest, StoryDurationIsCheckedBeforeItsSegmentsAreMade) {
+  // A story's duration_s makes duration_s / segment_duration_s segments: huge or negative
+  // values were cast to int (undefined behaviour) or made a segment list without bound.
+  TempDir dir;
+  WriteStories(dir.path(), 1, 1);
+  auto parse = [&](const std::string& duration, const std::string& segment_s) {
+    return ParseStudySpec(
+        R"({"design":"all_pairs","participants":6,"comparisons_per_participant":1,)"
+        R"("segment_duration_s":)" +
+            segment_s + R"(,"systems":)" + kThreeSystems +
+            R"(,"stories":[{"id":"s0","audio":"s0.wav","mocap":"s0.bvh","duration_s":)" + duration +
+            "}]}",
+        "study.json", dir.path());
+  };
+  struct Case {
+    std::string duration, segment_s, needle;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"4.6e22", "60", "stories[0].duration_s (s) is 4.6e+22; the limit is 86400"},
+           {"-1e30", "60", "stories[0].duration_s is -1e+30"},
+           {"86400", "0.0001",
+            "stories[0]'s segments (duration_s / segment_duration_s) is "
+            "864000000; the limit is 200000"}}) {
+    auto spec = parse(c.duration, c.segment_s);
+    ASSERT_FALSE(spec.ok()) << c.duration;
+    EXPECT_EQ(spec.status().code(), StatusCode::kInvalidInput) << spec.status().ToString();
+    EXPECT_NE(spec.status().message().find(c.needle), std::string::npos)
+        << spec.status().ToString();
+  }
+  auto day = parse("86400", "60");
+  ASSERT_TRUE(day.ok()) << day.status().ToString();
+  EXPECT_EQ(day->stories[0].segment_starts_s.size(), 1440u);
+}
+
 TEST(StudySpecTest, TypeErrorsNameTheKey) {
   TempDir dir;
   const std::string stories = WriteStories(dir.path(), 4, 3);
