@@ -7,11 +7,14 @@
 // record OUT.json names the model (SHA-256), seed, scales and every edit of the model.
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli/commands.h"
+#include "core/csv.h"
 #include "core/rotation.h"
 #include "pipeline/synthesis.h"
+#include "synth/model/adapt.h"
 
 namespace headwarp::cli {
 namespace {
@@ -34,6 +37,14 @@ Status RunSynth(const SynthArgs& a) {
   if (!source.ok() || !SynthesisesFromModel(*source)) {
     return InvalidInput("", "--system '" + a.system + "' is not available",
                         "use --system template or --system framewise");
+  }
+  for (const auto& [flag, v] : {std::pair{"--speed-scale", a.speed_scale},
+                                std::pair{"--amplitude-scale", a.amplitude_scale}}) {
+    if (!(v >= model::kMinMotionScale && v <= model::kMaxMotionScale)) {
+      return InvalidInput("", std::string(flag) + " is " + FormatDouble(v) +
+                                  "; it must be within " + FormatDouble(model::kMinMotionScale) +
+                                  " to " + FormatDouble(model::kMaxMotionScale));
+    }
   }
   if (a.start_pose_deg.size() != 3) {
     return InvalidInput("", "--start-pose-deg needs three values: pitch,yaw,roll");

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/csv.h"
 #include "core/file_util.h"
 #include "core/version.h"
 #include "synth/gmm/map_adapt.h"
@@ -302,8 +303,10 @@ Result<TemplateModel> AdaptTemplateModel(const TemplateModel& model,
 Result<TemplateModel> ScaleMotionLevel(const TemplateModel& model, double speed_scale,
                                        double amplitude_scale) {
   for (double v : {speed_scale, amplitude_scale}) {
-    if (!(v > 0) || !std::isfinite(v)) {
-      return InvalidInput("", "motion scales must be finite and > 0, got " + std::to_string(v));
+    if (!(v >= kMinMotionScale && v <= kMaxMotionScale)) {
+      return InvalidInput("", "motion scales must be within " + FormatDouble(kMinMotionScale) +
+                                  " to " + FormatDouble(kMaxMotionScale) + ", got " +
+                                  FormatDouble(v));
     }
   }
   if (speed_scale == 1.0 && amplitude_scale == 1.0) return model;

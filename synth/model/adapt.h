@@ -71,7 +71,11 @@ Result<TemplateModel> AdaptTemplateModel(const TemplateModel& model,
                                          const std::vector<SampleItem>& items,
                                          const AdaptationOptions& options = {});
 
-// speed_scale, amplitude_scale > 0 and finite; 1, 1 returns the model unchanged (no edit).
+// speed_scale, amplitude_scale within kMinMotionScale to kMaxMotionScale (1/100 to 100 x as
+// trained); 1, 1 returns the model unchanged (no edit). A larger speed scale shrinks templates far below a frame and synthesis runs without bound.
+inline constexpr double kMinMotionScale = 0.01;
+inline constexpr double kMaxMotionScale = 100.0;
+
 Result<TemplateModel> ScaleMotionLevel(const TemplateModel& model, double speed_scale,
                                        double amplitude_scale);
 

@@ -174,6 +174,10 @@ TEST_F(AdaptTest, MotionScalesActOnTheDistributions) {
   EXPECT_TRUE(same->edits().empty());
   EXPECT_FALSE(ScaleMotionLevel(*model_, 0.0, 1.0).ok());
   EXPECT_FALSE(ScaleMotionLevel(*model_, 1.0, std::nan("")).ok());
+  // A speed scale of 2^31 shrank templates far below a frame and synthesis ran without bound.
+  EXPECT_FALSE(ScaleMotionLevel(*model_, 2147483648.0, 1.0).ok());
+  EXPECT_FALSE(ScaleMotionLevel(*model_, 1.0, 1e20).ok());
+  EXPECT_TRUE(ScaleMotionLevel(*model_, 100.0, 0.01).ok());
 }
 
 TEST(FoldsTest, SpeakerFoldsAndTheAdaptationCut) {
