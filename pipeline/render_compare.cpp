@@ -140,9 +140,16 @@ Result<System> ParseMotionSystem(std::string_view text) {
 std::vector<SegmentPlan> PlanSegments(int64_t total_samples, double sample_rate_hz, double start_s,
                                       double segment_s, double fps) {
   std::vector<SegmentPlan> out;
-  if (total_samples <= 0 || !(segment_s > 0) || !(sample_rate_hz > 0)) return out;
+  if (total_samples <= 0 || !(segment_s > 0) || !(sample_rate_hz > 0) || !std::isfinite(start_s) ||
+      !std::isfinite(segment_s)) {
+    return out;
+  }
+  // Clamped to the story before rounding: a start or a length far beyond it (1e20 s) is past
+  // its end, not an out-of-range cast that wrapped negative and planned segments without end.
   const auto boundary = [&](int k) {
-    return static_cast<int64_t>(std::llround((start_s + k * segment_s) * sample_rate_hz));
+    const double b = (start_s + k * segment_s) * sample_rate_hz;
+    return static_cast<int64_t>(
+        std::llround(std::clamp(b, 0.0, static_cast<double>(total_samples) + 1.0)));
   };
   for (int k = 0;; ++k) {
     const int64_t b0 = boundary(k);
@@ -217,6 +224,9 @@ Status CheckOptions(const RenderCompareOptions& o) {
     return InvalidInput({}, "--start-s must be >= 0");
   }
   if (!(o.fps > 0 && o.fps <= 120)) return InvalidInput({}, "--fps must be in (0, 120]");
+  if (o.segment_s * o.fps < 1) {
+    return InvalidInput({}, "--segment-s must be at least one frame (1 / --fps seconds)");
+  }
   if (o.width_px <= 0 || o.height_px <= 0 || o.width_px % 2 != 0 || o.height_px % 2 != 0) {
     return InvalidInput({}, "--size must be two positive even numbers, e.g. 640x720",
                         "H.264 in yuv420p needs even sizes");

@@ -32,6 +32,17 @@ TEST(PlanSegmentsTest, FirstSegmentAndLaterFullOnesOnSampleBoundaries) {
   EXPECT_TRUE(PlanSegments(0, 16000, 0.0, 60.0, 25.0).empty());
 }
 
+// A segment length or start of 1e20 s overflowed the sample boundary's cast (it wrapped
+// negative) and planned segments until memory ran out.
+TEST(PlanSegmentsTest, LengthsAndStartsFarBeyondTheStoryAreBounded) {
+  auto s = PlanSegments(16000 * 3, 16000, 0.0, 1e20, 5.0);
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0].first_sample, 0);
+  EXPECT_EQ(s[0].num_samples, 16000 * 3);
+  EXPECT_TRUE(PlanSegments(16000 * 3, 16000, 1e20, 60.0, 5.0).empty());
+  EXPECT_TRUE(PlanSegments(16000 * 3, 16000, 1e308, 1e308, 5.0).empty());
+}
+
 TEST(ParseSystemListTest, AcceptsKnownSystemsOnce) {
   auto s = ParseSystemList("template,framewise,natural");
   ASSERT_TRUE(s.ok());
