@@ -72,7 +72,8 @@ Result<TemplateModel> AdaptTemplateModel(const TemplateModel& model,
                                          const AdaptationOptions& options = {});
 
 // speed_scale, amplitude_scale within kMinMotionScale to kMaxMotionScale (1/100 to 100 x as
-// trained); 1, 1 returns the model unchanged (no edit). A larger speed scale shrinks templates far below a frame and synthesis runs without bound.
+// trained); 1, 1 returns the model unchanged (no edit). A larger speed scale shrinks
+// templates far below a frame and synthesis runs without bound.
 inline constexpr double kMinMotionScale = 0.01;
 inline constexpr double kMaxMotionScale = 100.0;
 
