@@ -168,6 +168,16 @@ Status RunRender(const RenderArgs& a) {
           r.motion_read, motion::MotionReadOptionsFromKeys(
                              job.motion_read,
                              (job.output_path.parent_path().parent_path() / "plan.json").string()));
+      if (const study::JobLevelMatch& lm = job.level_match; !lm.reference.empty()) {
+        HW_ASSIGN_OR_RETURN(System reference, side(lm.reference, lm.source, lm.model, lm.motion));
+        reference.name = lm.reference;
+        r.level_reference = std::move(reference);
+        r.match_level = {lm.left};
+        if (r.systems.size() == 2) r.match_level.push_back(lm.right);
+        // Next to the video, under its final name (job.output_path is this worker's
+        // temporary): videos/<id>.level/.
+        r.level_record = job.output_path.parent_path() / (job.id + ".level");
+      }
       r.overlay_text = job.overlay_text;
       r.output = job.output_path;
       r.seed = job.seed;

@@ -38,6 +38,7 @@
 #include "study/render_jobs.h"
 #include "synth/features/extract.h"
 #include "synth/motion/motion_io.h"
+#include "synth/motion/motion_level.h"
 
 namespace headwarp::pipeline {
 
@@ -487,13 +488,16 @@ Result<Curves> ComputeCurves(const RenderCompareOptions& o, Inputs& in,
 // renderer would alternate between two heads' regions every frame).
 using Renderers = std::map<std::string, std::unique_ptr<render::Renderer>>;
 
-Result<Renderers> CreateRenderers(const RenderCompareOptions& o, const Inputs& in) {
+// `shown`: the systems to render (empty: all of o.systems).
+Result<Renderers> CreateRenderers(const RenderCompareOptions& o, const Inputs& in,
+                                  const std::vector<std::string>& shown = {}) {
   render::RenderOptions ro;
   ro.width_px = o.width_px;
   ro.height_px = o.height_px;
   ro.threads = o.threads;
   Renderers renderers;
   for (const System& s : o.systems) {
+    if (!shown.empty() && std::find(shown.begin(), shown.end(), s.name) == shown.end()) continue;
     HW_ASSIGN_OR_RETURN(renderers[s.name], render::Renderer::Create(in.scene, ro));
   }
   return renderers;
@@ -504,7 +508,8 @@ Result<Renderers> CreateRenderers(const RenderCompareOptions& o, const Inputs& i
 Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Renderers& renderers,
                     Curves& curves, const SegmentPlan& seg, const std::vector<PlannedFile>& files,
                     const fs::path& out_dir, const std::string& overlay, ProgressReporter& progress,
-                    RenderCompareReport& report) {
+                    RenderCompareReport& report,
+                    const std::map<std::string, double>& curve_start_s = {}) {
   render::LabelStyle label_style;
 
   std::set<std::string> needed;
@@ -544,6 +549,13 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Re
   auto slot = [&](const std::string& s) {
     return static_cast<size_t>(std::find(shown.begin(), shown.end(), s) - shown.begin());
   };
+  // Where each curve's sample 0 lies in the story: 0, or the segment start for curves cut to
+  // the segment (motion-level matching).
+  std::vector<double> start_s(shown.size(), 0.0);
+  for (size_t k = 0; k < shown.size(); ++k) {
+    if (const auto it = curve_start_s.find(shown[k]); it != curve_start_s.end())
+      start_s[k] = it->second;
+  }
   ImageU8 pair_frame;
   for (int64_t j = 0; j < seg.num_frames; ++j) {
     if (CancelRequested()) {
@@ -556,7 +568,8 @@ Status RenderVideos(const RenderCompareOptions& o, const Waveform& seg_audio, Re
       StageTimer timer(&report.render_s);
       for (size_t k = 0; k < shown.size(); ++k) {
         const std::string& name = shown[k];
-        HW_RETURN_IF_ERROR(renderers.at(name)->Render(curves.at(name).At(t), &frames[k]));
+        HW_RETURN_IF_ERROR(
+            renderers.at(name)->Render(curves.at(name).At(t - start_s[k]), &frames[k]));
         if (o.labels) {
           render::DrawLabel(frames[k], name,
                             (o.width_px - render::LabelWidthPx(name, label_style)) / 2,
@@ -612,6 +625,71 @@ Result<Waveform> SegmentAudio(const RenderCompareOptions& o, media::AudioReader&
         "the file may have changed while it was read; run again");
   }
   return reader.ReadExactly(seg.num_samples);
+}
+
+// The name of the motion-level reference among a stimulus' curves (never rendered).
+constexpr const char* kLevelReference = "__level_reference";
+
+// Motion-level matching of one stimulus (StimulusRequest): each flagged system's curve is
+// replaced by its segment, scaled to the reference's level; returns where those curves
+// start in the story. Writes the record when asked.
+Result<std::map<std::string, double>> MatchLevels(const StimulusRequest& r, const SegmentPlan& seg,
+                                                  std::map<std::string, RotationCurve>& curves) {
+  const RotationCurve reference = Slice(curves.at(kLevelReference), seg.start_s, seg.duration_s);
+  const double reference_rad = motion::MeasureMotionLevel(reference).rms_rad;
+  const motion::LevelMatchOptions options;
+  std::map<std::string, double> start_s;
+  Json systems = Json::array();
+  std::map<std::string, RotationCurve> shown;
+  for (size_t i = 0; i < r.systems.size(); ++i) {
+    const std::string& name = r.systems[i].name;
+    RotationCurve segment = Slice(curves.at(name), seg.start_s, seg.duration_s);
+    if (r.match_level[i]) {
+      const motion::LevelMatch m = motion::MatchMotionLevel(segment, reference_rad, options);
+      const std::string what = r.output.filename().string() + ": system '" + name + "'";
+      if (m.outcome == motion::LevelMatchOutcome::kClamped) {
+        LogWarning(what + ": motion-level factor " + FormatDouble(reference_rad / m.system_rad) +
+                   " clamped to " + FormatDouble(m.factor) + " (level " +
+                   FormatDouble(RadToDeg(m.system_rad)) + " deg, reference " +
+                   FormatDouble(RadToDeg(reference_rad)) + " deg)");
+      } else if (m.outcome == motion::LevelMatchOutcome::kReferenceStill) {
+        LogWarning(what + ": the reference '" + r.level_reference->name +
+                   "' is still on this segment; shown unscaled");
+      } else if (m.outcome == motion::LevelMatchOutcome::kSystemStill) {
+        LogWarning(what + ": still on this segment; cannot be scaled to the reference");
+      }
+      systems.push_back({{"system", name},
+                         {"side", i == 0 ? "left" : "right"},
+                         {"level_deg", RadToDeg(m.system_rad)},
+                         {"reference_level_deg", RadToDeg(m.reference_rad)},
+                         {"factor", m.factor},
+                         {"result_level_deg", RadToDeg(m.result_rad)},
+                         {"outcome", std::string(motion::LevelMatchOutcomeName(m.outcome))}});
+      curves[name] = segment;
+      start_s[name] = seg.start_s;
+    }
+    shown[name] = std::move(segment);
+  }
+  if (!r.level_record.empty()) {
+    Json j;
+    j["format"] = "headwarp-motion-level";
+    j["version"] = 1;
+    j["measure"] = "RMS geodesic distance from the segment's Karcher mean rotation, 100 Hz";
+    j["min_factor"] = options.min_factor;
+    j["max_factor"] = options.max_factor;
+    j["still_deg"] = RadToDeg(options.still_rad);
+    j["start_s"] = seg.start_s;
+    j["duration_s"] = seg.duration_s;
+    j["reference"] = r.level_reference->name;
+    j["reference_level_deg"] = RadToDeg(reference_rad);
+    j["systems"] = systems;
+    HW_RETURN_IF_ERROR(WriteCurveCsv(r.level_record / "curves" / "reference.csv", reference));
+    for (const auto& [name, curve] : shown) {
+      HW_RETURN_IF_ERROR(WriteCurveCsv(r.level_record / "curves" / (name + ".csv"), curve));
+    }
+    HW_RETURN_IF_ERROR(WriteFileAtomic(r.level_record / "level.json", j.dump(1) + "\n"));
+  }
+  return start_s;
 }
 
 }  // namespace
@@ -789,6 +867,15 @@ Status RenderStimulus(const StimulusRequest& r) {
   o.motion_read = r.motion_read;
   o.threads = r.threads;
   o.out_dir = r.output.parent_path().empty() ? fs::path(".") : r.output.parent_path();
+  if (r.level_reference) {
+    if (r.match_level.size() != r.systems.size()) {
+      return InvalidInput({}, "match_level needs one flag per system of the stimulus");
+    }
+    // Loaded and computed like a shown system, but never rendered.
+    System reference = *r.level_reference;
+    reference.name = kLevelReference;
+    o.systems.push_back(reference);
+  }
   HW_RETURN_IF_ERROR(CheckOptions(o));
   RenderCompareReport report;
   HW_ASSIGN_OR_RETURN(Inputs in, LoadInputs(o, report));
@@ -802,17 +889,21 @@ Status RenderStimulus(const StimulusRequest& r) {
   HW_RETURN_IF_ERROR(CheckWritableDir(o.out_dir));
   HW_ASSIGN_OR_RETURN(auto curves, ComputeCurves(o, in, report));
   ReleaseFreeHeap();
-  HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in));
   PlannedFile f;
   f.file.path = r.output.filename().string();
-  f.file.kind = o.systems.size() == 1 ? "single" : "side_by_side";
+  f.file.kind = r.systems.size() == 1 ? "single" : "side_by_side";
   f.file.made = true;
-  for (const System& s : o.systems) f.shows.push_back(s.name);
+  for (const System& s : r.systems) f.shows.push_back(s.name);
+  std::map<std::string, double> curve_start_s;
+  if (r.level_reference) {
+    HW_ASSIGN_OR_RETURN(curve_start_s, MatchLevels(r, seg, curves));
+  }
+  HW_ASSIGN_OR_RETURN(Renderers renderers, CreateRenderers(o, in, f.shows));
   ProgressReporter progress(r.output.filename().string(), seg.num_frames, "frames");
   progress.set_enabled(false);  // the job pool reports overall progress
   HW_ASSIGN_OR_RETURN(const Waveform seg_audio, SegmentAudio(o, *in.story_audio, seg));
   return RenderVideos(o, seg_audio, renderers, curves, seg, {f}, o.out_dir, r.overlay_text,
-                      progress, report);
+                      progress, report, curve_start_s);
 }
 
 }  // namespace headwarp::pipeline

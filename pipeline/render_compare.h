@@ -29,6 +29,7 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -145,6 +146,16 @@ struct StimulusRequest {
   bool pad = false;  // hold the last pose of motion that ends before the segment does
   motion::MotionReadOptions motion_read;  // how the mocap and files systems' motion is read
   int threads = 0;
+  // Motion-level matching (docs/study.md): when `level_reference` is set, the curve of every
+  // systems[i] with match_level[i] is cut to the segment and scaled to the level of the
+  // reference's curve on the segment (computed as the reference's own video computes it:
+  // same seed, same story) before rendering (motion::MatchMotionLevel). `level_record`, when
+  // set, is a folder that receives level.json (both levels, the factor and the outcome per
+  // scaled system) and curves/<system>.csv (each curve of the segment as rendered, 100 Hz,
+  // re-timed to 0; the reference as curves/reference.csv).
+  std::optional<System> level_reference;
+  std::vector<bool> match_level;
+  std::filesystem::path level_record;
 };
 // What RenderStimulus's files depend on besides the request: the encoder settings, as one
 // line for a job fingerprint ("headwarp-renderer|crf=18|preset=superfast|x264_threads=1").

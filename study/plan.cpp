@@ -156,6 +156,19 @@ class JobTable {
                 job.left_motion_sha256);
     render_side(right, job.right_source, job.right_model, job.right_model_sha256, job.right_motion,
                 job.right_motion_sha256);
+    const MotionLevelMatching& match = spec_.match_motion_level;
+    const auto scaled = [&](const std::string& id) {
+      return !id.empty() &&
+             ScalesMotionLevel(match, spec_.systems[static_cast<size_t>(SystemIndex(spec_, id))]);
+    };
+    if (scaled(left) || scaled(right)) {
+      JobLevelMatch& lm = job.level_match;
+      lm.reference = match.reference;
+      render_side(match.reference, lm.source, lm.model, lm.model_sha256, lm.motion,
+                  lm.motion_sha256);
+      lm.left = scaled(left);
+      lm.right = scaled(right);
+    }
     job.scene = spec_.scene;
     job.scene_sha256 = spec_.scene_sha256;
     job.width_px = spec_.width_px;
@@ -427,6 +440,10 @@ std::string PlanJson(const StudyPlan& plan) {
                 {"scene_sha256", s.scene_sha256},
                 {"pad", s.pad}};
   if (!s.motion_read.empty()) j["study"]["motion_read"] = s.motion_read;
+  if (s.match_motion_level.enabled) {
+    j["study"]["match_motion_level"] = {{"reference", s.match_motion_level.reference},
+                                        {"scale_files", s.match_motion_level.scale_files}};
+  }
   ojson systems = ojson::array();
   for (const auto& sys : s.systems) {
     systems.push_back({{"id", sys.id},
@@ -466,6 +483,16 @@ std::string PlanJson(const StudyPlan& plan) {
                     {"seed", job.seed},
                     {"fps", job.fps}});
     if (!job.motion_read.empty()) jobs.back()["motion_read"] = job.motion_read;
+    if (const JobLevelMatch& lm = job.level_match; !lm.reference.empty()) {
+      jobs.back()["match_motion_level"] = {{"reference", lm.reference},
+                                           {"source", lm.source},
+                                           {"model", lm.model.string()},
+                                           {"model_sha256", lm.model_sha256},
+                                           {"motion", lm.motion.string()},
+                                           {"motion_sha256", lm.motion_sha256},
+                                           {"left", lm.left},
+                                           {"right", lm.right}};
+    }
   }
   j["jobs"] = jobs;
   ojson parts = ojson::array();
@@ -721,6 +748,18 @@ Result<std::vector<StimulusJob>> LoadJobs(const fs::path& plan_dir) {
       job.fps = e.at("fps").get<double>();
       if (e.contains("motion_read")) {
         job.motion_read = e.at("motion_read").get<std::map<std::string, std::string>>();
+      }
+      if (e.contains("match_motion_level")) {
+        const auto& m = e.at("match_motion_level");
+        JobLevelMatch& lm = job.level_match;
+        lm.reference = m.at("reference").get<std::string>();
+        lm.source = m.at("source").get<std::string>();
+        lm.model = m.at("model").get<std::string>();
+        lm.model_sha256 = m.at("model_sha256").get<std::string>();
+        lm.motion = m.at("motion").get<std::string>();
+        lm.motion_sha256 = m.at("motion_sha256").get<std::string>();
+        lm.left = m.at("left").get<bool>();
+        lm.right = m.at("right").get<bool>();
       }
       jobs.push_back(std::move(job));
     }

@@ -42,6 +42,18 @@
 
 namespace headwarp::study {
 
+// Motion-level matching of one video (StudySpec::match_motion_level): the reference system's
+// curve on the segment is computed as its own video computes it (same seed), and each
+// scaled side's curve is scaled to its level. Empty `reference`: nothing is scaled (matching
+// off, or no side of this video is scaled), and the job is exactly the job without matching.
+struct JobLevelMatch {
+  std::string reference;  // system id
+  std::string source;     // the reference's source (SourceName)
+  std::filesystem::path model, motion;
+  std::string model_sha256, motion_sha256;
+  bool left = false, right = false;  // which sides are scaled
+};
+
 // One video to render. Independent of every other job and idempotent: rendering it twice
 // gives the same file (the seed fixes the synthesis), so a re-run may skip a finished output.
 struct StimulusJob {
@@ -68,9 +80,10 @@ struct StimulusJob {
   int height_px = 720;
   bool pad = false;                                // hold the last pose of motion that ends early
   std::map<std::string, std::string> motion_read;  // StudySpec::motion_read
-  std::string overlay_text;                        // attention checks: text to burn into the video
-  std::filesystem::path output_path;               // PLAN_DIR/videos/<id>.mp4 once loaded
-  uint64_t seed = 0;  // synthesis seed: same for every video of one segment
+  JobLevelMatch level_match;
+  std::string overlay_text;           // attention checks: text to burn into the video
+  std::filesystem::path output_path;  // PLAN_DIR/videos/<id>.mp4 once loaded
+  uint64_t seed = 0;                  // synthesis seed: same for every video of one segment
   double fps = 25;
   int threads = 1;  // threads this job may use; set by the worker pool (RunStimulusJobs)
 };

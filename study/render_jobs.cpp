@@ -177,6 +177,12 @@ std::string JobFingerprint(const StimulusJob& job, std::string_view renderer_id)
   for (const std::string& f : fields) s += f + "|";
   // Import options enter only when set, so plans without them keep their fingerprints.
   for (const auto& [key, value] : job.motion_read) s += "motion_read." + key + "=" + value + "|";
+  // Motion-level matching likewise, only for the videos it scales; the measure and the
+  // factor range are the renderer's (synth/motion/motion_level.h) and enter by version.
+  if (const JobLevelMatch& lm = job.level_match; !lm.reference.empty()) {
+    s += "match_motion_level-1|" + lm.reference + "|" + lm.source + "|" + lm.model_sha256 + "|" +
+         lm.motion_sha256 + "|" + (lm.left ? "left" : "") + "|" + (lm.right ? "right" : "") + "|";
+  }
   return Sha256Hex(s);
 }
 
@@ -186,6 +192,8 @@ Status CheckInputsUnchanged(const StimulusJob& job) {
       {&job.right_model, &job.right_model_sha256},
       {&job.left_motion, &job.left_motion_sha256},
       {&job.right_motion, &job.right_motion_sha256},
+      {&job.level_match.model, &job.level_match.model_sha256},
+      {&job.level_match.motion, &job.level_match.motion_sha256},
       {&job.scene, &job.scene_sha256}};
   for (const auto& [file, planned] : files) {
     if (file->empty()) continue;

@@ -16,6 +16,12 @@ namespace headwarp::study {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+bool ScalesMotionLevel(const MotionLevelMatching& m, const SystemSpec& sys) {
+  if (!m.enabled || sys.id == m.reference) return false;
+  if (SynthesisesFromModel(sys.source)) return true;
+  return sys.source == SystemSource::kFiles && m.scale_files;
+}
+
 std::string_view DesignName(Design d) { return d == Design::kPaper ? "paper" : "all_pairs"; }
 std::string_view LayoutName(Layout l) {
   return l == Layout::kSeparate ? "separate" : "side_by_side";
@@ -113,6 +119,33 @@ Result<std::map<std::string, std::string>> GetMotionRead(const json& v, const st
     }
   }
   return out;
+}
+
+// "match_motion_level": true | false | {"reference": "<system id>", "scale_files": bool}.
+Result<MotionLevelMatching> GetMotionLevelMatching(const json& v, const std::string& path) {
+  MotionLevelMatching m;
+  if (v.is_boolean()) {
+    m.enabled = v.get<bool>();
+    return m;
+  }
+  const std::string usage =
+      "use true, false or {\"reference\": \"natural\", \"scale_files\": false}";
+  if (!v.is_object()) {
+    return InvalidInput(
+        path, "match_motion_level must be true, false or an object, not " + v.dump(), usage);
+  }
+  HW_RETURN_IF_ERROR(CheckKeys(v, {"reference", "scale_files"}, path, "match_motion_level"));
+  m.enabled = true;
+  if (v.contains("reference")) {
+    HW_ASSIGN_OR_RETURN(m.reference, GetString(v, "reference", path, "match_motion_level"));
+    if (m.reference.empty()) {
+      return InvalidInput(path, "match_motion_level.reference must name a system", usage);
+    }
+  }
+  if (v.contains("scale_files")) {
+    HW_ASSIGN_OR_RETURN(m.scale_files, GetBool(v, "scale_files", path, "match_motion_level"));
+  }
+  return m;
 }
 
 fs::path Resolve(const fs::path& base, const std::string& p) {
@@ -286,6 +319,12 @@ Status ValidateStudySpec(const StudySpec& spec, const std::string& path) {
       HW_RETURN_IF_ERROR(CheckFilesSystemName(s.id).WithContext(path + ": system '" + s.id + "'"));
       files_systems.insert(s.id);
     }
+  }
+  if (spec.match_motion_level.enabled && !ids.count(spec.match_motion_level.reference)) {
+    return InvalidInput(path,
+                        "match_motion_level.reference '" + spec.match_motion_level.reference +
+                            "' names no system of the study",
+                        "use one of the ids in \"systems\" (e.g. \"natural\")");
   }
   if (spec.stories.empty()) return InvalidInput(path, "the study lists no stories");
   std::set<std::string> story_ids;
@@ -478,6 +517,7 @@ Result<StudySpec> ParseStudySpec(std::string_view json_text, const std::string& 
                                 "scene",
                                 "pad",
                                 "motion_read",
+                                "match_motion_level",
                                 "comment"},
                                path, "the study"));
   StudySpec s;
@@ -535,6 +575,10 @@ Result<StudySpec> ParseStudySpec(std::string_view json_text, const std::string& 
   if (j.contains("motion_read")) {
     HW_ASSIGN_OR_RETURN(s.motion_read, GetMotionRead(j["motion_read"], path));
   }
+  if (j.contains("match_motion_level")) {
+    HW_ASSIGN_OR_RETURN(s.match_motion_level,
+                        GetMotionLevelMatching(j["match_motion_level"], path));
+  }
   if (!j.contains("participants")) {
     return InvalidInput(path, "the study has no \"participants\"",
                         "give the number of participants to plan for");
@@ -590,6 +634,21 @@ Result<StudySpec> ParseStudySpec(std::string_view json_text, const std::string& 
     }
   } else if (s.systems.size() >= 2) {
     s.paper_extra_pair = {s.systems[0].id, s.systems[1].id};
+  }
+  if (s.match_motion_level.enabled && s.match_motion_level.reference.empty()) {
+    for (const SystemSpec& sys : s.systems) {
+      if (sys.source == SystemSource::kNatural) {
+        s.match_motion_level.reference = sys.id;
+        break;
+      }
+    }
+    if (s.match_motion_level.reference.empty()) {
+      return InvalidInput(path,
+                          "match_motion_level: true scales to the natural motion, but the study "
+                          "has no natural system",
+                          "add {\"id\": \"natural\", \"source\": \"mocap\"} or name a reference: "
+                          "\"match_motion_level\": {\"reference\": \"<system id>\"}");
+    }
   }
   HW_RETURN_IF_ERROR(ValidateStudySpec(s, path));
   return s;

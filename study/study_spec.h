@@ -58,6 +58,17 @@ struct SystemSpec {
   std::string model_sha256;  // of `model`, filled by MakePlan
 };
 
+// "match_motion_level" (docs/study.md, "Matching the motion level"): every synthetic system's
+// curve is scaled, per segment, to the motion level of a reference system's curve on that
+// segment (synth/motion/motion_level.h), so a study asks how the head moves, not how much.
+struct MotionLevelMatching {
+  bool enabled = false;
+  // The reference system's id; the file's `true` names the study's first natural system.
+  std::string reference;
+  // Scale `files` systems too (false: other labs' motion is shown as submitted).
+  bool scale_files = false;
+};
+
 struct StorySpec {
   std::string id;
   std::filesystem::path audio;  // absolute after loading
@@ -101,7 +112,12 @@ struct StudySpec {
   // How motion files (mocap and files systems) are imported: motion-import option names ->
   // values as text (synth/motion/read_options.h); empty: the importer's defaults.
   std::map<std::string, std::string> motion_read;
+  MotionLevelMatching match_motion_level;
 };
+
+// Is system `sys` scaled to the reference under `m`? Template and framewise systems always,
+// files systems when `scale_files`, natural systems never; the reference itself never.
+bool ScalesMotionLevel(const MotionLevelMatching& m, const SystemSpec& sys);
 
 // Parses and validates a study file's text. `path` is used in messages; relative paths in the
 // file are resolved against `base_dir`. Story files must exist.

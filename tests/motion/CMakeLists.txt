@@ -2,6 +2,7 @@
 headwarp_add_test(motion_test
   SOURCES templates_test.cpp states_test.cpp npy_test.cpp bvh_test.cpp csv_motion_test.cpp
           markers_test.cpp motive_csv_test.cpp motion_io_test.cpp read_options_test.cpp
+          motion_level_test.cpp
   DEPS headwarp::motion
   LABELS unit)
 headwarp_add_test(motion_data_test

@@ -23,7 +23,7 @@ else()
 endif()
 headwarp_add_test(study_cli_test
   SOURCES study_cli_test.cpp
-  DEPS headwarp::core nlohmann_json::nlohmann_json
+  DEPS headwarp::core headwarp::motion nlohmann_json::nlohmann_json
   LABELS e2e)
 add_dependencies(study_cli_test headwarp)
 # A study rendered on a real Slurm cluster (scripts/slurm-local.sh start; .ci/run starts it):

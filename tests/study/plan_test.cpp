@@ -449,6 +449,128 @@ TEST(PlanTest, SideBySideLayoutMakesOneCompositePerTrial) {
   }
 }
 
+// "match_motion_level": checked when the study is read (naming the file and the key), carried
+// by exactly the videos it scales (the reference's files with their hashes, the scaled
+// sides), recorded in plan.json, and absent from everything else: a plan with it off, or the
+// reference's own videos with it on, are byte for byte the plan and fingerprints without it.
+TEST(PlanTest, MotionLevelMatchingReachesOnlyTheVideosItScales) {
+  TempDir dir;
+  const std::string stories = WriteStories(dir.path(), 3, 2);
+  const auto parse = [&](const std::string& systems, const std::string& extra) {
+    return ParseStudySpec(
+        "{\"name\":\"lv\",\"design\":\"all_pairs\",\"participants\":3,"
+        "\"comparisons_per_participant\":2,\"systems\":" +
+            systems + ",\"stories\":" + stories + extra + "}",
+        "study.json", dir.path());
+  };
+  const std::string four =
+      std::string(kThreeSystems).substr(0, std::string(kThreeSystems).size() - 1) +
+      ",{\"id\":\"sub\",\"source\":\"files\"}]";
+  for (int i = 0; i < 3; ++i) {
+    headwarp::testing::WriteText(dir / ("s" + std::to_string(i) + "_sub.bvh"), "HIERARCHY");
+  }
+  const auto parse_four = [&](const std::string& extra) {
+    std::string st = stories;
+    for (int i = 0; i < 3; ++i) {
+      const std::string id = "s" + std::to_string(i);
+      const std::string from = "\"mocap\":\"" + id + ".bvh\"";
+      st.replace(st.find(from), from.size(), from + ",\"motion\":{\"sub\":\"" + id + "_sub.bvh\"}");
+    }
+    return ParseStudySpec(
+        "{\"name\":\"lv\",\"design\":\"all_pairs\",\"participants\":6,"
+        "\"comparisons_per_participant\":2,\"systems\":" +
+            four + ",\"stories\":" + st + extra + "}",
+        "study.json", dir.path());
+  };
+  // Errors name the study file and the key.
+  for (const auto& [extra, wanted] : std::vector<std::pair<std::string, std::string>>{
+           {",\"match_motion_level\":{\"referense\":\"natural\"}",
+            "study.json: unknown key 'referense' in match_motion_level"},
+           {",\"match_motion_level\":{\"reference\":\"nobody\"}",
+            "study.json: match_motion_level.reference 'nobody' names no system"},
+           {",\"match_motion_level\":\"yes\"", "study.json: match_motion_level must be"},
+           {",\"match_motion_level\":{\"scale_files\":1}",
+            "study.json: match_motion_level.scale_files must be true or false"}}) {
+    auto bad = parse(kThreeSystems, extra);
+    ASSERT_FALSE(bad.ok()) << extra;
+    EXPECT_EQ(bad.status().code(), StatusCode::kInvalidInput);
+    EXPECT_NE(bad.status().ToString().find(wanted), std::string::npos) << bad.status().ToString();
+  }
+  auto no_natural =
+      parse("[{\"id\":\"template\"},{\"id\":\"framewise\"}]", ",\"match_motion_level\":true");
+  ASSERT_FALSE(no_natural.ok());
+  EXPECT_NE(no_natural.status().message().find("has no natural system"), std::string::npos)
+      << no_natural.status().message();
+
+  auto off = parse(kThreeSystems, "");
+  auto off_explicit = parse(kThreeSystems, ",\"match_motion_level\":false");
+  auto on = parse(kThreeSystems, ",\"match_motion_level\":true");
+  ASSERT_TRUE(off.ok() && off_explicit.ok() && on.ok()) << on.status().ToString();
+  EXPECT_EQ(on->match_motion_level.reference, "natural");
+  auto plan_off = MakePlan(*off), plan_off2 = MakePlan(*off_explicit), plan_on = MakePlan(*on);
+  ASSERT_TRUE(plan_off.ok() && plan_off2.ok() && plan_on.ok());
+  EXPECT_EQ(PlanJson(*plan_off), PlanJson(*plan_off2));
+  EXPECT_EQ(PlanJson(*plan_off).find("match_motion_level"), std::string::npos);
+  EXPECT_NE(PlanJson(*plan_on).find("\"match_motion_level\": {\n   \"reference\": \"natural\""),
+            std::string::npos)
+      << PlanJson(*plan_on).substr(0, 800);
+  ASSERT_EQ(plan_on->jobs.size(), plan_off->jobs.size());
+  int scaled = 0;
+  for (size_t i = 0; i < plan_on->jobs.size(); ++i) {
+    const StimulusJob& a = plan_off->jobs[i];
+    const StimulusJob& b = plan_on->jobs[i];
+    ASSERT_EQ(a.id, b.id) << "ids do not depend on matching";
+    EXPECT_EQ(JobFingerprint(a, "real"), JobFingerprint(plan_off2->jobs[i], "real"));
+    EXPECT_TRUE(a.level_match.reference.empty());
+    if (b.left_system == "natural") {
+      EXPECT_TRUE(b.level_match.reference.empty()) << "the reference is never scaled";
+      EXPECT_EQ(JobFingerprint(a, "real"), JobFingerprint(b, "real"));
+      continue;
+    }
+    ++scaled;
+    EXPECT_EQ(b.level_match.reference, "natural");
+    EXPECT_EQ(b.level_match.source, "natural");
+    EXPECT_EQ(b.level_match.motion, b.mocap_path);
+    EXPECT_EQ(b.level_match.motion_sha256.size(), 64u);
+    EXPECT_TRUE(b.level_match.left);
+    EXPECT_FALSE(b.level_match.right);
+    EXPECT_NE(JobFingerprint(a, "real"), JobFingerprint(b, "real"));
+    StimulusJob c = b;
+    c.level_match.motion_sha256[0] = c.level_match.motion_sha256[0] == '0' ? '1' : '0';
+    EXPECT_NE(JobFingerprint(c, "real"), JobFingerprint(b, "real"));
+  }
+  EXPECT_GT(scaled, 0);
+  const auto out = dir / "plan_on";
+  ASSERT_TRUE(WritePlan(*plan_on, out).ok());
+  auto jobs = LoadJobs(out);
+  ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
+  for (size_t i = 0; i < jobs->size(); ++i) {
+    EXPECT_EQ(JobFingerprint((*jobs)[i], "real"), JobFingerprint(plan_on->jobs[i], "real")) << i;
+  }
+
+  // A template reference: natural stays as captured, the files system as submitted unless
+  // scale_files; the reference's model travels with the job.
+  for (const bool scale_files : {false, true}) {
+    auto spec = parse_four(",\"match_motion_level\":{\"reference\":\"template\",\"scale_files\":" +
+                           std::string(scale_files ? "true" : "false") + "}");
+    ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+    auto plan = MakePlan(*spec);
+    ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+    std::map<std::string, bool> is_scaled;
+    for (const StimulusJob& j : plan->jobs) {
+      is_scaled[j.left_system] = !j.level_match.reference.empty();
+      if (j.level_match.reference.empty()) continue;
+      EXPECT_EQ(j.level_match.source, "template");
+      EXPECT_EQ(j.level_match.model, plan->spec.systems[1].model);
+      EXPECT_EQ(j.level_match.model_sha256, plan->spec.systems[1].model_sha256);
+    }
+    EXPECT_FALSE(is_scaled["natural"]);
+    EXPECT_FALSE(is_scaled["template"]);
+    EXPECT_TRUE(is_scaled["framewise"]);
+    EXPECT_EQ(is_scaled["sub"], scale_files);
+  }
+}
+
 // A GENEA-style evaluation: natural motion, the two built-in systems and seven submitted
 // systems read from files, every ordered pairing of the ten shown equally often.
 TEST(PlanTest, TenSystemsWithFilesBalanceInAllPairs) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/file_util.h"
+#include "synth/motion/motion_level.h"
 #include "tests/common/motion_files.h"
 #include "tests/common/test_support.h"
 
@@ -188,15 +189,21 @@ std::vector<std::string> FrameHashes(const fs::path& video) {
   return hashes;
 }
 
+// One spoken sentence (espeak-ng), about 3.5 s, into `wav`.
+void SpeakStory(const fs::path& wav) {
+  const auto r = RunCommand("espeak-ng -s 160 -w " + wav.string() +
+                            " 'The keeper climbed the steps and lit the lamp before the storm.'");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+}
+
 // A system's "model" reaches the renderer. One segment of real speech shown by three template
 // systems: the default model, a copy of it named in the study, and a copy whose state choice
 // is pushed to "fast". The copy must render exactly the default's frames, the changed model
 // other frames, and a study naming a missing model must fail before anything is planned.
 TEST(StudyCliTest, SystemModelsReachTheRenderer) {
   TempDir dir;
-  auto r = RunCommand("espeak-ng -s 160 -w " + (dir / "story.wav").string() +
-                      " 'The keeper climbed the steps and lit the lamp before the storm.'");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_NO_FATAL_FAILURE(SpeakStory(dir / "story.wav"));
+  CommandResult r;
   auto text = ReadFile(headwarp::testing::SourceDir() / "models" / "default.json");
   ASSERT_TRUE(text.ok()) << text.status().ToString();
   WriteText(dir / "same.json", *text);
@@ -436,6 +443,118 @@ TEST(StudyCliTest, MotionReadOptionsReachPlanAndRenderer) {
   EXPECT_NE(frames["mysys"], frames["template"]);
   // The head turns in the submitted motion: its first and last frames differ.
   EXPECT_NE(frames["mysys"].front(), frames["mysys"].back());
+}
+
+// A curve CSV of the renderer (time_s,rx,ry,rz) as a curve.
+RotationCurve ReadCurveCsv(const fs::path& path) {
+  RotationCurve c;
+  std::istringstream lines(*ReadFile(path));
+  std::string line;
+  std::getline(lines, line);  // header
+  while (std::getline(lines, line)) {
+    std::istringstream f(line);
+    std::string t, x, y, z;
+    std::getline(f, t, ',');
+    std::getline(f, x, ',');
+    std::getline(f, y, ',');
+    std::getline(f, z, ',');
+    c.r.emplace_back(std::stod(x), std::stod(y), std::stod(z));
+  }
+  return c;
+}
+
+// "match_motion_level" end to end at 64 x 72: `stimuli plan` + `stimuli render` of one spoken
+// story with a moving and a still motion capture. Every synthetic video's record gives its
+// level equal to natural's on that segment, and the rendered curves it wrote show it; on the
+// still segment nothing is scaled (with a warning). The natural videos, which matching never
+// touches, are the same bytes and fingerprints as in the plan without it, while the scaled
+// systems' frames differ from theirs.
+TEST(StudyCliTest, MotionLevelMatchingScalesEverySyntheticVideoToNatural) {
+  TempDir dir;
+  ASSERT_NO_FATAL_FAILURE(SpeakStory(dir / "story.wav"));
+  CommandResult r;
+  WriteText(dir / "moving.bvh", headwarp::testing::TinyBvh(4.0, 4.0));
+  WriteText(dir / "still.bvh", headwarp::testing::TinyBvh(4.0, 0.0));
+  const auto plan = [&](const std::string& name, const std::string& extra) {
+    WriteText(dir / (name + ".json"),
+              "{\"name\":\"level\",\"design\":\"all_pairs\",\"participants\":2,"
+              "\"comparisons_per_participant\":3,\"allow_repeat_segments\":true,"
+              "\"segment_duration_s\":1.5,\"fps\":10,\"width_px\":64,\"height_px\":72" +
+                  extra +
+                  ",\"systems\":[{\"id\":\"natural\",\"source\":\"mocap\"},{\"id\":\"template\"},"
+                  "{\"id\":\"framewise\"}],\"stories\":[{\"id\":\"moving\",\"audio\":\"story.wav\","
+                  "\"mocap\":"
+                  "\"moving.bvh\",\"segments_s\":[0.5]},{\"id\":\"still\",\"audio\":"
+                  "\"story.wav\",\"mocap\":\"still.bvh\",\"segments_s\":[0.5]}]}");
+    return RunCommand(Cli() + " stimuli plan " + (dir / (name + ".json")).string() + " -o " +
+                      (dir / name).string());
+  };
+  r = plan("bad", ",\"match_motion_level\":{\"reference\":\"natral\"}");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("bad.json: match_motion_level.reference 'natral' names no system"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad"));
+  ASSERT_EQ(plan("off", "").exit_code, 0);
+  r = plan("on", ",\"match_motion_level\":true");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const std::string name : {"off", "on"}) {
+    r = RunCommand(Cli() + " stimuli render " + (dir / name).string() + " --jobs 2");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    if (name == "on") {
+      EXPECT_NE(r.output.find("the reference 'natural' is still on this segment"),
+                std::string::npos)
+          << r.output;
+    }
+  }
+  const auto on = nlohmann::json::parse(*ReadFile(dir / "on" / "plan.json"));
+  EXPECT_EQ(on.at("study").at("match_motion_level").at("reference"), "natural");
+  int scaled = 0, still = 0, natural = 0;
+  for (const auto& job : on.at("jobs")) {
+    const std::string id = job.at("id").get<std::string>();
+    const std::string system = job.at("left_system").get<std::string>();
+    const fs::path video = dir / "on" / job.at("output").get<std::string>();
+    const fs::path off_video = dir / "off" / job.at("output").get<std::string>();
+    const fs::path record = dir / "on" / "videos" / (id + ".level");
+    if (system == "natural") {
+      ++natural;
+      EXPECT_FALSE(job.contains("match_motion_level"));
+      EXPECT_FALSE(fs::exists(record));
+      EXPECT_EQ(*ReadFile(video), *ReadFile(off_video)) << "natural video changed: " << id;
+      EXPECT_EQ(*ReadFile(fs::path(video.string() + ".done")),
+                *ReadFile(fs::path(off_video.string() + ".done")));
+      continue;
+    }
+    EXPECT_EQ(job.at("match_motion_level").at("reference"), "natural");
+    const auto level = nlohmann::json::parse(*ReadFile(record / "level.json"));
+    ASSERT_EQ(level.at("systems").size(), 1u) << level.dump(1);
+    const auto& m = level.at("systems")[0];
+    const double reference_deg = level.at("reference_level_deg").get<double>();
+    const RotationCurve ref_curve = ReadCurveCsv(record / "curves" / "reference.csv");
+    const RotationCurve shown = ReadCurveCsv(record / "curves" / (system + ".csv"));
+    EXPECT_EQ(ref_curve.size(), 150);
+    EXPECT_EQ(shown.size(), 150);
+    EXPECT_NEAR(RadToDeg(motion::MeasureMotionLevel(ref_curve).rms_rad), reference_deg, 1e-9);
+    const double shown_deg = RadToDeg(motion::MeasureMotionLevel(shown).rms_rad);
+    if (job.at("story") == "still") {
+      ++still;
+      EXPECT_LT(reference_deg, 1e-9);
+      EXPECT_EQ(m.at("outcome"), "reference_still");
+      EXPECT_EQ(m.at("factor").get<double>(), 1.0);
+      EXPECT_NEAR(shown_deg, m.at("level_deg").get<double>(), 1e-9);
+    } else {
+      ++scaled;
+      EXPECT_EQ(m.at("outcome"), "scaled") << level.dump(1);
+      EXPECT_GT(reference_deg, 0.5);
+      EXPECT_NEAR(m.at("result_level_deg").get<double>(), reference_deg, 1e-9 * reference_deg);
+      EXPECT_NEAR(shown_deg, reference_deg, 1e-9 * reference_deg);
+      EXPECT_NE(m.at("factor").get<double>(), 1.0);
+      EXPECT_NE(FrameHashes(video), FrameHashes(off_video)) << "scaling did not reach " << id;
+    }
+  }
+  EXPECT_GT(natural, 0);
+  EXPECT_GT(scaled, 0);
+  EXPECT_GT(still, 0);
 }
 
 }  // namespace
