@@ -2,6 +2,7 @@
 # Runs one libFuzzer target of tests/fuzz for a fixed time (docs/reliability.md):
 #   scripts/fuzz.sh TARGET SECONDS [extra libFuzzer flags]   e.g. scripts/fuzz.sh bvh 600
 #   scripts/fuzz.sh --list                                   the targets
+#   scripts/fuzz.sh --all SECONDS [JOBS]   every target, JOBS (default 2) at a time (CI)
 # Builds the `fuzz` preset's target when needed (clang, -fsanitize=fuzzer,address,undefined).
 # The corpus starts from the committed seeds (tests/fuzz/seeds/TARGET) plus, when present,
 # matching files of ../shared/data (or $HEADWARP_DATA_DIR), read in place, never copied into
@@ -10,19 +11,53 @@
 # 1 and leaves the reproducer as build/fuzz/findings/TARGET/crash-* (or leak-, timeout-,
 # oom-); replay one with `build/fuzz/tests/fuzz/fuzz_TARGET FILE`. The last line of the log
 # (build/fuzz/logs/TARGET.log) has libFuzzer's totals: executions, cov (edges), ft (features).
+# --all builds every target once, clears build/fuzz/findings, runs the targets JOBS at a time
+# and, for each target with a finding, prints its reproducer's path and the log's report (the
+# stack); it exits 1 when any target had one. Builds use HEADWARP_BUILD_JOBS jobs (default 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 targets=(audio wav_header bvh npy rotation_csv marker_csv gltf scene_config template_model
          corpus study answers plan_key)
+build=build/fuzz
+jobs=${HEADWARP_BUILD_JOBS:-1}
 if [ "${1:-}" = "--list" ]; then printf '%s\n' "${targets[@]}"; exit 0; fi
+if [ "${1:-}" = "--all" ]; then
+  if [ $# -lt 2 ]; then echo "usage: scripts/fuzz.sh --all SECONDS [JOBS]" >&2; exit 1; fi
+  seconds=$2 parallel=${3:-2}
+  if [ ! -f "$build/build.ninja" ]; then cmake --preset fuzz >/dev/null; fi
+  cmake --build "$build" -j "$jobs" --target headwarp_fuzz_targets >/dev/null
+  rm -rf "$build/findings"
+  # Each run's own output goes to build/fuzz/logs/TARGET.out; a finding's report follows.
+  mkdir -p "$build/logs"
+  printf '%s\n' "${targets[@]}" |
+    HEADWARP_FUZZ_BUILT=1 xargs -P "$parallel" -I{} sh -c \
+      'bash scripts/fuzz.sh {} "$0" > build/fuzz/logs/{}.out 2>&1 || echo {} >> build/fuzz/logs/failed' \
+      "$seconds"
+  failed=()
+  [ -f "$build/logs/failed" ] && mapfile -t failed < "$build/logs/failed" && rm "$build/logs/failed"
+  for t in "${targets[@]}"; do
+    totals=$(grep -aE '^#[0-9]+.*(DONE|cov:)' "$build/logs/$t.log" 2>/dev/null | tail -1 || true)
+    echo "fuzz.sh: $t: ${totals:-no totals}"
+  done
+  if [ ${#failed[@]} -eq 0 ]; then echo "fuzz.sh: all ${#targets[@]} targets ran $seconds s, no finding"; exit 0; fi
+  for t in "${failed[@]}"; do
+    echo "fuzz.sh: FINDING in $t; reproducer(s):" >&2
+    ls -1d "$build/findings/$t"/* >&2 2>/dev/null || echo "  (none written; see $build/logs/$t.log)" >&2
+    echo "replay: $build/tests/fuzz/fuzz_$t FILE; the report:" >&2
+    grep -aE -A60 '^==[0-9]+==|runtime error|deadly signal|internal error on fuzz input|ERROR: libFuzzer' \
+      "$build/logs/$t.log" | head -80 >&2 || tail -40 "$build/logs/$t.log" >&2
+  done
+  exit 1
+fi
 if [ $# -lt 2 ]; then echo "usage: scripts/fuzz.sh TARGET SECONDS [libFuzzer flags]" >&2; exit 1; fi
 target=$1 seconds=$2
 shift 2
 case " ${targets[*]} " in *" $target "*) ;; *) echo "fuzz.sh: unknown target '$target' (--list)" >&2; exit 1;; esac
 
-build=build/fuzz
-if [ ! -f "$build/build.ninja" ]; then cmake --preset fuzz >/dev/null; fi
-cmake --build "$build" --target "fuzz_$target" >/dev/null
+if [ -z "${HEADWARP_FUZZ_BUILT:-}" ]; then
+  if [ ! -f "$build/build.ninja" ]; then cmake --preset fuzz >/dev/null; fi
+  cmake --build "$build" -j "$jobs" --target "fuzz_$target" >/dev/null
+fi
 
 data=${HEADWARP_DATA_DIR:-../shared/data}
 corpus=$build/corpus/$target findings=$build/findings/$target logs=$build/logs
