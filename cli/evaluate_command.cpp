@@ -238,6 +238,7 @@ void AddEvaluateCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--analysis-rate-hz", args.analysis_rate_hz,
                   "Rate the kinematics and motion beats are measured at")
+      ->check(CLI::Range(0.0, 1000.0))  // 0: the curve's own rate; curves are 100 Hz
       ->capture_default_str();
   cmd->add_flag("--reselect-components", args.reselect_components,
                 "Choose every frame-wise GMM's component count again on each fold by held-out "

@@ -190,6 +190,7 @@ void AddEvaluateMotionCommand(CLI::App& app) {
   cmd->add_option("-o,--output", args.output, "Output directory")->required();
   cmd->add_option("--analysis-rate-hz", args.analysis_rate_hz,
                   "Rate the kinematics are measured at")
+      ->check(CLI::Range(0.0, 1000.0))  // 0: the curve's own rate; curves are 100 Hz
       ->capture_default_str();
   AddMotionReadOptions(*cmd, args.read);
   cmd->callback([] { SetAction([] { return RunEvaluateMotion(args); }); });

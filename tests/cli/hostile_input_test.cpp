@@ -251,6 +251,25 @@ TEST(HostileInput, BootstrapCountIsCapped) {
   EXPECT_TRUE(Contains(r.output, "--bootstrap")) << r.output;
 }
 
+// The sweep (tests/hostile/sweep.py): an analysis rate of inf or 2^31 Hz made evaluate-motion
+// resample without bound (exit 3 "vector::reserve", or a 2^31-frame allocation).
+TEST(HostileInput, AnalysisRateIsBounded) {
+  TempDir dir;
+  WriteFloatWav(dir / "a.wav", 16000, 2.0, 0.5);
+  std::string csv = "time_s,rx,ry,rz\n";
+  for (int i = 0; i < 200; ++i) {
+    csv += std::to_string(i / 100.0) + ",0," + std::to_string(0.1 * std::sin(i * 0.05)) + ",0\n";
+  }
+  WriteText(dir / "n.csv", csv);
+  for (const std::string rate : {"inf", "1e999", "99999999999999999999", "2147483648"}) {
+    const auto r = RunCli("evaluate-motion " + (dir / "a.wav").string() + " --natural " +
+                          (dir / "n.csv").string() + " -o " + (dir / "em").string() +
+                          " --analysis-rate-hz " + rate);
+    EXPECT_EQ(r.exit_code, 1) << rate << ": " << r.output;
+    EXPECT_TRUE(Contains(r.output, "--analysis-rate-hz")) << r.output;
+  }
+}
+
 // A small tmpfs mounted for one test (a full disk on demand, or a read-only folder): tests
 // run as root in CI; elsewhere the test skips, saying why.
 class Mount {
