@@ -227,7 +227,12 @@ std::vector<Template> SegmentAngle(const std::vector<double>& x, double rate_hz,
   std::vector<Template> out;
   if (x.size() < 2) return out;
   std::vector<Node> nodes = HysteresisExtrema(x, std::max(options.min_excursion_rad, 0.0));
-  const auto min_frames = static_cast<int64_t>(std::ceil(options.min_duration_s * rate_hz - 1e-9));
+  // A minimum longer than the curve merges everything; clamping before the cast keeps an
+  // infinite or huge --min-duration-s defined (NaN counts as no minimum).
+  const double min_frames_f = std::ceil(options.min_duration_s * rate_hz - 1e-9);
+  const auto min_frames = static_cast<int64_t>(
+      std::isnan(min_frames_f) ? 0.0
+                               : std::clamp(min_frames_f, 0.0, static_cast<double>(x.size())));
   nodes = MergeShortSegments(x, std::move(nodes), min_frames);
   out.reserve(nodes.size());
   for (size_t k = 0; k + 1 < nodes.size(); ++k) {

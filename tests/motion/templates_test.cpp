@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace headwarp::motion {
@@ -143,6 +144,28 @@ INSTANTIATE_TEST_SUITE_P(AllShapes, ChainTest, ::testing::ValuesIn(kAllTemplateS
                          [](const ::testing::TestParamInfo<TemplateShape>& p) {
                            return std::string(TemplateShapeName(p.param));
                          });
+
+TEST(Segmentation, MinimumDurationBeyondTheCurveMergesEverything) {
+  // An infinite or huge minimum (analyze-motion --min-duration-s 1e999) was an out-of-range
+  // double -> int64 cast (UBSan); it now behaves as a minimum as long as the curve.
+  const std::vector<Template> chain = MakeChain({{50, 0.10}, {35, 0.07}, {90, 0.15}}, 0.0);
+  const std::vector<double> x =
+      Reconstruct(chain, TemplateShape::kHalfCosine, kRate, ChainFrames(chain));
+  SegmentationOptions whole;
+  whole.min_duration_s = static_cast<double>(x.size()) / kRate;
+  const std::vector<Template> expected = SegmentAngle(x, kRate, whole);
+  ASSERT_LT(expected.size(), chain.size()) << "a curve-long minimum must merge segments";
+  for (double min_s : {std::numeric_limits<double>::infinity(), 1e300, 1e20}) {
+    SegmentationOptions options;
+    options.min_duration_s = min_s;
+    const std::vector<Template> got = SegmentAngle(x, kRate, options);
+    ASSERT_EQ(got.size(), expected.size()) << min_s;
+    for (size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].start_s, expected[i].start_s) << min_s;
+      EXPECT_EQ(got[i].duration_s, expected[i].duration_s) << min_s;
+    }
+  }
+}
 
 TEST(Segmentation, HysteresisKeepsSegmentationUnderNoise) {
   const std::vector<std::pair<int, double>> spec = {{50, 0.10}, {35, 0.07}, {90, 0.15},
