@@ -6,14 +6,16 @@ execute_process(COMMAND git describe --always --dirty --abbrev=12
 if(NOT HEADWARP_GIT_REVISION)
   set(HEADWARP_GIT_REVISION "unknown")
 endif()
-configure_file(version.h.in "${PROJECT_BINARY_DIR}/generated/core/version.h" @ONLY)
+# Only this generated source holds the revision (core/version.h declares it), so a commit
+# recompiles one file, not every file that reports the version.
+configure_file(version.cpp.in "${PROJECT_BINARY_DIR}/generated/core/version.cpp" @ONLY)
 
 headwarp_add_library(core
   SOURCES clock.cpp csv.cpp curve.cpp file_util.cpp image.cpp interrupt.cpp log.cpp parallel.cpp
           progress.cpp resources.cpp rotation.cpp status.cpp system.cpp
+          "${PROJECT_BINARY_DIR}/generated/core/version.cpp"
   PUBLIC_DEPS Eigen3::Eigen Threads::Threads
   PRIVATE_DEPS OpenSSL::Crypto TBB::tbb)
-target_include_directories(headwarp_core PUBLIC "${PROJECT_BINARY_DIR}/generated")
 # The source tree, the last place ResourceRoot() looks for models/ and scenes/ (core/resources.h).
 set_source_files_properties(resources.cpp PROPERTIES
   COMPILE_DEFINITIONS "HEADWARP_SOURCE_ROOT=\"${PROJECT_SOURCE_DIR}\"")
