@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
   if (argc > 3) {  // the last frame and its refined pixels (white), side by side
     render::RenderLayers layers;
     if (!r.RenderWithLayers(Pose(frames - 1), &layers).ok()) return 1;
-    headwarp::ImageU8 mask(img.width, img.height);
+    headwarp::ImageU8 mask(prev.width, prev.height);  // the last frame is in prev
     for (size_t p = 0; p < layers.refined.size(); ++p)
       for (int c = 0; c < 3; ++c)
         mask.data[p * 3 + c] = layers.refined[p]             ? 255

@@ -91,6 +91,7 @@ namespace {
 int WrapTexel(float x, int n, WrapMode m) {
   if (std::abs(x) < 16777216.0f) {  // exactly an integer: wrap in integers
     const int64_t i = static_cast<int64_t>(x);
+    if (i >= 0 && i < n) return static_cast<int>(i);  // inside: every mode reads texel i
     switch (m) {
       case WrapMode::kClampToEdge:
         return static_cast<int>(std::clamp<int64_t>(i, 0, n - 1));
@@ -165,6 +166,32 @@ Eigen::Vector4f SampleAt(const Texture& t, const TexelFootprint& f) {
   return acc;
 }
 
+namespace {
+
+template <typename Code>
+Eigen::Vector3f SampleRgbOf(const Code* codes, const float* value, const TexelFootprint& f) {
+  if (f.count == 1) {
+    const Code* c = &codes[f.texel[0] * 4];
+    return {value[c[0]], value[c[1]], value[c[2]]};
+  }
+  float r = 0, g = 0, b = 0;  // SampleAt's sums, channel by channel
+  for (int k = 0; k < f.count; ++k) {
+    const Code* c = &codes[f.texel[k] * 4];
+    const float w = f.weight[k];
+    r += w * value[c[0]];
+    g += w * value[c[1]];
+    b += w * value[c[2]];
+  }
+  return {r, g, b};
+}
+
+}  // namespace
+
+Eigen::Vector3f SampleRgb(const Texture& t, const TexelFootprint& f) {
+  return t.codes8.empty() ? SampleRgbOf(t.codes16.data(), t.color_of_code.data(), f)
+                          : SampleRgbOf(t.codes8.data(), t.color_of_code.data(), f);
+}
+
 SrgbEncoder::SrgbEncoder() : code(kSize + 1) {
   for (int i = 0; i <= kSize; ++i) {
     code[i] = static_cast<uint8_t>(std::lround(LinearToSrgb(Shoulder(kMax * i / kSize)) * 255.0f));
@@ -217,6 +244,7 @@ void TraceCameraRays(const Renderer::Impl& m, int n, const float* px, const floa
 // background (and `cached` lanes nothing) in `out` here.
 void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
                 const RTCRayHit16& rh, SampleOut* out, SurfaceLanes* s) {
+  NormalMapLanes nm;  // the normal-mapped lanes
   for (int i = 0; i < n; ++i) {
     SampleOut& o = out[i];
     o.key_light = V3::Zero();
@@ -268,7 +296,7 @@ void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
         last = &t;
         last_set = set;
       }
-      *value = SampleAt(t, fp).head<3>();
+      *value = SampleRgb(t, fp);
       return true;
     };
     V3 base = mat.base, texel;
@@ -283,19 +311,16 @@ void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
       const float* t0 = &g.tangents[tri[0] * 4];
       const float* t1 = &g.tangents[tri[1] * 4];
       const float* t2 = &g.tangents[tri[2] * 4];
-      const float tan[4] = {w * t0[0] + u * t1[0] + v * t2[0], w * t0[1] + u * t1[1] + v * t2[1],
-                            w * t0[2] + u * t1[2] + v * t2[2], t0[3]};
-      float nrm[3] = {s->snx[i], s->sny[i], s->snz[i]};
-      const float len = std::sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
-      if (len > 0) {
-        for (float& c : nrm) c /= len;
-        const float rgb[3] = {texel.x(), texel.y(), texel.z()};
-        float mapped[3];
-        PerturbNormal(nrm, tan, rgb, mat.normal_scale, mapped);
-        s->snx[i] = mapped[0];
-        s->sny[i] = mapped[1];
-        s->snz[i] = mapped[2];
-      }
+      // Perturbed for all lanes at once, after the loop.
+      nm.on[i] = true;
+      nm.tx[i] = w * t0[0] + u * t1[0] + v * t2[0];
+      nm.ty[i] = w * t0[1] + u * t1[1] + v * t2[1];
+      nm.tz[i] = w * t0[2] + u * t1[2] + v * t2[2];
+      nm.tw[i] = t0[3];
+      nm.r[i] = texel.x();
+      nm.g[i] = texel.y();
+      nm.b[i] = texel.z();
+      nm.scale[i] = mat.normal_scale;
     }
     s->br[i] = base.x() * (1 - metallic);
     s->bg[i] = base.y() * (1 - metallic);
@@ -304,6 +329,7 @@ void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
     o.depth = rh.ray.tfar[i];
     o.head = s->head[i];
   }
+  PerturbNormals16(nm, &s->snx, &s->sny, &s->snz);
 }
 
 // Stage 3: the normals in world space at this pose, unit, facing the viewer (direction

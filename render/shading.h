@@ -42,6 +42,8 @@ TexelFootprint Footprint(const Texture& t, float u, float v);
 bool SameFootprint(const Texture& a, const Texture& b);
 // Linear RGB and alpha, filtered over the footprint.
 Eigen::Vector4f SampleAt(const Texture& t, const TexelFootprint& f);
+// SampleAt's linear RGB alone (the same sums, without the alpha).
+Eigen::Vector3f SampleRgb(const Texture& t, const TexelFootprint& f);
 
 struct ShadeMaterial {
   Eigen::Vector3f base{0.8f, 0.8f, 0.8f};  // linear base colour factor

@@ -77,4 +77,49 @@ void PerturbNormal(const float n[3], const float t[4], const float rgb[3], float
   out[2] = m.z();
 }
 
+namespace {
+
+// sqrt per lane with SSE's IEEE square root (Eigen's vectorised sqrt is an approximation
+// under EIGEN_FAST_MATH).
+F16 Sqrt16(const F16& x) {
+  F16 r;
+  for (int k = 0; k < 16; k += 4) _mm_storeu_ps(&r[k], _mm_sqrt_ps(_mm_loadu_ps(&x[k])));
+  return r;
+}
+
+// Eigen's order for the sum of a fixed 3-vector's coefficients: a0 + (a1 + a2).
+F16 Sum3(const F16& a0, const F16& a1, const F16& a2) { return a0 + (a1 + a2); }
+
+}  // namespace
+
+void PerturbNormals16(const NormalMapLanes& in, F16* nx, F16* ny, F16* nz) {
+  if (!in.on.any()) return;
+  // The caller's normalisation (explicit order: (x x + y y) + z z, then a division).
+  const F16 len = Sqrt16((*nx * *nx + *ny * *ny) + *nz * *nz);
+  const B16 on = in.on && len > 0.0f;
+  if (!on.any()) return;
+  const F16 n0 = *nx / len, n1 = *ny / len, n2 = *nz / len;
+  // PerturbNormal, with Eigen's fixed-size 3-vector arithmetic spelled out.
+  const F16 d = Sum3(n0 * in.tx, n1 * in.ty, n2 * in.tz);
+  F16 t0 = in.tx - n0 * d, t1 = in.ty - n1 * d, t2 = in.tz - n2 * d;
+  const F16 tl = Sqrt16(Sum3(t0 * t0, t1 * t1, t2 * t2));
+  const B16 has_t = tl > 1e-12f;
+  t0 /= tl;
+  t1 /= tl;
+  t2 /= tl;
+  const F16 sgn = (in.tw < 0.0f).select(F16::Constant(-1.0f), F16::Ones());
+  const F16 b0 = sgn * (n1 * t2 - n2 * t1), b1 = sgn * (n2 * t0 - n0 * t2),
+            b2 = sgn * (n0 * t1 - n1 * t0);
+  const F16 x = (2 * in.r - 1) * in.scale, y = (2 * in.g - 1) * in.scale, z = 2 * in.b - 1;
+  F16 m0 = x * t0 + y * b0 + z * n0, m1 = x * t1 + y * b1 + z * n1, m2 = x * t2 + y * b2 + z * n2;
+  const F16 ml = Sqrt16(Sum3(m0 * m0, m1 * m1, m2 * m2));
+  const B16 has_m = has_t && ml > 1e-12f;
+  m0 = has_m.select(m0 / ml, n0);
+  m1 = has_m.select(m1 / ml, n1);
+  m2 = has_m.select(m2 / ml, n2);
+  *nx = on.select(m0, *nx);
+  *ny = on.select(m1, *ny);
+  *nz = on.select(m2, *nz);
+}
+
 }  // namespace headwarp::render

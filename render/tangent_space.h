@@ -13,6 +13,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "render/lanes.h"
+
 namespace headwarp::render {
 
 // xyzw per vertex: unit tangent perpendicular to the normal, w = +1 or -1 (bitangent =
@@ -26,5 +28,16 @@ void ComputeTangents(const float* positions, const float* normals, size_t num_ve
 // `rgb` in [0, 1], `scale` for its x and y. Writes a unit vector to `out`.
 void PerturbNormal(const float n[3], const float t[4], const float rgb[3], float scale,
                    float out[3]);
+
+// PerturbNormal in 16 lanes, bit for bit (the same operations in the same order, with SSE's
+// IEEE square root and division): the normal (nx, ny, nz) is normalised first (the lanes
+// whose length is 0 are left alone), then perturbed, in the lanes of `on`; the tangent is
+// (tx, ty, tz) with sign tw, the texel (r, g, b), the scale per lane.
+struct NormalMapLanes {
+  B16 on = B16::Constant(false);
+  F16 tx = F16::Zero(), ty = F16::Zero(), tz = F16::Zero(), tw = F16::Ones();
+  F16 r = F16::Zero(), g = F16::Zero(), b = F16::Zero(), scale = F16::Ones();
+};
+void PerturbNormals16(const NormalMapLanes& in, F16* nx, F16* ny, F16* nz);
 
 }  // namespace headwarp::render

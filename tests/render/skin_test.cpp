@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "render/gltf_scene.h"
 #include "render/scene_config.h"
@@ -288,6 +289,58 @@ TEST(TangentSpace, NormalMapAxesFollowTheGltfConvention) {
     PerturbNormal(nrm, tan.data(), right, 1.0f, out);
     EXPECT_NEAR(out[0], mirrored ? -1.0f : 1.0f, 1e-6f);
   }
+}
+
+// The 16-lane perturbation is the scalar one bit for bit, degenerate lanes included (a zero
+// normal, a tangent along the normal, a texel that maps to the zero vector), so the frames do
+// not depend on which of the two runs.
+TEST(TangentSpace, SixteenLanePerturbationEqualsTheScalarOneBitForBit) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f), texel(0.0f, 1.0f);
+  int compared = 0, perturbed = 0;
+  for (int round = 0; round < 200; ++round) {
+    NormalMapLanes in;
+    F16 nx, ny, nz;
+    for (int i = 0; i < 16; ++i) {
+      nx[i] = unit(rng);
+      ny[i] = unit(rng);
+      nz[i] = unit(rng);
+      in.on[i] = i != 15;
+      in.tx[i] = unit(rng);
+      in.ty[i] = unit(rng);
+      in.tz[i] = unit(rng);
+      in.tw[i] = i % 2 ? -1.0f : 1.0f;
+      in.r[i] = texel(rng);
+      in.g[i] = texel(rng);
+      in.b[i] = texel(rng);
+      in.scale[i] = 0.25f + texel(rng);
+    }
+    nx[0] = ny[0] = nz[0] = 0;  // no normal: left alone
+    in.tx[1] = nx[1];           // the tangent along the normal: the normal itself
+    in.ty[1] = ny[1];
+    in.tz[1] = nz[1];
+    in.r[2] = in.g[2] = in.b[2] = 0.5f;  // the mapped vector is 0: the normal itself
+    in.scale[2] = 1;
+    const F16 x0 = nx, y0 = ny, z0 = nz;
+    PerturbNormals16(in, &nx, &ny, &nz);
+    for (int i = 0; i < 16; ++i) {
+      float want[3] = {x0[i], y0[i], z0[i]};
+      const float len = std::sqrt(want[0] * want[0] + want[1] * want[1] + want[2] * want[2]);
+      if (in.on[i] && len > 0) {
+        float nrm[3] = {want[0] / len, want[1] / len, want[2] / len};
+        const float tan[4] = {in.tx[i], in.ty[i], in.tz[i], in.tw[i]};
+        const float rgb[3] = {in.r[i], in.g[i], in.b[i]};
+        PerturbNormal(nrm, tan, rgb, in.scale[i], want);
+        perturbed += want[0] != nrm[0];
+      }
+      EXPECT_EQ(nx[i], want[0]) << "round " << round << " lane " << i;
+      EXPECT_EQ(ny[i], want[1]) << "round " << round << " lane " << i;
+      EXPECT_EQ(nz[i], want[2]) << "round " << round << " lane " << i;
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 3200);
+  EXPECT_GT(perturbed, 2000);  // most lanes really were bent
 }
 
 }  // namespace
