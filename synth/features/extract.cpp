@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "core/csv.h"
 #include "core/log.h"
 #include "media/audio.h"
 #include "synth/features/contours.h"
@@ -52,12 +53,12 @@ Result<PitchTracker> ParsePitchTracker(std::string_view name) {
 Status ValidateFeatureOptions(const FeatureOptions& o) {
   if (!(o.f0_min_hz > 0.0) || !(o.f0_max_hz > o.f0_min_hz) || !(o.f0_max_hz <= 2000.0)) {
     return InvalidInput("",
-                        "F0 range " + std::to_string(o.f0_min_hz) + " - " +
-                            std::to_string(o.f0_max_hz) + " Hz is not usable",
+                        "F0 range " + FormatDouble(o.f0_min_hz) + " to " +
+                            FormatDouble(o.f0_max_hz) + " Hz is not usable",
                         "give 0 < f0_min_hz < f0_max_hz <= 2000 (e.g. 50 and 500)");
   }
   if (o.f0_min_hz < 25.0) {
-    return InvalidInput("", "f0_min_hz " + std::to_string(o.f0_min_hz) + " is below 25 Hz",
+    return InvalidInput("", "f0_min_hz " + FormatDouble(o.f0_min_hz) + " is below 25 Hz",
                         "no speech has a lower F0; use 50");
   }
   auto odd = [](int v) { return v >= 1 && v % 2 == 1; };

@@ -237,6 +237,21 @@ TEST(ExtractTest, OptionsAreValidated) {
   EXPECT_FALSE(ParsePitchTracker("yin").ok());
 }
 
+// An absurd F0 bound printed with %f was a 300-digit number in a one-line message, and 1e-300
+// printed as 0.000000.
+TEST(ExtractTest, OptionMessagesPrintNumbersShort) {
+  FeatureOptions o;
+  o.f0_min_hz = -1e308;
+  const Status huge = ValidateFeatureOptions(o);
+  EXPECT_NE(huge.message().find("F0 range -1e+308 to 500 Hz is not usable"), std::string::npos)
+      << huge.message();
+  EXPECT_LT(huge.message().size(), 120u) << huge.message();
+  o.f0_min_hz = 1e-300;
+  const Status tiny = ValidateFeatureOptions(o);
+  EXPECT_NE(tiny.message().find("f0_min_hz 1e-300 is below 25 Hz"), std::string::npos)
+      << tiny.message();
+}
+
 TEST(ExtractTest, SmoothedChannelsAreThirteenFrameMeans) {
   Result<FeatureTrack> t = Extract(Glide(120.0, 240.0, 1.0), {});
   ASSERT_TRUE(t.ok());
