@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "core/csv.h"
 #include "core/file_util.h"
 #include "synth/baseline/framewise.h"
 #include "synth/baseline/framewise_train.h"
@@ -129,8 +130,20 @@ void AddAdaptCommand(CLI::App& app) {
   cmd->add_option("--sample-seconds", args.sample_seconds,
                   "Use only the first S seconds of the corpus's items, in order (0: all)")
       ->capture_default_str();
-  cmd->add_option("--relevance", args.relevance,
-                  "Relevance factors to choose from by held-out likelihood (events)")
+  CheckFlag(cmd->add_option("--relevance", args.relevance,
+                            "Relevance factors to choose from by held-out likelihood (events; "
+                            "> 0, inf keeps the model)"),
+            [] {
+              if (args.relevance.empty()) return InvalidInput("", "no relevance factor given");
+              for (double r : args.relevance) {
+                if (!(r > 0)) {
+                  return InvalidInput("", "relevance factor " + FormatDouble(r) + " is not > 0",
+                                      "give positive pseudo-counts (events), e.g. 1,4,16,64; "
+                                      "inf keeps the model's parameters");
+                }
+              }
+              return Status::Ok();
+            })
       ->delimiter(',');
   cmd->add_option("--threads", args.threads, "Threads for decoding the corpus")
       ->capture_default_str();

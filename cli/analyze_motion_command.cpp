@@ -71,9 +71,10 @@ void AddAnalyzeMotionCommand(CLI::App& app) {
   static double min_duration_s = 0.06;
   cmd->add_option("FILE", files, "Motion files (.csv, .bvh, .npz)")->required();
   cmd->add_option("-o,--output", out, "Output directory")->required();
-  cmd->add_option("--shape", shape,
-                  "Template shape defining the frequency: quarter_cosine (Eq. 18, 1/(4d)), "
-                  "half_cosine or minimum_jerk (1/(2d))")
+  CheckFlag(cmd->add_option("--shape", shape,
+                            "Template shape defining the frequency: quarter_cosine (Eq. 18, "
+                            "1/(4d)), half_cosine or minimum_jerk (1/(2d))"),
+            [] { return motion::ParseTemplateShape(shape).status(); })
       ->capture_default_str();
   cmd->add_option("--min-excursion-deg", min_excursion_deg, "Segmentation hysteresis (degrees)")
       ->capture_default_str();

@@ -19,6 +19,13 @@ namespace headwarp::cli {
 using CommandAction = std::function<Status()>;
 void SetAction(CommandAction action);
 
+// A check of a flag's value by the library function that interprets it, which does not know
+// where the value came from. After parsing, when the flag was given, RunApp runs the check
+// before the command's action; a failure is exit 2 naming the flag:
+//   headwarp: error: invalid input: --tracker: unknown F0 tracker 'x'; use 'default' ...
+// Returns `option`, so it chains like CLI11's own ->check().
+CLI::Option* CheckFlag(CLI::Option* option, std::function<Status()> check);
+
 void AddAudioInfoCommand(CLI::App& app);
 // Speech features (synth/features, docs/features.md).
 void AddFeaturesCommand(CLI::App& app);

@@ -28,8 +28,6 @@ Status RunFeatures(const FeaturesArgs& args) {
   options.f0_min_hz = args.f0_min_hz;
   options.f0_max_hz = args.f0_max_hz;
   options.smoothing_frames = args.smoothing_frames;
-  Status valid = features::ValidateFeatureOptions(options);
-  if (!valid.ok()) return valid.WithContext("options");
   HW_ASSIGN_OR_RETURN(const features::FeatureTrack track,
                       features::ExtractFromFile(args.input, options));
   HW_RETURN_IF_ERROR(features::WriteFeatureCsv(args.output, track));
@@ -61,14 +59,29 @@ void AddFeaturesCommand(CLI::App& app) {
   static FeaturesArgs args;
   cmd->add_option("IN", args.input, "Audio file (any format FFmpeg decodes)")->required();
   cmd->add_option("-o,--output", args.output, "Output CSV (written atomically)")->required();
-  cmd->add_option("--tracker", args.tracker,
-                  "F0 tracker: default (NCCF + Viterbi, accurate) or acf (openSMILE cPitchACF, "
-                  "the paper's)")
+  CheckFlag(cmd->add_option("--tracker", args.tracker,
+                            "F0 tracker: default (NCCF + Viterbi, accurate) or acf (openSMILE "
+                            "cPitchACF, the paper's)"),
+            [] { return features::ParsePitchTracker(args.tracker).status(); })
       ->capture_default_str();
-  cmd->add_option("--f0-min-hz", args.f0_min_hz, "Lowest F0 searched, Hz")->capture_default_str();
-  cmd->add_option("--f0-max-hz", args.f0_max_hz, "Highest F0 searched, Hz")->capture_default_str();
-  cmd->add_option("--smoothing-frames", args.smoothing_frames,
-                  "Moving average of the *_smooth channels, frames (odd)")
+  // Each flag is checked with the others at their defaults, so the message names the one given.
+  const auto f0_range = [] {
+    features::FeatureOptions o;
+    o.f0_min_hz = args.f0_min_hz;
+    o.f0_max_hz = args.f0_max_hz;
+    return features::ValidateFeatureOptions(o);
+  };
+  CheckFlag(cmd->add_option("--f0-min-hz", args.f0_min_hz, "Lowest F0 searched, Hz"), f0_range)
+      ->capture_default_str();
+  CheckFlag(cmd->add_option("--f0-max-hz", args.f0_max_hz, "Highest F0 searched, Hz"), f0_range)
+      ->capture_default_str();
+  CheckFlag(cmd->add_option("--smoothing-frames", args.smoothing_frames,
+                            "Moving average of the *_smooth channels, frames (odd)"),
+            [] {
+              features::FeatureOptions o;
+              o.smoothing_frames = args.smoothing_frames;
+              return features::ValidateFeatureOptions(o);
+            })
       ->capture_default_str();
   cmd->callback([] { SetAction([] { return RunFeatures(args); }); });
 }

@@ -160,11 +160,14 @@ void AddTrainFramewiseCommand(CLI::App& app) {
   static TrainFramewiseArgs args;
   cmd->add_option("CORPUS", args.corpus, "Corpus file (docs/model.md)")->required();
   cmd->add_option("-o,--output", args.output, "Model file to write (JSON, atomic)")->required();
-  cmd->add_option("--variant", args.variant,
-                  "joint (the paper's Eq. 19), le2012, or joint_gv / le2012_gv (with "
-                  "global-variance compensation against over-smoothing)")
+  CheckFlag(cmd->add_option("--variant", args.variant,
+                            "joint (the paper's Eq. 19), le2012, or joint_gv / le2012_gv (with "
+                            "global-variance compensation against over-smoothing)"),
+            [] { return baseline::ParseVariantAndGv(args.variant).status(); })
       ->capture_default_str();
-  cmd->add_option("--unvoiced", args.unvoiced, "separate_model or hold")->capture_default_str();
+  CheckFlag(cmd->add_option("--unvoiced", args.unvoiced, "separate_model or hold"), [] {
+    return baseline::ParseUnvoicedPolicy(args.unvoiced).status();
+  })->capture_default_str();
   cmd->add_option("--components", args.components,
                   "Candidate mixture sizes, chosen by held-out likelihood")
       ->delimiter(',');

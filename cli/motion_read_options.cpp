@@ -2,7 +2,9 @@
 // analyze-motion, evaluate-motion, render-compare): one set of flags for
 // motion::MotionReadOptions.
 #include "cli/commands.h"
+#include "core/rotation.h"
 #include "synth/motion/motion_io.h"
+#include "synth/motion/source_axes.h"
 
 namespace headwarp::cli {
 
@@ -16,14 +18,17 @@ void AddMotionReadOptions(CLI::App& cmd, motion::MotionReadOptions& o, bool with
     cmd.add_option("--rate-hz", o.rate_hz, "Output rate in Hz, 0 keeps the source rate")
         ->capture_default_str();
   }
-  cmd.add_option("--forward", o.source_forward,
-                 "BVH / marker data: the axis the subject faces (Y up): +Z, -Z, +X, -X")
+  CheckFlag(cmd.add_option("--forward", o.source_forward,
+                           "BVH / marker data: the axis the subject faces (Y up): +Z, -Z, +X, -X"),
+            [&o] { return motion::SourceToProject(o.source_forward).status(); })
       ->capture_default_str();
   cmd.add_option("--declared-rate-hz", o.declared_rate_hz,
                  "CSV / npz: rows are frames at this rate (ignore the time column)");
-  cmd.add_option("--euler-order", o.euler_order,
-                 "CSV pitch/yaw/roll columns: axis order, X pitch Y yaw Z roll; upper case "
-                 "intrinsic (ZYX: R = Rz(roll) Ry(yaw) Rx(pitch)), lower case extrinsic");
+  CheckFlag(cmd.add_option("--euler-order", o.euler_order,
+                           "CSV pitch/yaw/roll columns: axis order, X pitch Y yaw Z roll; upper "
+                           "case intrinsic (ZYX: R = Rz(roll) Ry(yaw) Rx(pitch)), lower case "
+                           "extrinsic"),
+            [&o] { return EulerOrder::Parse(o.euler_order).status(); });
   cmd.add_option("--angle-unit", o.angle_unit,
                  "CSV Euler angles: rad or deg (default: column suffix)");
   cmd.add_option("--column-prefix", o.column_prefix,

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <exception>
 #include <new>
+#include <utility>
+#include <vector>
 
 #include "cli/commands.h"
 #include "cli/exit_codes.h"
@@ -12,9 +14,33 @@
 namespace headwarp::cli {
 namespace {
 CommandAction g_action;
+
+struct FlagCheck {
+  const CLI::Option* option;
+  std::function<Status()> check;
+};
+std::vector<FlagCheck>& FlagChecks() {
+  static std::vector<FlagCheck> checks;
+  return checks;
+}
+
+// The first failing check of a flag given on the command line, named after the flag.
+Status CheckGivenFlags() {
+  for (const FlagCheck& c : FlagChecks()) {
+    if (c.option->count() == 0) continue;
+    Status s = c.check();
+    if (!s.ok()) return s.WithContext(c.option->get_name());
+  }
+  return Status::Ok();
+}
 }  // namespace
 
 void SetAction(CommandAction action) { g_action = std::move(action); }
+
+CLI::Option* CheckFlag(CLI::Option* option, std::function<Status()> check) {
+  FlagChecks().push_back({option, std::move(check)});
+  return option;
+}
 
 int RunApp(CLI::App& app, int argc, char** argv, const char* program) {
   try {
@@ -27,7 +53,8 @@ int RunApp(CLI::App& app, int argc, char** argv, const char* program) {
   InstallInterruptHandlers();
   Status status;
   try {
-    status = g_action();
+    status = CheckGivenFlags();
+    if (status.ok()) status = g_action();
   } catch (const std::bad_alloc&) {
     // Bad input is caught at the parser boundaries (core/limits.h); reaching this is a bug.
     status = Internal("out of memory outside any input check (please report this)");

@@ -9,8 +9,10 @@
 
 #include "cli/commands.h"
 #include "core/log.h"
+#include "synth/features/extract.h"
 #include "synth/model/corpus.h"
 #include "synth/model/template_model.h"
+#include "synth/motion/templates.h"
 
 namespace headwarp::cli {
 
@@ -142,9 +144,12 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, ModelChoi
   option("--thresholds", c.thresholds,
          "State thresholds: 'stable_fit' (3-component mixture on log frequency, one EM "
          "run from fixed quantiles), 'fit' (the same, best of many starts) or 'hadar'");
-  cmd.add_option("--shape", shape,
-                 "Template shape: quarter_cosine (Eq. 18), half_cosine, minimum_jerk "
-                 "(default: the motion module's default)");
+  CheckFlag(cmd.add_option("--shape", shape,
+                           "Template shape: quarter_cosine (Eq. 18), half_cosine, minimum_jerk "
+                           "(default: the motion module's default)"),
+            [&shape] {
+              return shape.empty() ? Status::Ok() : motion::ParseTemplateShape(shape).status();
+            });
   option("--amplitude-components", o.amplitude_components,
          "Mixture components of the amplitude model");
   option("--duration-components", o.duration_components,
@@ -173,7 +178,8 @@ void AddModelTrainingOptions(CLI::App& cmd, model::TrainingOptions& o, ModelChoi
          "Ridge penalty of the logistic state selector on its standardised slopes");
   option("--shrinkage-samples", o.shrinkage_samples,
          "Pseudo-count of the pooled model that sparse states are shrunk towards");
-  option("--tracker", o.feature_tracker, "F0 tracker for the features: default, acf");
+  CheckFlag(option("--tracker", o.feature_tracker, "F0 tracker for the features: default, acf"),
+            [&o] { return features::ParsePitchTracker(o.feature_tracker).status(); });
 }
 
 void AddTrainCommand(CLI::App& app) {

@@ -14,6 +14,7 @@
 #include "synth/motion/markers.h"
 #include "synth/motion/motive_csv.h"
 #include "synth/motion/npy.h"
+#include "synth/motion/source_axes.h"
 
 namespace headwarp::motion {
 
@@ -27,25 +28,6 @@ std::string Lower(std::string_view s) {
 
 std::string Extension(const std::string& name) {
   return Lower(std::filesystem::path(name).extension().string());
-}
-
-// Rows of C are the project axes (subject's left, up, forward) in source coordinates, so a
-// source rotation R becomes C R C^T in the project frame.
-Result<Mat3> SourceToProject(const std::string& forward) {
-  Mat3 c;
-  if (forward == "+Z" || forward == "Z" || forward == "+z") {
-    c = Mat3::Identity();
-  } else if (forward == "-Z" || forward == "-z") {
-    c << -1, 0, 0, 0, 1, 0, 0, 0, -1;  // left = up x forward = -X
-  } else if (forward == "+X" || forward == "X" || forward == "+x") {
-    c << 0, 0, -1, 0, 1, 0, 1, 0, 0;  // left = Y x X = -Z
-  } else if (forward == "-X" || forward == "-x") {
-    c << 0, 0, 1, 0, 1, 0, -1, 0, 0;  // left = Y x -X = +Z
-  } else {
-    return InvalidInput({}, "source forward axis '" + forward + "' is not one of +Z, -Z, +X, -X",
-                        "give the axis the subject faces in the rest pose (Y is up)");
-  }
-  return c;
 }
 
 Vec3 ToProject(const Mat3& c, const Mat3& r) { return RotVecFromMatrix(c * r * c.transpose()); }
@@ -487,6 +469,23 @@ MotionFormat DetectFormat(std::string_view bytes, const std::string& name,
 }
 
 }  // namespace
+
+Result<Mat3> SourceToProject(const std::string& forward) {
+  Mat3 c;
+  if (forward == "+Z" || forward == "Z" || forward == "+z") {
+    c = Mat3::Identity();
+  } else if (forward == "-Z" || forward == "-z") {
+    c << -1, 0, 0, 0, 1, 0, 0, 0, -1;  // left = up x forward = -X
+  } else if (forward == "+X" || forward == "X" || forward == "+x") {
+    c << 0, 0, -1, 0, 1, 0, 1, 0, 0;  // left = Y x X = -Z
+  } else if (forward == "-X" || forward == "-x") {
+    c << 0, 0, 1, 0, 1, 0, -1, 0, 0;  // left = Y x -X = +Z
+  } else {
+    return InvalidInput({}, "source forward axis '" + forward + "' is not one of +Z, -Z, +X, -X",
+                        "give the axis the subject faces in the rest pose (Y is up)");
+  }
+  return c;
+}
 
 RotationCurve ResampleMotion(const RotationCurve& curve, double rate_hz) {
   if (curve.empty() || rate_hz <= 0 || rate_hz == curve.rate_hz) return curve;

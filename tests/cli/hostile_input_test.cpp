@@ -270,6 +270,48 @@ TEST(HostileInput, AnalysisRateIsBounded) {
   }
 }
 
+// The sweep listed exit-2 messages that quoted a bad flag value without naming the flag
+// ("options: F0 range ...", "unknown template shape 'x'", ...), and -1e308 printed with %f as
+// 300 digits. Every flag a library function interprets is checked before the command runs,
+// and its message names the flag.
+TEST(HostileInput, BadFlagValuesAreNamedOnOneShortLine) {
+  TempDir dir;
+  const std::string corpus = CorpusWith(dir, Bvh(300));
+  WriteText(dir / "a.bvh", Bvh(200));
+  const std::string wav = (dir / "a.wav").string(), bvh = (dir / "a.bvh").string();
+  const std::string csv = (dir / "out.csv").string(), json = (dir / "out.json").string();
+  const std::string folder = (dir / "out").string();
+  const std::string model = (SourceDir() / "models" / "default.json").string();
+  struct Case {
+    std::string args, flag, output;
+  };
+  const std::vector<Case> cases = {
+      {"features " + wav + " -o " + csv + " --tracker abc", "--tracker", csv},
+      {"features " + wav + " -o " + csv + " --f0-min-hz=-1e308", "--f0-min-hz", csv},
+      {"features " + wav + " -o " + csv + " --f0-max-hz 1e-300", "--f0-max-hz", csv},
+      {"features " + wav + " -o " + csv + " --smoothing-frames 0", "--smoothing-frames", csv},
+      {"convert-motion " + bvh + " -o " + csv + " --forward up", "--forward", csv},
+      {"convert-motion " + bvh + " -o " + csv + " --euler-order abc", "--euler-order", csv},
+      {"analyze-motion " + bvh + " -o " + folder + " --shape nan", "--shape", folder},
+      {"train " + corpus + " -o " + json + " --shape abc", "--shape", json},
+      {"train " + corpus + " -o " + json + " --tracker 0", "--tracker", json},
+      {"train-framewise " + corpus + " -o " + json + " --variant 0", "--variant", json},
+      {"train-framewise " + corpus + " -o " + json + " --unvoiced 1e999", "--unvoiced", json},
+      {"adapt " + model + " --corpus " + corpus + " -o " + json + " --relevance 4,-1",
+       "--relevance", json},
+  };
+  for (const Case& c : cases) {
+    const auto r = RunCli(c.args);
+    const std::string line = ErrorLine(r.output);
+    EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.output;
+    EXPECT_TRUE(Contains(line, "invalid input: " + c.flag + ": ")) << c.args << ": " << r.output;
+    EXPECT_LT(line.size(), 300u) << line;
+    EXPECT_FALSE(fs::exists(c.output)) << c.args;
+  }
+  const auto f0 = RunCli("features " + wav + " -o " + csv + " --f0-min-hz=-1e308");
+  EXPECT_TRUE(Contains(f0.output, "F0 range -1e+308 to 500 Hz")) << f0.output;
+}
+
 // A small tmpfs mounted for one test (a full disk on demand, or a read-only folder): tests
 // run as root in CI; elsewhere the test skips, saying why.
 class Mount {
