@@ -18,6 +18,7 @@
 #include "cli/commands.h"
 #include "core/csv.h"
 #include "core/file_util.h"
+#include "core/limits.h"
 #include "synth/baseline/framewise.h"
 #include "synth/baseline/framewise_train.h"
 #include "synth/model/adapt.h"
@@ -48,9 +49,6 @@ bool IsFramewiseModelFile(const std::string& path) {
 
 Status RunAdapt(const AdaptArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (!(a.sample_seconds >= 0) || !std::isfinite(a.sample_seconds)) {
-    return InvalidInput("--sample-seconds", "must be >= 0");
-  }
   const bool framewise = IsFramewiseModelFile(a.model);
   std::optional<model::TemplateModel> m;
   std::optional<baseline::FramewiseModel> fw;
@@ -66,12 +64,15 @@ Status RunAdapt(const AdaptArgs& a) {
                       model::LoadClips(corpus, fo, a.threads));
   std::vector<model::TrainingClip> sample;
   std::vector<model::SampleItem> items;
-  double left_s = a.sample_seconds > 0 ? a.sample_seconds : 1e300;
+  // The frames still wanted, counted in double and compared before any conversion: "all of
+  // the corpus" (0) and a sample longer than the corpus take each item whole.
+  double left_s = a.sample_seconds > 0 ? a.sample_seconds : HUGE_VAL;
   for (model::LoadedClip& lc : loaded) {
     if (left_s <= 0) break;
     const int64_t n = std::min(lc.clip.features.size(), lc.clip.motion.size());
     const double rate = lc.clip.features.rate_hz;
-    const int64_t take = std::min<int64_t>(n, static_cast<int64_t>(std::llround(left_s * rate)));
+    const double wanted = std::round(left_s * rate);
+    const int64_t take = !(wanted < static_cast<double>(n)) ? n : static_cast<int64_t>(wanted);
     model::SampleItem it;
     it.id = lc.provenance.id;
     it.audio = lc.provenance.audio;
@@ -127,8 +128,16 @@ void AddAdaptCommand(CLI::App& app) {
                   "Corpus file listing the speaker's recordings (docs/model.md)")
       ->required();
   cmd->add_option("-o,--output", args.output, "Adapted model file (atomic)")->required();
-  cmd->add_option("--sample-seconds", args.sample_seconds,
-                  "Use only the first S seconds of the corpus's items, in order (0: all)")
+  CheckFlag(cmd->add_option("--sample-seconds", args.sample_seconds,
+                            "Use only the first S seconds of the corpus's items, in order (0: all; "
+                            "at most 24 h)"),
+            [] {
+              const double s = args.sample_seconds;
+              if (s >= 0 && s <= limits::kMaxMotionDurationS) return Status::Ok();
+              return InvalidInput("", FormatDouble(s) + " s is not a sample length",
+                                  "give 0 (all of the corpus) or seconds up to " +
+                                      FormatDouble(limits::kMaxMotionDurationS) + " (24 h)");
+            })
       ->capture_default_str();
   CheckFlag(cmd->add_option("--relevance", args.relevance,
                             "Relevance factors to choose from by held-out likelihood (events; "

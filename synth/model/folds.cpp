@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/csv.h"
+#include "core/limits.h"
 #include "core/log.h"
 
 namespace headwarp::model {
@@ -63,8 +65,10 @@ Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
                                     const std::vector<std::string>& speakers, FoldKind kind,
                                     double adaptation_fraction, double adaptation_seconds,
                                     bool adaptation_per_clip) {
-  if (!(adaptation_seconds >= 0.0) || !std::isfinite(adaptation_seconds)) {
-    return InvalidInput("--adapt-seconds", "must be >= 0");
+  if (!(adaptation_seconds >= 0.0 && adaptation_seconds <= limits::kMaxMotionDurationS)) {
+    return InvalidInput("--adapt-seconds", FormatDouble(adaptation_seconds) + " s is out of range",
+                        "give 0 (use --adapt-fraction) or seconds up to " +
+                            FormatDouble(limits::kMaxMotionDurationS) + " (24 h)");
   }
   if (adaptation_per_clip && adaptation_seconds > 0) {
     return InvalidInput("--adapt-per-clip", "cuts a fraction of each clip, not seconds",
@@ -72,7 +76,7 @@ Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
   }
   if (!(adaptation_fraction >= 0.0 && adaptation_fraction < 1.0)) {
     return InvalidInput("--adapt-fraction",
-                        "must be in [0, 1), got " + std::to_string(adaptation_fraction));
+                        "must be in [0, 1), got " + FormatDouble(adaptation_fraction));
   }
   std::vector<std::string> group(clips.size());
   for (size_t c = 0; c < clips.size(); ++c) {
@@ -111,9 +115,13 @@ Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
     int64_t total = 0;
     for (int c : f.held_out) total += CommonFrames(clips[static_cast<size_t>(c)]);
     const double rate = clips[static_cast<size_t>(f.held_out.front())].features.rate_hz;
-    const auto cut = adaptation_seconds > 0
-                         ? static_cast<int64_t>(std::llround(adaptation_seconds * rate))
-                         : static_cast<int64_t>(std::floor(adaptation_fraction * total));
+    // In frames, compared in double before the conversion: a sample longer than the held-out
+    // material takes all of it.
+    const double cut_frames = adaptation_seconds > 0
+                                  ? std::round(adaptation_seconds * rate)
+                                  : std::floor(adaptation_fraction * static_cast<double>(total));
+    const int64_t cut =
+        !(cut_frames < static_cast<double>(total)) ? total : static_cast<int64_t>(cut_frames);
     int64_t start = 0;  // frames of the held-out clips before this one
     for (int c : f.held_out) {
       const TrainingClip& clip = clips[static_cast<size_t>(c)];
@@ -130,8 +138,8 @@ Result<std::vector<Fold>> MakeFolds(const std::vector<TrainingClip>& clips,
     }
     if (f.scored.empty() && adaptation_seconds > 0) {
       // A fixed-length sample longer than a speaker's recording: that speaker is not scored.
-      LogWarning(f.name + ": " + std::to_string(static_cast<double>(total) / rate) +
-                 " s held out, not more than the " + std::to_string(adaptation_seconds) +
+      LogWarning(f.name + ": " + FormatDouble(static_cast<double>(total) / rate) +
+                 " s held out, not more than the " + FormatDouble(adaptation_seconds) +
                  " s adaptation sample; fold left out");
       continue;
     }

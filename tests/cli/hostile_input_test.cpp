@@ -312,6 +312,48 @@ TEST(HostileInput, BadFlagValuesAreNamedOnOneShortLine) {
   EXPECT_TRUE(Contains(f0.output, "F0 range -1e+308 to 500 Hz")) << f0.output;
 }
 
+// adapt's default --sample-seconds 0 ("all of the corpus") and 1e20 converted 1e302 / 1e22
+// frames to int64, out of range: the sample was "good[0.00--92233720368547760.00 s]" and held
+// nothing. The length is 0 or up to 24 h, and a long one takes each item whole.
+TEST(HostileInput, AdaptSampleLengthIsBounded) {
+  TempDir dir;
+  const std::string corpus = CorpusWith(dir, Bvh(300));
+  const std::string base = "adapt " + (SourceDir() / "models" / "default.json").string() +
+                           " --corpus " + corpus + " -o " + (dir / "a.json").string();
+  for (const std::string flag : {"", " --sample-seconds 0", " --sample-seconds 86400",
+                                 " --sample-seconds 4 --relevance 1e999"}) {
+    const auto r = RunCli(base + flag);
+    const std::string line = ErrorLine(r.output);
+    EXPECT_EQ(r.exit_code, 2) << flag << ": " << r.output;
+    // Two 3 s items: too short a sample, whole (or its first 4 s), and said so.
+    EXPECT_TRUE(Contains(line, "good: the adaptation sample has ")) << flag << ": " << line;
+    EXPECT_TRUE(Contains(line, "fewer than 20 s")) << line;
+    EXPECT_FALSE(Contains(r.output, "--9")) << r.output;
+  }
+  for (const std::string s : {"1e20", "-1", "nan", "inf", "86400.5"}) {
+    const auto r = RunCli(base + " --sample-seconds=" + s);
+    const std::string line = ErrorLine(r.output);
+    EXPECT_EQ(r.exit_code, 2) << s << ": " << r.output;
+    EXPECT_TRUE(Contains(line, "--sample-seconds: ")) << s << ": " << line;
+    EXPECT_TRUE(Contains(line, "up to 86400 (24 h)")) << line;
+  }
+  EXPECT_FALSE(fs::exists(dir / "a.json"));
+  // The default adapts to all of a 30 s corpus (it was an empty sample).
+  WriteFloatWav(dir / "long_a.wav", 16000, 15.0, 0.5);
+  WriteFloatWav(dir / "long_b.wav", 16000, 15.0, 0.5);
+  WriteText(dir / "long.bvh", Bvh(1500));
+  WriteText(dir / "long.json",
+            R"({"format": "headwarp-corpus", "version": 1, "name": "t", "items": [
+                {"id": "a", "audio": "long_a.wav", "motion": "long.bvh"},
+                {"id": "b", "audio": "long_b.wav", "motion": "long.bvh"}]})");
+  const auto all =
+      RunCli("adapt " + (SourceDir() / "models" / "default.json").string() + " --corpus " +
+             (dir / "long.json").string() + " -o " + (dir / "a.json").string());
+  EXPECT_EQ(all.exit_code, 0) << all.output;
+  EXPECT_TRUE(Contains(all.output, " to 30.0 s of 2 item(s) ")) << all.output;
+  EXPECT_TRUE(fs::exists(dir / "a.json"));
+}
+
 // A small tmpfs mounted for one test (a full disk on demand, or a read-only folder): tests
 // run as root in CI; elsewhere the test skips, saying why.
 class Mount {

@@ -214,6 +214,15 @@ TEST(FoldsTest, SpeakerFoldsAndTheAdaptationCut) {
   EXPECT_EQ(pa.scored[1].id, "clip2[9.00-30.00 s]");
   EXPECT_EQ(pa.scored[1].motion.r.front(), clips[2].motion.r[900]);
   EXPECT_FALSE(MakeFolds(clips, speakers, FoldKind::kSpeaker, 0.0, 20.0, true).ok());
+  // A sample of 1e20 s was an out-of-range double -> int64 conversion that cut nothing and
+  // scored everything; samples are at most 24 h, and one longer than a speaker's material
+  // leaves that fold out (here all but a's, too few to score).
+  const auto huge = MakeFolds(clips, speakers, FoldKind::kSpeaker, 0.0, 1e20);
+  ASSERT_FALSE(huge.ok());
+  EXPECT_NE(huge.status().message().find("--adapt-seconds: 1e+20 s"), std::string::npos)
+      << huge.status().message();
+  EXPECT_FALSE(MakeFolds(clips, speakers, FoldKind::kSpeaker, 0.0, 86400.5).ok());
+  EXPECT_FALSE(MakeFolds(clips, speakers, FoldKind::kSpeaker, 0.0, 86400.0).ok());
   // A missing speaker, one speaker only, a fraction out of range.
   EXPECT_FALSE(MakeFolds(clips, {"a", "", "a", "c"}, FoldKind::kSpeaker).ok());
   EXPECT_FALSE(MakeFolds(clips, {"a", "a", "a", "a"}, FoldKind::kSpeaker).ok());
