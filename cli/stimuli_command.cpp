@@ -208,9 +208,15 @@ Status RunRender(const RenderArgs& a) {
           std::to_string(report.threads_per_job) + " threads, " + std::to_string(report.elapsed_s) +
           " s" + rate + ")");
   if (report.failed > 0) {
-    std::string msg = std::to_string(report.failed) + " video(s) failed:";
-    for (size_t i = 0; i < report.failures.size() && i < 10; ++i) {
-      msg += "\n  " + report.failures[i];
+    // The error is one line naming the first failed video and why; the next nine are logged
+    // above it as warnings, one line each.
+    for (size_t i = 1; i < report.failures.size() && i < 10; ++i) {
+      LogWarning("stimuli: failed: " + report.failures[i]);
+    }
+    std::string msg = std::to_string(report.failed) + " video(s) failed";
+    if (!report.failures.empty()) {
+      msg += report.failed > 1 ? "; the first, " : ": ";
+      msg += report.failures.front();
     }
     return IoError(a.plan_dir, msg, "fix the cause and run the same command again");
   }

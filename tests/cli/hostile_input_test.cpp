@@ -354,6 +354,49 @@ TEST(HostileInput, AdaptSampleLengthIsBounded) {
   EXPECT_TRUE(fs::exists(dir / "a.json"));
 }
 
+// The sweep: a plan whose videos could not be rendered gave the error line "plan: 1 video(s)
+// failed:" and the video and the reason on the lines after it.
+TEST(HostileInput, FailedStimulusVideosAreNamedOnTheErrorLine) {
+  TempDir dir;
+  WriteFloatWav(dir / "a.wav", 16000, 2.0, 0.5);
+  WriteFloatWav(dir / "b.wav", 16000, 2.0, 0.5);
+  WriteText(dir / "study.json",
+            R"({"name": "t", "design": "all_pairs", "participants": 2,
+                "comparisons_per_participant": 4, "segment_duration_s": 1,
+                "strict_balance": false, "width_px": 64, "height_px": 72,
+                "systems": [{"id": "template"}, {"id": "framewise"}],
+                "stories": [{"id": "s", "audio": "a.wav", "duration_s": 2},
+                            {"id": "t", "audio": "b.wav", "duration_s": 2}]})");
+  const fs::path plan = dir / "plan";
+  const auto planned =
+      RunCli("stimuli plan " + (dir / "study.json").string() + " -o " + plan.string());
+  ASSERT_EQ(planned.exit_code, 0) << planned.output;
+  // The plan records a scene hash the scene does not have: every video fails at once.
+  auto text = ReadFile(plan / "plan.json");
+  ASSERT_TRUE(text.ok());
+  std::string s = *text;
+  const std::string key = "\"scene_sha256\": \"";
+  const size_t at = s.find(key);
+  ASSERT_NE(at, std::string::npos);
+  const std::string sha = s.substr(at + key.size(), 64);
+  for (size_t p = s.find(sha); p != std::string::npos; p = s.find(sha, p)) {
+    s.replace(p, 64, std::string(64, '0'));
+  }
+  WriteText(plan / "plan.json", s);
+  const auto r = RunCli("stimuli render " + plan.string() + " --jobs 1");
+  const std::string line = ErrorLine(r.output);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_TRUE(Contains(line, ": 8 video(s) failed; the first, v")) << line;
+  EXPECT_TRUE(Contains(line, "default.json: the file changed since the plan was made")) << line;
+  // The other seven, one line each.
+  size_t others = 0;
+  for (size_t p = r.output.find("stimuli: failed: v"); p != std::string::npos;
+       p = r.output.find("stimuli: failed: v", p + 1)) {
+    ++others;
+  }
+  EXPECT_EQ(others, 7u) << r.output;
+}
+
 // A small tmpfs mounted for one test (a full disk on demand, or a read-only folder): tests
 // run as root in CI; elsewhere the test skips, saying why.
 class Mount {
