@@ -13,7 +13,8 @@ full disk, a read-only output folder and SIGINT/SIGTERM mid-run. Each case passe
   checks), and after a failing exit no declared output exists that did not exist before;
 - a pre-existing output file is unchanged by a failing run.
 
-Exit-2 messages that name neither a file of the case nor a flag are listed (not a failure).
+Exit-2 messages that name neither a file of the case nor a flag, or print a number of 25 or more
+digits, are listed (not a failure).
 
   tests/hostile/sweep.py --cli build/asan/cli/headwarp --report out/sweep [--jobs 2]
       [--mutants 1500] [--only CATEGORY,...] [--quick] [--seed 1]
@@ -462,8 +463,12 @@ def names_of(case):
 
 
 def message_names_something(case, err):
+    """The error line names a file of the case or a flag, and prints no number of 25 digits or
+    more (a huge double printed with %f); a message failing this is listed as unnamed."""
     lines = [l for l in err.splitlines() if "error:" in l]
     line = lines[-1] if lines else err
+    if re.search(r"\d{25,}", line):
+        return False
     if re.search(r"--[a-z]", line) or re.search(r"\b[\w.-]+\.(json|csv|bvh|wav|npz|gltf|glb|png|"
                                                 r"mp4|txt|bin|sbatch)\b", line):
         return True
@@ -1220,7 +1225,7 @@ def main():
                 r["id"], r["command"], r["category"], r["note"], "; ".join(r["failures"]),
                 " ".join(r["args"]), r["stderr_tail"].strip().splitlines()[-1:] or ""))
     if unnamed:
-        print("\nexit-2 messages naming no file or flag:")
+        print("\nexit-2 messages naming no file or flag (or printing a number of 25+ digits):")
         for r in unnamed:
             tail = [l for l in r["stderr_tail"].splitlines() if "error:" in l][-1:]
             print("  c%05d %s [%s] %s: %s" % (r["id"], r["command"], r["category"], r["note"],
