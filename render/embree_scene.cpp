@@ -1,6 +1,7 @@
 #include "render/embree_scene.h"
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "core/log.h"
@@ -132,6 +133,24 @@ Result<EmbreeScene> EmbreeScene::Build(const LoadedScene& scene, EmbreeBuildOpti
     md.uvs = p.uvs;
     md.texcoords = p.texcoords;
     if (md.texcoords.empty() && !p.uvs.empty()) md.texcoords.push_back(p.uvs);
+    md.uv_per_unit.resize(md.texcoords.size());
+    for (size_t set = 0; set < md.texcoords.size(); ++set) {
+      const std::vector<float>& uv = md.texcoords[set];
+      if (uv.empty()) continue;
+      std::vector<float>& scale = md.uv_per_unit[set];
+      scale.resize(p.indices.size() / 3);
+      for (size_t t = 0; t < scale.size(); ++t) {
+        const uint32_t* k = &p.indices[t * 3];
+        const Eigen::Vector3d a(v[k[0] * 3], v[k[0] * 3 + 1], v[k[0] * 3 + 2]);
+        const Eigen::Vector3d b(v[k[1] * 3], v[k[1] * 3 + 1], v[k[1] * 3 + 2]);
+        const Eigen::Vector3d c(v[k[2] * 3], v[k[2] * 3 + 1], v[k[2] * 3 + 2]);
+        const double world = (b - a).cross(c - a).norm();
+        const double du1 = uv[k[1] * 2] - uv[k[0] * 2], dv1 = uv[k[1] * 2 + 1] - uv[k[0] * 2 + 1];
+        const double du2 = uv[k[2] * 2] - uv[k[0] * 2], dv2 = uv[k[2] * 2 + 1] - uv[k[0] * 2 + 1];
+        const double tex = std::abs(du1 * dv2 - du2 * dv1);
+        scale[t] = world > 0 && std::isfinite(tex / world) ? float(std::sqrt(tex / world)) : 0.0f;
+      }
+    }
     md.material = p.material >= 0 ? p.material : options.default_material;
     md.surface = options.surface[pi];
     if (md.material < static_cast<int>(s.cutout_.size()) && s.cutout_[md.material].enabled) {

@@ -140,6 +140,10 @@ struct MeshData {
   std::vector<float> uvs;                     // uv per vertex, empty when absent
   std::vector<std::vector<float>> texcoords;  // every TEXCOORD_n set (texcoords[0] == uvs)
   std::vector<float> tangents;                // xyzw per vertex where the material has a normal map
+  // Per TEXCOORD_n set, per triangle: sqrt(texture-space area / world area), texture units
+  // per world unit, at the pose the mesh was built in (what a texture lookup's mip level
+  // scales by; 0 for a degenerate triangle).
+  std::vector<std::vector<float>> uv_per_unit;
   std::vector<uint32_t> indices;
   int material = -1;  // index into the renderer's materials
   // The surface it is part of (the pixels' key): the pieces of one skinned primitive, split

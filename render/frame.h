@@ -67,7 +67,12 @@ struct Renderer::Impl {
   Shading shading;           // shading.h
   SoftShadow soft;           // soft_shadow.h
   float shadow_eps = 1e-4f;  // shadow rays start this far off the surface (world units)
-  Incremental inc;           // incremental.h: the cache, the masks, the incremental mode
+  // Per surface key: != 0 where the material draws a texture map (base colour, metal-rough
+  // or normal) through coordinates the surface has. Texture detail is filtered in the
+  // lookups (mip levels), so the edge marks there ignore colour steps and look for depth
+  // steps instead (refine.cpp).
+  std::vector<uint8_t> textured_surface;
+  Incremental inc;  // incremental.h: the cache, the masks, the incremental mode
   // A rigged model (config.rig): the moving pieces, skinned per frame (skinned_scene.h).
   std::optional<SkinnedScene> skinned;
 

@@ -855,6 +855,8 @@ Result<LoadedScene> LoadGltf(const fs::path& path) {
       t.wrap_s = ToWrap(sampler.wrapS);
       t.wrap_t = ToWrap(sampler.wrapT);
       t.nearest = sampler.magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST;
+      t.mipmaps = sampler.minFilter != TINYGLTF_TEXTURE_FILTER_NEAREST &&
+                  sampler.minFilter != TINYGLTF_TEXTURE_FILTER_LINEAR;
     }
     const int slot = static_cast<int>(scene.textures.size());
     scene.textures.push_back(std::move(t));

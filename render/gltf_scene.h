@@ -46,7 +46,18 @@ struct Texture {
   WrapMode wrap_s = WrapMode::kRepeat;
   WrapMode wrap_t = WrapMode::kRepeat;
   bool nearest = false;  // the sampler's magFilter is NEAREST (else bilinear)
-  std::string source;    // image name or uri, for messages
+  // The sampler's minFilter is a *_MIPMAP_* mode or absent (the spec leaves it to the
+  // renderer): minified lookups filter through `mips` (trilinear); NEAREST or LINEAR: not.
+  bool mipmaps = true;
+  // Levels 1, 2, ...: each half the one before (at least 1 texel), box-filtered in value
+  // space and stored as the nearest codes, down to 1x1 (shading.h BuildMipLevels).
+  struct Level {
+    int width = 0, height = 0;
+    std::vector<uint8_t> codes8;
+    std::vector<uint16_t> codes16;
+  };
+  std::vector<Level> mips;
+  std::string source;  // image name or uri, for messages
 
   // Texel i's (x + y * width) linear RGB and alpha.
   Eigen::Vector4f Texel(size_t i) const {

@@ -65,18 +65,27 @@ void Renderer::Impl::MarkEdges() {
     const float* luma = L.luma.data();
     uint8_t* flags = L.flags.data();
     // One pixel, its neighbourhood clipped at the image's border.
+    const float* depth = L.depth.data();
+    const uint8_t* textured = textured_surface.data();
+    const uint32_t nsurf = static_cast<uint32_t>(textured_surface.size());
+    auto is_textured = [&](uint32_t k) { return k < nsurf && textured[k]; };
     auto mark = [&](int x, int y) {
       const int p = y * width + x;
       const int x0 = std::max(0, x - 1), x1 = std::min(width - 1, x + 1);
       const int y0 = std::max(0, y - 1), y1 = std::min(height - 1, y + 1);
       const uint32_t k0 = key[p];
       const float l0 = luma[p];
+      // A textured surface: depth steps (the texture's own detail is filtered).
+      const bool tex = is_textured(k0);
+      const float dstep = kDepthStep * depth[p];
       uint8_t f = 0;
       for (int yy = y0; yy <= y1 && !f; ++yy) {
         for (int xx = x0; xx <= x1; ++xx) {
           const int q = yy * width + xx;
           // Background pixels only test keys: the gradient never crosses the threshold.
-          if (key[q] != k0 || (k0 != kMissKey && std::abs(luma[q] - l0) > thr)) {
+          const bool step = tex ? std::abs(depth[q] - depth[p]) > dstep
+                                : k0 != kMissKey && std::abs(luma[q] - l0) > thr;
+          if (key[q] != k0 || step) {
             f = 1;
             break;
           }
@@ -112,7 +121,15 @@ void Renderer::Impl::MarkEdges() {
       }
       int x = sx0;
       if (x == 0) mark(x++, y);
-      for (; x + 4 <= std::min(sx1, width - 1); x += 4) mark4(y * width + x);
+      for (; x + 4 <= std::min(sx1, width - 1); x += 4) {
+        const int p = y * width + x;
+        if (is_textured(key[p]) || is_textured(key[p + 1]) || is_textured(key[p + 2]) ||
+            is_textured(key[p + 3])) {
+          for (int i = 0; i < 4; ++i) mark(x + i, y);
+        } else {
+          mark4(p);
+        }
+      }
       for (; x < sx1; ++x) mark(x, y);
     });
   });
@@ -144,7 +161,11 @@ void Renderer::Impl::RefineTile(int tile) {
   // Every pixel's samples go through packets in a fixed order; accumulate per pixel.
   std::vector<V3> sum(todo.size(), V3::Zero());
   std::vector<int> hits(todo.size(), 0), taken(todo.size(), 0);
-  std::vector<uint8_t> differs(todo.size(), 0);
+  std::vector<uint8_t> differs(todo.size(), 0), key_textured(todo.size(), 0);
+  for (size_t t = 0; t < todo.size(); ++t) {
+    const uint32_t k = L.key[todo[t]];
+    key_textured[t] = k < textured_surface.size() && textured_surface[k];
+  }
   const float thr = qs.edge_threshold;
   // Samples k0..k1-1 of the pixels todo[which[j]].
   auto run = [&](const std::vector<int>& which, int k0, int k1) {
@@ -173,7 +194,10 @@ void Renderer::Impl::RefineTile(int tile) {
         ++taken[t];
         const V3& c = out[i].color;
         const float luma = std::sqrt(std::max(0.0f, c[0] * 0.3f + c[1] * 0.59f + c[2] * 0.11f));
-        if (out[i].key != L.key[p] || std::abs(luma - L.luma[p]) > thr) differs[t] = 1;
+        const bool step = key_textured[t]
+                              ? std::abs(out[i].depth - L.depth[p]) > kDepthStep * L.depth[p]
+                              : std::abs(luma - L.luma[p]) > thr;
+        if (out[i].key != L.key[p] || step) differs[t] = 1;
         if (inc.building && out[i].key != kMissKey)
           inc.hit_boxes[((p / width) / kBlock) * blocks_x + (p % width) / kBlock].extend(
               out[i].pos);

@@ -24,6 +24,10 @@ struct QualitySettings {
   float edge_threshold = 1.0f;  // on approximately perceptual (sqrt) values
 };
 
+// On a textured surface a neighbour (or an extra sample) farther or nearer than this
+// fraction of the pixel's depth is an edge (another part of the surface in front).
+inline constexpr float kDepthStep = 0.01f;
+
 // draft: no refinement; default: 8 samples, threshold 0.045; high: 24, 0.02.
 QualitySettings SettingsFor(Quality q);
 

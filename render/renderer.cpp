@@ -59,6 +59,20 @@ Status Renderer::Impl::Build(LoadedScene scene, bool checkerboard_shadows) {
         static_cast<uint32_t>(skinned ? skinned->source(static_cast<int>(pi)) : pi);
   }
   geometry.default_material = shading.default_material();
+  textured_surface.assign(scene.primitives.size(), 0);
+  for (size_t pi = 0; pi < scene.primitives.size(); ++pi) {
+    const Primitive& prim = scene.primitives[pi];
+    const ShadeMaterial& m =
+        shading.materials[prim.material >= 0 ? prim.material : shading.default_material()];
+    auto has_set = [&](int texture, int set) {
+      if (texture < 0 || set < 0) return false;
+      if (set == 0 && !prim.uvs.empty()) return true;
+      return set < static_cast<int>(prim.texcoords.size()) && !prim.texcoords[set].empty();
+    };
+    if (has_set(m.texture, m.texcoord) || has_set(m.mr_texture, m.mr_texcoord) ||
+        has_set(m.normal_texture, m.normal_texcoord))
+      textured_surface[geometry.surface[pi]] = 1;
+  }
   for (const ShadeMaterial& m : shading.materials) {
     geometry.normal_texcoord.push_back(m.normal_texture >= 0 ? m.normal_texcoord : -1);
     AlphaCutout& a = geometry.cutout.emplace_back();

@@ -1,6 +1,7 @@
 #include "render/shading.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "core/rotation.h"
@@ -21,6 +22,7 @@ Result<Shading> Shading::Create(const SceneConfig& config, const std::vector<Mat
     attached = static_cast<int>(s.textures.size());
     s.textures.push_back(std::move(t));
   }
+  for (Texture& t : s.textures) BuildMipLevels(&t);
   s.materials.resize(materials.size() + 1);  // the last is the default material
   for (size_t m = 0; m <= materials.size(); ++m) {
     ShadeMaterial& sm = s.materials[m];
@@ -129,8 +131,54 @@ int WrapTexel(float x, int n, WrapMode m) {
 
 }  // namespace
 
-TexelFootprint Footprint(const Texture& t, float u, float v) {
+namespace {
+
+// The bilinear footprint in a level of width x height texels, into f's entries from f.count,
+// each weighted by `scale` (as Footprint's level-0 weights when scale is 1).
+void AddBilinear(const Texture& t, int width, int height, int level, float u, float v, float scale,
+                 TexelFootprint* f) {
+  const float fx = u * width - 0.5f, fy = v * height - 0.5f;
+  const float x0f = std::floor(fx), y0f = std::floor(fy);
+  const float ax = fx - x0f, ay = fy - y0f;
+  const int xs[2] = {WrapTexel(x0f, width, t.wrap_s), WrapTexel(x0f + 1, width, t.wrap_s)};
+  const int ys[2] = {WrapTexel(y0f, height, t.wrap_t), WrapTexel(y0f + 1, height, t.wrap_t)};
+  for (int dy = 0; dy < 2; ++dy)
+    for (int dx = 0; dx < 2; ++dx) {
+      const int k = f->count++;
+      f->texel[k] = size_t(ys[dy]) * width + xs[dx];
+      f->weight[k] = (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay) * scale;
+      f->level[k] = static_cast<uint8_t>(level);
+    }
+}
+
+}  // namespace
+
+float MipLevel(float pixel_world, float cos_view, float uv_per_unit, int width, int height) {
+  const float texels = pixel_world * uv_per_unit *
+                       std::sqrt(float(width) * float(height) / std::max(cos_view, 1.0f / 16));
+  return texels > 1.0f ? std::log2(texels) : 0.0f;
+}
+
+TexelFootprint Footprint(const Texture& t, float u, float v, float lod) {
   TexelFootprint f;
+  if (lod > 0 && !t.mips.empty() && std::isfinite(lod)) {
+    const int top = static_cast<int>(t.mips.size());
+    const float l = std::min(lod, float(top));
+    const int l0 = static_cast<int>(l);
+    const float frac = l - l0;
+    auto size = [&](int level) {
+      return level == 0 ? std::array<int, 2>{t.width, t.height}
+                        : std::array<int, 2>{t.mips[level - 1].width, t.mips[level - 1].height};
+    };
+    const auto s0 = size(l0);
+    f.count = 0;
+    AddBilinear(t, s0[0], s0[1], l0, u, v, frac > 0 ? 1 - frac : 1.0f, &f);
+    if (frac > 0 && l0 < top) {
+      const auto s1 = size(l0 + 1);
+      AddBilinear(t, s1[0], s1[1], l0 + 1, u, v, frac, &f);
+    }
+    return f;
+  }
   if (t.nearest) {  // the sampler's magFilter NEAREST
     const int x = WrapTexel(std::floor(u * t.width), t.width, t.wrap_s);
     const int y = WrapTexel(std::floor(v * t.height), t.height, t.wrap_t);
@@ -139,7 +187,8 @@ TexelFootprint Footprint(const Texture& t, float u, float v) {
     f.weight[0] = 1;
     return f;
   }
-  // Bilinear on texel centres.
+  // Bilinear on texel centres (level 0's weights, as AddBilinear with scale 1 would give
+  // them but without its multiplication).
   const float fx = u * t.width - 0.5f, fy = v * t.height - 0.5f;
   const float x0f = std::floor(fx), y0f = std::floor(fy);
   const float ax = fx - x0f, ay = fy - y0f;
@@ -156,7 +205,69 @@ TexelFootprint Footprint(const Texture& t, float u, float v) {
 
 bool SameFootprint(const Texture& a, const Texture& b) {
   return a.width == b.width && a.height == b.height && a.wrap_s == b.wrap_s &&
-         a.wrap_t == b.wrap_t && a.nearest == b.nearest;
+         a.wrap_t == b.wrap_t && a.nearest == b.nearest && a.mips.size() == b.mips.size();
+}
+
+namespace {
+
+// The code whose value in `table` (non-decreasing) is nearest to x.
+template <typename Code>
+Code NearestCode(const std::vector<float>& table, float x) {
+  const auto it = std::lower_bound(table.begin(), table.end(), x);
+  size_t i = static_cast<size_t>(it - table.begin());
+  if (i == table.size()) return static_cast<Code>(table.size() - 1);
+  if (i > 0 && x - table[i - 1] <= table[i] - x) --i;
+  return static_cast<Code>(i);
+}
+
+}  // namespace
+
+void BuildMipLevels(Texture* t) {
+  t->mips.clear();
+  if (!t->mipmaps || (t->width <= 1 && t->height <= 1)) return;
+  const bool eight = !t->codes8.empty();
+  // Values of the level above (RGBA floats), level 0 from the codes.
+  int w = t->width, h = t->height;
+  std::vector<float> above(size_t(w) * h * 4);
+  for (size_t i = 0; i < size_t(w) * h; ++i) {
+    const Eigen::Vector4f x = t->Texel(i);
+    for (int c = 0; c < 4; ++c) above[i * 4 + c] = x[c];
+  }
+  while (w > 1 || h > 1) {
+    const int nw = std::max(1, w / 2), nh = std::max(1, h / 2);
+    std::vector<float> below(size_t(nw) * nh * 4);
+    Texture::Level lv;
+    lv.width = nw;
+    lv.height = nh;
+    if (eight) {
+      lv.codes8.resize(below.size());
+    } else {
+      lv.codes16.resize(below.size());
+    }
+    for (int y = 0; y < nh; ++y)
+      for (int x = 0; x < nw; ++x) {
+        // The 2x2 texels above (one row or column where that side has a single texel).
+        const int xa = std::min(2 * x, w - 1), xb = std::min(2 * x + 1, w - 1);
+        const int ya = std::min(2 * y, h - 1), yb = std::min(2 * y + 1, h - 1);
+        const size_t o = (size_t(y) * nw + x) * 4;
+        for (int c = 0; c < 4; ++c) {
+          const float m =
+              0.25f * (above[(size_t(ya) * w + xa) * 4 + c] + above[(size_t(ya) * w + xb) * 4 + c] +
+                       above[(size_t(yb) * w + xa) * 4 + c] + above[(size_t(yb) * w + xb) * 4 + c]);
+          below[o + c] = m;
+          const std::vector<float>& table = c < 3 ? t->color_of_code : t->alpha_of_code;
+          if (eight) {
+            lv.codes8[o + c] = NearestCode<uint8_t>(table, m);
+          } else {
+            lv.codes16[o + c] = NearestCode<uint16_t>(table, m);
+          }
+        }
+      }
+    t->mips.push_back(std::move(lv));
+    above = std::move(below);
+    w = nw;
+    h = nh;
+  }
 }
 
 Eigen::Vector4f SampleAt(const Texture& t, const TexelFootprint& f) {
@@ -169,13 +280,28 @@ Eigen::Vector4f SampleAt(const Texture& t, const TexelFootprint& f) {
 namespace {
 
 template <typename Code>
-Eigen::Vector3f SampleRgbOf(const Code* codes, const float* value, const TexelFootprint& f) {
+const Code* LevelCodes(const Texture& t, int level);
+template <>
+const uint8_t* LevelCodes<uint8_t>(const Texture& t, int level) {
+  return level == 0 ? t.codes8.data() : t.mips[level - 1].codes8.data();
+}
+template <>
+const uint16_t* LevelCodes<uint16_t>(const Texture& t, int level) {
+  return level == 0 ? t.codes16.data() : t.mips[level - 1].codes16.data();
+}
+
+// A footprint's entries come in runs of one level (one run, or two for trilinear).
+template <typename Code>
+Eigen::Vector3f SampleRgbOf(const Texture& t, const TexelFootprint& f) {
+  const float* value = t.color_of_code.data();
+  const Code* codes = LevelCodes<Code>(t, f.level[0]);
   if (f.count == 1) {
     const Code* c = &codes[f.texel[0] * 4];
     return {value[c[0]], value[c[1]], value[c[2]]};
   }
   float r = 0, g = 0, b = 0;  // SampleAt's sums, channel by channel
   for (int k = 0; k < f.count; ++k) {
+    if (k == 4) codes = LevelCodes<Code>(t, f.level[4]);
     const Code* c = &codes[f.texel[k] * 4];
     const float w = f.weight[k];
     r += w * value[c[0]];
@@ -188,8 +314,7 @@ Eigen::Vector3f SampleRgbOf(const Code* codes, const float* value, const TexelFo
 }  // namespace
 
 Eigen::Vector3f SampleRgb(const Texture& t, const TexelFootprint& f) {
-  return t.codes8.empty() ? SampleRgbOf(t.codes16.data(), t.color_of_code.data(), f)
-                          : SampleRgbOf(t.codes8.data(), t.color_of_code.data(), f);
+  return t.codes8.empty() ? SampleRgbOf<uint16_t>(t, f) : SampleRgbOf<uint8_t>(t, f);
 }
 
 SrgbEncoder::SrgbEncoder() : code(kSize + 1) {
@@ -284,6 +409,25 @@ void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
     const Texture* last = nullptr;
     int last_set = -1;
     TexelFootprint fp;
+    // The pixel's footprint for the mip level: its width at the hit's depth along the view
+    // axis, and the cosine between the ray and the surface (found once per lane).
+    float pixel_world = -1, cos_view = 1;
+    auto lod_of = [&](const Texture& t, int set) {
+      if (t.mips.empty() || set >= static_cast<int>(g.uv_per_unit.size()) ||
+          g.uv_per_unit[set].empty())
+        return 0.0f;
+      if (pixel_world < 0) {
+        const V3 d(rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]);
+        V3 ng(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]);
+        if (s->head[i]) ng = m.head_rot * ng;
+        const float nl = ng.norm(), dl = d.norm();
+        cos_view = nl > 0 && dl > 0 ? std::abs(d.dot(ng)) / (nl * dl) : 1.0f;
+        pixel_world = rh.ray.tfar[i] * std::abs(d.dot(m.camera.fwd)) * 2.0f * m.camera.tan_half_v /
+                      float(m.camera.height_px);
+      }
+      return MipLevel(pixel_world, cos_view, g.uv_per_unit[set][rh.hit.primID[i]], t.width,
+                      t.height);
+    };
     auto sample = [&](int texture, int set, V3* value) {
       const std::vector<float>* uv = texture >= 0 ? g.Texcoords(set) : nullptr;
       if (!uv) return false;
@@ -292,7 +436,8 @@ void LookUpHits(const Renderer::Impl& m, int n, const float* py, bool head_only,
         const float* t0 = &(*uv)[tri[0] * 2];
         const float* t1 = &(*uv)[tri[1] * 2];
         const float* t2 = &(*uv)[tri[2] * 2];
-        fp = Footprint(t, w * t0[0] + u * t1[0] + v * t2[0], w * t0[1] + u * t1[1] + v * t2[1]);
+        fp = Footprint(t, w * t0[0] + u * t1[0] + v * t2[0], w * t0[1] + u * t1[1] + v * t2[1],
+                       lod_of(t, set));
         last = &t;
         last_set = set;
       }

@@ -1,7 +1,7 @@
 // Shading: what a hit point looks like. Materials (glTF's base colour, roughness and
 // metallic factors, the scene config's overrides and attached texture), directional lights,
-// the hemisphere ambient, the background gradient, bilinear textures, the BRDF evaluated 16
-// lanes at a time, and the tone curve to sRGB.
+// the hemisphere ambient, the background gradient, bilinear and mip-mapped (trilinear)
+// textures, the BRDF evaluated 16 lanes at a time, and the tone curve to sRGB.
 //
 //   SceneConfig + the glTF's materials and textures -> Shading::Create
 //   per packet (shading.cpp, Renderer::Impl::TracePacket): base colour and maps (Footprint,
@@ -33,17 +33,30 @@ namespace headwarp::render {
 // Where a lookup at (u, v) (texture units) reads: the four texels of the bilinear filter on
 // texel centres with the texture's wrap modes, or one for magFilter NEAREST. Textures of the
 // same size and sampler (SameFootprint) read the same texels at the same (u, v).
+//
+// With a mip level `lod` > 0 (log2 of the texels a pixel's footprint spans, MipLevel) and a
+// texture with mips, the lookup is trilinear: bilinear in levels floor(lod) and the next,
+// blended by the fraction (eight texels); lod <= 0 (magnified) reads level 0 as above.
 struct TexelFootprint {
-  size_t texel[4];  // x + y * width
-  float weight[4];
+  size_t texel[8];  // x + y * width of its level
+  float weight[8];
+  uint8_t level[8] = {};  // 0: the texture's codes, l > 0: mips[l - 1]
   int count = 0;
 };
-TexelFootprint Footprint(const Texture& t, float u, float v);
+TexelFootprint Footprint(const Texture& t, float u, float v, float lod = 0);
 bool SameFootprint(const Texture& a, const Texture& b);
-// Linear RGB and alpha, filtered over the footprint.
+// Linear RGB and alpha, filtered over a footprint of level 0 (lod 0).
 Eigen::Vector4f SampleAt(const Texture& t, const TexelFootprint& f);
-// SampleAt's linear RGB alone (the same sums, without the alpha).
+// Linear RGB, filtered over the footprint (SampleAt's sums on level 0, without the alpha).
 Eigen::Vector3f SampleRgb(const Texture& t, const TexelFootprint& f);
+// Fills t.mips (nothing when !t.mipmaps or for a 1x1 texture).
+void BuildMipLevels(Texture* t);
+// The mip level of a lookup whose pixel footprint is `pixel_world` world units wide on a
+// surface seen at cosine `cos_view` from the ray, where the texture coordinates run
+// `uv_per_unit` per world unit, in a texture of width x height texels: log2 of the side of
+// the footprint's area in texels (the equal-area square: isotropic, the geometric mean of
+// the foreshortened and the other axis), the cosine clamped at 1/16.
+float MipLevel(float pixel_world, float cos_view, float uv_per_unit, int width, int height);
 
 struct ShadeMaterial {
   Eigen::Vector3f base{0.8f, 0.8f, 0.8f};  // linear base colour factor

@@ -15,6 +15,7 @@
 #include "render/image_io.h"
 #include "render/renderer.h"
 #include "render/scene_config.h"
+#include "render/shading.h"
 #include "tests/render/render_test_util.h"
 
 namespace headwarp::render {
@@ -243,6 +244,60 @@ TEST(GltfReader, SparseAccessorsAreDensified) {
 // ---------------------------------------------------------------- tracer, analytic
 // A sphere of radius r at distance D covers a disc of radius r / sqrt(D^2 - r^2) on the
 // image plane at unit distance; in pixels, its area is pi * rho^2 / (2 tan(fov/2) / H)^2.
+// An 8x8 checkerboard of black and white texels (data values code / 255).
+Texture Checkerboard8() {
+  Texture t;
+  t.width = t.height = 8;
+  t.codes8.resize(8 * 8 * 4);
+  for (int i = 0; i < 64; ++i) {
+    const uint8_t c = ((i % 8) + (i / 8)) % 2 ? 255 : 0;
+    for (int k = 0; k < 3; ++k) t.codes8[i * 4 + k] = c;
+    t.codes8[i * 4 + 3] = 255;
+  }
+  for (int c = 0; c < 256; ++c) t.color_of_code.push_back(c / 255.0f);
+  t.alpha_of_code = t.color_of_code;
+  return t;
+}
+
+TEST(Textures, MipLevelsFilterMinifiedLookups) {
+  Texture t = Checkerboard8();
+  BuildMipLevels(&t);
+  ASSERT_EQ(t.mips.size(), 3u);  // 4x4, 2x2, 1x1
+  EXPECT_EQ(t.mips[0].width, 4);
+  EXPECT_EQ(t.mips[2].width, 1);
+  // Magnified (lod <= 0): level 0's bilinear lookup, unchanged: a texel centre reads it.
+  const TexelFootprint f0 = Footprint(t, 1.5f / 8, 0.5f / 8, 0.0f);
+  EXPECT_EQ(SampleRgb(t, f0).x(), 1.0f);
+  EXPECT_EQ(SampleRgb(t, Footprint(t, 0.5f / 8, 0.5f / 8, -2.0f)).x(), 0.0f);
+  // Every level below averages the checkerboard to grey (the nearest code to 0.5).
+  for (const float lod : {1.0f, 1.5f, 2.0f, 3.0f, 7.0f}) {
+    const TexelFootprint f = Footprint(t, 0.3f, 0.6f, lod);
+    float wsum = 0;
+    for (int k = 0; k < f.count; ++k) wsum += f.weight[k];
+    EXPECT_NEAR(wsum, 1.0f, 1e-6f) << lod;
+    EXPECT_EQ(f.count, lod == std::floor(lod) ? 4 : 8) << lod;
+    EXPECT_NEAR(SampleRgb(t, f).x(), 0.5f, 0.51f / 255) << lod;  // 127 or 128
+  }
+  // Between level 0 and 1 the lookup blends a texel's value with grey.
+  EXPECT_NEAR(SampleRgb(t, Footprint(t, 1.5f / 8, 0.5f / 8, 0.5f)).x(), 0.75f, 1.0f / 255);
+  // A sampler without mipmaps (minFilter LINEAR) keeps level 0 at any lod.
+  Texture plain = Checkerboard8();
+  plain.mipmaps = false;
+  BuildMipLevels(&plain);
+  EXPECT_TRUE(plain.mips.empty());
+  EXPECT_EQ(SampleRgb(plain, Footprint(plain, 1.5f / 8, 0.5f / 8, 3.0f)).x(), 1.0f);
+}
+
+TEST(Textures, MipLevelIsTheFootprintsSideInTexels) {
+  // 1 cm pixels on a surface mapped 1 uv per metre in a 1024^2 map: 10.24 texels a side.
+  EXPECT_NEAR(MipLevel(0.01f, 1.0f, 1.0f, 1024, 1024), std::log2(10.24f), 1e-5f);
+  // Seen at cosine 1/4 the footprint's area grows 4x, its side 2x: one level more.
+  EXPECT_NEAR(MipLevel(0.01f, 0.25f, 1.0f, 1024, 1024), std::log2(10.24f) + 1, 1e-5f);
+  // Grazing views are clamped at 1/16 (two levels), magnified lookups are level 0.
+  EXPECT_NEAR(MipLevel(0.01f, 1e-4f, 1.0f, 1024, 1024), std::log2(10.24f) + 2, 1e-5f);
+  EXPECT_EQ(MipLevel(0.0005f, 1.0f, 1.0f, 1024, 1024), 0.0f);
+}
+
 TEST(Tracer, SphereCoverageMatchesProjectedArea) {
   TempDir dir;
   const double r = 0.5, d = 3.0, fov = 30.0;
