@@ -92,14 +92,22 @@ Status RunAdapt(const AdaptArgs& a) {
       fw_items.push_back({items[i].id, items[i].audio, items[i].audio_sha256, items[i].motion,
                           items[i].motion_sha256, static_cast<int64_t>(sample[i].motion.r.size())});
     }
-    HW_ASSIGN_OR_RETURN(const baseline::FramewiseModel adapted,
-                        baseline::AdaptGlobalVariance(*fw, motion, fw_items));
+    // A model without global variance is the model's fault; anything else is the sample's.
+    const Result<baseline::FramewiseModel> adapted_or =
+        baseline::AdaptGlobalVariance(*fw, motion, fw_items);
+    if (!adapted_or.ok()) {
+      return adapted_or.status().WithContext(fw->global_variance.enabled ? a.corpus : a.model);
+    }
+    const baseline::FramewiseModel& adapted = *adapted_or;
     HW_RETURN_IF_ERROR(adapted.Save(a.output));
   } else {
     model::AdaptationOptions ao;
     ao.relevance_candidates = a.relevance;
-    HW_ASSIGN_OR_RETURN(model::TemplateModel adapted,
-                        model::AdaptTemplateModel(*m, sample, items, ao));
+    // Its failures are the sample's (too short, too still), named after the corpus file.
+    const Result<model::TemplateModel> adapted_or =
+        model::AdaptTemplateModel(*m, sample, items, ao);
+    if (!adapted_or.ok()) return adapted_or.status().WithContext(a.corpus);
+    const model::TemplateModel& adapted = *adapted_or;
     HW_RETURN_IF_ERROR(adapted.Save(a.output));
   }
   const auto t1 = std::chrono::steady_clock::now();

@@ -325,8 +325,10 @@ TEST(HostileInput, AdaptSampleLengthIsBounded) {
     const auto r = RunCli(base + flag);
     const std::string line = ErrorLine(r.output);
     EXPECT_EQ(r.exit_code, 2) << flag << ": " << r.output;
-    // Two 3 s items: too short a sample, whole (or its first 4 s), and said so.
-    EXPECT_TRUE(Contains(line, "good: the adaptation sample has ")) << flag << ": " << line;
+    // Two 3 s items: too short a sample, whole (or its first 4 s), and said so, naming the
+    // corpus file and its first item.
+    EXPECT_TRUE(Contains(line, corpus + ": good: the adaptation sample has "))
+        << flag << ": " << line;
     EXPECT_TRUE(Contains(line, "fewer than 20 s")) << line;
     EXPECT_FALSE(Contains(r.output, "--9")) << r.output;
   }
@@ -338,6 +340,13 @@ TEST(HostileInput, AdaptSampleLengthIsBounded) {
     EXPECT_TRUE(Contains(line, "up to 86400 (24 h)")) << line;
   }
   EXPECT_FALSE(fs::exists(dir / "a.json"));
+  // A frame-wise model without global variance is the model's fault, and named so.
+  const std::string framewise = (SourceDir() / "models" / "framewise.json").string();
+  const auto no_gv =
+      RunCli("adapt " + framewise + " --corpus " + corpus + " -o " + (dir / "a.json").string());
+  EXPECT_EQ(no_gv.exit_code, 2) << no_gv.output;
+  EXPECT_TRUE(Contains(ErrorLine(no_gv.output), framewise + ": adapting a frame-wise model"))
+      << no_gv.output;
   // The default adapts to all of a 30 s corpus (it was an empty sample).
   WriteFloatWav(dir / "long_a.wav", 16000, 15.0, 0.5);
   WriteFloatWav(dir / "long_b.wav", 16000, 15.0, 0.5);
