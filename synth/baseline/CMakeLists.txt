@@ -3,4 +3,4 @@
 headwarp_add_library(baseline
   SOURCES framewise.cpp framewise_io.cpp framewise_train.cpp
   PUBLIC_DEPS headwarp::core headwarp::gmm Eigen3::Eigen
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS headwarp::motion nlohmann_json::nlohmann_json)

@@ -8,6 +8,7 @@
 
 #include "core/check.h"
 #include "core/log.h"
+#include "synth/motion/templates.h"
 
 namespace headwarp::baseline {
 namespace {
@@ -259,57 +260,211 @@ double MeanOf(const std::vector<double>& x) {
   return m / static_cast<double>(x.size());
 }
 
-double VarianceOf(const std::vector<double>& x) {
-  const double m = MeanOf(x);
-  double v = 0.0;
-  for (double e : x) v += (e - m) * (e - m);
-  return v / static_cast<double>(x.size());
-}
-
 // Zero-phase first-order smoothing: y_t = (1 - lambda) x_t + lambda y_{t-1} forward, then the
 // same backward; lambda 0 leaves x unchanged.
 std::vector<double> SmoothZeroPhase(const std::vector<double>& x, double lambda) {
   std::vector<double> y = x;
+  if (y.size() < 2) return y;
   for (size_t t = 1; t < y.size(); ++t) y[t] = (1.0 - lambda) * y[t] + lambda * y[t - 1];
   for (size_t t = y.size() - 1; t-- > 0;) y[t] = (1.0 - lambda) * y[t] + lambda * y[t + 1];
   return y;
 }
 
-}  // namespace
-
-double DeltaVariance(const std::vector<double>& x) {
-  if (x.size() < 2) return 0.0;
-  std::vector<double> d(x.size() - 1);
-  for (size_t t = 0; t + 1 < x.size(); ++t) d[t] = x[t + 1] - x[t];
-  return VarianceOf(d);
+std::vector<double> AbsDeltas(const std::vector<double>& x) {
+  std::vector<double> d;
+  for (size_t t = 0; t + 1 < x.size(); ++t) d.push_back(std::abs(x[t + 1] - x[t]));
+  return d;
 }
 
-GvResult CompensateGlobalVariance(std::vector<double>& x, double target_variance,
-                                  double target_delta_variance) {
-  GvResult g;
-  auto ratio = [&](double lambda) {
-    const std::vector<double> y = SmoothZeroPhase(x, lambda);
-    const double v = VarianceOf(y);
-    return v > 1e-20 ? DeltaVariance(y) / v : 0.0;
+std::vector<double> TemplateAmplitudes(const std::vector<double>& x, double rate_hz) {
+  std::vector<double> a;
+  for (const motion::Template& t : motion::SegmentAngle(x, rate_hz)) {
+    if (!t.boundary) a.push_back(t.amplitude);
+  }
+  return a;
+}
+
+}  // namespace
+
+double Quantile(std::vector<double> x, double p) {
+  if (x.empty()) return 0.0;
+  const double h = (static_cast<double>(x.size()) - 1.0) * std::clamp(p, 0.0, 1.0);
+  const auto k = static_cast<size_t>(std::floor(h));
+  std::nth_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(k), x.end());
+  const double lower = x[k];
+  if (k + 1 >= x.size() || h == static_cast<double>(k)) return lower;
+  const double upper = *std::min_element(x.begin() + static_cast<std::ptrdiff_t>(k) + 1, x.end());
+  return lower + (h - static_cast<double>(k)) * (upper - lower);
+}
+
+double Median(std::vector<double> x) { return Quantile(std::move(x), 0.5); }
+
+std::vector<double> FrameSpeeds(const std::array<std::vector<double>, 3>& x) {
+  std::vector<double> s;
+  for (size_t t = 0; t + 1 < x[0].size(); ++t) {
+    const Vec3 d(x[0][t + 1] - x[0][t], x[1][t + 1] - x[1][t], x[2][t + 1] - x[2][t]);
+    s.push_back(d.norm());
+  }
+  return s;
+}
+
+double PooledMedianTemplateAmplitude(const std::array<std::vector<double>, 3>& x, double rate_hz) {
+  std::vector<double> amplitudes;
+  for (const std::vector<double>& xa : x) {
+    const std::vector<double> am = TemplateAmplitudes(xa, rate_hz);
+    amplitudes.insert(amplitudes.end(), am.begin(), am.end());
+  }
+  return Median(std::move(amplitudes));
+}
+
+double BalanceMotionLevel(std::array<std::vector<double>, 3>& x, double target_speed,
+                          double target_amplitude, double rate_hz) {
+  const double s50 = Quantile(FrameSpeeds(x), 0.5);
+  const double a50 = PooledMedianTemplateAmplitude(x, rate_hz);
+  if (!(s50 > 1e-15) || !(a50 > 0.0) || !(target_speed > 0.0) || !(target_amplitude > 0.0)) {
+    return 1.0;
+  }
+  const double k = std::clamp(std::sqrt((target_speed / s50) * (target_amplitude / a50)),
+                              kMinGvLevelScale, kMaxGvLevelScale);
+  for (std::vector<double>& xa : x) {
+    const double m = MeanOf(xa);
+    for (double& e : xa) e = m + k * (e - m);
+  }
+  return k;
+}
+
+GvStageResult ApplyGlobalVariance(std::array<std::vector<double>, 3>& x, const GlobalVariance& gv,
+                                  double rate_hz) {
+  GvStageResult r;
+  const std::array<std::vector<double>, 3> plain = x;
+  // Steps a and b with amplitude targets `amp`.
+  const auto ab = [&](const Vec3& amp) {
+    x = plain;
+    for (int a = 0; a < 3; ++a) {
+      const GvResult g = CompensateGlobalVariance(x[static_cast<size_t>(a)], amp[a],
+                                                  gv.target_abs_delta_rad[a], rate_hz);
+      r.smoothing[a] = g.smoothing;
+      r.scale[a] = g.scale;
+    }
+    r.tail_exponent =
+        ExpandSpeedTails(x, gv.target_speed_p95_over_p50, kGvDriftTimeConstantS, rate_hz);
   };
-  const double want = target_delta_variance / target_variance;
-  if (ratio(0.0) > want) {
-    // The ratio falls as lambda grows: bisection to 2^-40.
+  ab(gv.target_amplitude_rad);
+  // Step a': the targets divided by what step b did to each angle's median amplitude.
+  Vec3 amp = gv.target_amplitude_rad;
+  for (int a = 0; a < 3; ++a) {
+    const double got = MedianTemplateAmplitude(x[static_cast<size_t>(a)], rate_hz);
+    const double f = got / gv.target_amplitude_rad[a];
+    r.amplitude_factor[a] = std::isfinite(f) && f > 0.0 ? f : 1.0;
+    amp[a] /= r.amplitude_factor[a];
+  }
+  ab(amp);
+  r.level_scale =
+      BalanceMotionLevel(x, gv.target_speed_p50_rad, gv.target_amplitude_pooled_p50_rad, rate_hz);
+  return r;
+}
+
+double ExpandSpeedTails(std::array<std::vector<double>, 3>& x, double target_ratio,
+                        double drift_time_constant_s, double rate_hz) {
+  const std::vector<double> s = FrameSpeeds(x);
+  const double s50 = Quantile(s, 0.5), s95 = Quantile(s, 0.95);
+  // No spread to expand (still, or too short to have one), or no target: unchanged.
+  if (!(s50 > 1e-15) || !(s95 > s50 * (1.0 + 1e-9)) || !(target_ratio > 1.0)) return 1.0;
+  const double q =
+      std::clamp(std::log(target_ratio) / std::log(s95 / s50), kMinGvExponent, kMaxGvExponent);
+  const std::array<std::vector<double>, 3> before = x;
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double>& z = x[static_cast<size_t>(a)];
+    const std::vector<double>& y = before[static_cast<size_t>(a)];
+    for (size_t t = 0; t + 1 < z.size(); ++t) {
+      const double gain = s[t] > 0.0 ? std::pow(s[t] / s50, q - 1.0) : 0.0;
+      z[t + 1] = z[t] + gain * (y[t + 1] - y[t]);
+    }
+    if (!(drift_time_constant_s > 0.0)) continue;
+    // The drift of the summed velocities from step a's trajectory, low-passed, removed.
+    std::vector<double> drift(z.size());
+    for (size_t t = 0; t < z.size(); ++t) drift[t] = z[t] - y[t];
+    drift = SmoothZeroPhase(drift, std::exp(-1.0 / (drift_time_constant_s * rate_hz)));
+    for (size_t t = 0; t < z.size(); ++t) z[t] -= drift[t];
+  }
+  return q;
+}
+
+double MedianAbsDelta(const std::vector<double>& x) { return Median(AbsDeltas(x)); }
+
+double MedianTemplateAmplitude(const std::vector<double>& x, double rate_hz) {
+  return Median(TemplateAmplitudes(x, rate_hz));
+}
+
+GvStatistics MeasureGvStatistics(const std::vector<RotationCurve>& curves) {
+  GvStatistics g;
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double> amplitudes, deltas;
+    for (const RotationCurve& c : curves) {
+      const std::vector<double> x = motion::Component(c, a);
+      const std::vector<double> am = TemplateAmplitudes(x, c.rate_hz);
+      const std::vector<double> d = AbsDeltas(x);
+      amplitudes.insert(amplitudes.end(), am.begin(), am.end());
+      deltas.insert(deltas.end(), d.begin(), d.end());
+    }
+    g.amplitude_rad[a] = Median(std::move(amplitudes));
+    g.abs_delta_rad[a] = Median(std::move(deltas));
+  }
+  std::vector<double> speeds;
+  for (const RotationCurve& c : curves) {
+    const std::vector<double> s =
+        FrameSpeeds({motion::Component(c, 0), motion::Component(c, 1), motion::Component(c, 2)});
+    speeds.insert(speeds.end(), s.begin(), s.end());
+  }
+  const double s50 = Quantile(speeds, 0.5);
+  g.speed_p50_rad = s50;
+  g.speed_p95_over_p50 = s50 > 0.0 ? Quantile(speeds, 0.95) / s50 : 0.0;
+  std::vector<double> amplitudes;
+  for (const RotationCurve& c : curves) {
+    for (int a = 0; a < 3; ++a) {
+      const std::vector<double> am = TemplateAmplitudes(motion::Component(c, a), c.rate_hz);
+      amplitudes.insert(amplitudes.end(), am.begin(), am.end());
+    }
+  }
+  g.amplitude_pooled_rad = Median(std::move(amplitudes));
+  return g;
+}
+
+GvResult CompensateGlobalVariance(std::vector<double>& x, double target_amplitude,
+                                  double target_abs_delta, double rate_hz) {
+  GvResult g;
+  // x smoothed with lambda and scaled about its mean to median |delta| S; its scale.
+  const auto shaped = [&](double lambda, std::vector<double>& y) {
+    y = SmoothZeroPhase(x, lambda);
+    const double s = MedianAbsDelta(y);
+    const double scale = s > 1e-15 ? target_abs_delta / s : 1.0;
+    const double m = MeanOf(y);
+    for (double& e : y) e = m + scale * (e - m);
+    return scale;
+  };
+  // The median template amplitude at lambda, or +inf when smoothing left no complete
+  // template (smoother than any target).
+  std::vector<double> y;
+  const auto amplitude = [&](double lambda) {
+    shaped(lambda, y);
+    const std::vector<double> a = TemplateAmplitudes(y, rate_hz);
+    return a.empty() ? std::numeric_limits<double>::infinity() : Median(a);
+  };
+  if (amplitude(0.0) < target_amplitude) {
+    // The amplitude grows with lambda: bisection to 2^-40.
     double lo = 0.0, hi = kMaxGvSmoothing;
-    if (ratio(hi) > want) {
+    if (amplitude(hi) < target_amplitude) {
       lo = hi;
     } else {
       for (int i = 0; i < 40; ++i) {
         const double mid = 0.5 * (lo + hi);
-        (ratio(mid) > want ? lo : hi) = mid;
+        (amplitude(mid) < target_amplitude ? lo : hi) = mid;
       }
     }
     g.smoothing = lo == kMaxGvSmoothing ? lo : hi;
-    x = SmoothZeroPhase(x, g.smoothing);
   }
-  const double m = MeanOf(x), v = VarianceOf(x);
-  g.scale = v > 1e-20 ? std::sqrt(target_variance / v) : 1.0;
-  for (double& e : x) e = m + g.scale * (e - m);
+  g.scale = shaped(g.smoothing, y);
+  x = std::move(y);
   return g;
 }
 
@@ -364,17 +519,22 @@ Result<RotationCurve> FramewiseModel::Synthesize(const features::FeatureTrack& t
     r1 = r;
   }
   if (global_variance.enabled && n > 2) {
-    // Stage 5, per angle: smoothed until its delta-to-pose variance ratio is the training's,
-    // then its variance pulled to the training variance.
+    // Stage 5: steps a, b, a', b, c on the three angles.
+    std::array<std::vector<double>, 3> x;
     for (int a = 0; a < 3; ++a) {
-      std::vector<double> x(static_cast<size_t>(n));
-      for (size_t t = 0; t < x.size(); ++t) x[t] = out.r[t][a];
-      const GvResult g = CompensateGlobalVariance(x, global_variance.target_variance_rad2[a],
-                                                  global_variance.target_delta_variance_rad2[a]);
-      st.gv_scale[a] = g.scale;
-      st.gv_smoothing[a] = g.smoothing;
-      for (size_t t = 0; t < x.size(); ++t) {
-        out.r[t][a] = std::clamp(x[t], lower_rad[a], upper_rad[a]);
+      std::vector<double>& xa = x[static_cast<size_t>(a)];
+      xa.resize(static_cast<size_t>(n));
+      for (size_t t = 0; t < xa.size(); ++t) xa[t] = out.r[t][a];
+    }
+    const GvStageResult g = ApplyGlobalVariance(x, global_variance, rate_hz);
+    st.gv_scale = g.scale;
+    st.gv_smoothing = g.smoothing;
+    st.gv_tail_exponent = g.tail_exponent;
+    st.gv_amplitude_factor = g.amplitude_factor;
+    st.gv_level_scale = g.level_scale;
+    for (int a = 0; a < 3; ++a) {
+      for (size_t t = 0; t < out.r.size(); ++t) {
+        out.r[t][a] = std::clamp(x[static_cast<size_t>(a)][t], lower_rad[a], upper_rad[a]);
       }
     }
   }

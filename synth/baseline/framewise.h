@@ -27,18 +27,45 @@
 //      VisualProsody). Either way every frame of the audio gets a pose.
 //   5. with global-variance compensation (GlobalVariance, after Toda, Black & Tokuda 2007;
 //      variants "joint_gv", "le2012_gv"): the remedy for the over-smoothing of GMM regression,
-//      made smoothness-aware. Per angle, two statistics of the utterance's trajectory are pulled
-//      to the training's: the variance of the pose (V, the GV of Toda et al.) and the variance
-//      of its frame-to-frame change (D, the same statistic of the delta). Scaling the pose
-//      alone would scale the frame-wise baseline's frame-to-frame wobble with it (speed far
-//      above natural); so first the trajectory is smoothed (zero-phase first-order filter,
-//      forward and backward, SmoothZeroPhase) with the smallest coefficient lambda that brings
-//      its ratio var(delta) / var(pose) down to the training's D / V (bisection; lambda 0 when
-//      it is already below, at most kMaxGvSmoothing), then scaled about its mean,
-//      r'_t = m + sqrt(V / v_utt) (s_t - m), and clamped to the pose limits. Unclamped, the
-//      result has exactly the training variance and (to the bisection's precision) the
-//      training delta variance, so both its amplitude and its speed are the training's.
-//      V and D are the means over the training clips of each clip's variance (100 Hz).
+//      made smoothness-aware, robust and tail-preserving. Three statistics of natural motion
+//      are pulled to the training's, in two steps:
+//      a. per angle (CompensateGlobalVariance): the median template amplitude (A: the
+//         excursion between consecutive extrema, motion::SegmentAngle, as the evaluation
+//         measures it) and the median absolute frame-to-frame change (S, the median of
+//         |r_t - r_{t-1}|). Medians, not the variances of the classical GV: natural motion
+//         concentrates its variance in rare large movements and slow drift, so a trajectory
+//         holding natural variance spread evenly moves more than natural motion nearly all of
+//         the time. The trajectory is smoothed (zero-phase first-order filter, forward and
+//         backward, SmoothZeroPhase) with the coefficient lambda for which, scaled about its
+//         mean to median |delta| S, its median template amplitude is A (bisection on lambda:
+//         at a fixed median speed smoothing lengthens the movements and raises their
+//         amplitude; lambda 0 when the amplitude is already at or above A, at most
+//         kMaxGvSmoothing), then scaled about its mean to median |delta| S.
+//      b. jointly (ExpandSpeedTails): the spread of the angular speed, R = p95 / p50 of the
+//         frame speed |r_{t+1} - r_t| (three angles, pooled over the training frames). Step a
+//         leaves the light tails of a smoothed GMM trajectory (p95 about 2x its median;
+//         natural motion about 3.7x): every velocity is multiplied by (s_t / s50)^(q - 1),
+//         s_t the frame's speed and s50 the utterance's median, with the exponent q that
+//         makes the utterance's p95 / p50 equal R (q = ln R / ln(s95 / s50), within
+//         [kMinGvExponent, kMaxGvExponent]). The speed map s -> s50 (s / s50)^q is monotone,
+//         so the median speed is kept and the p95 becomes R s50 exactly; the direction of
+//         motion is kept. The velocities are summed again from the first pose, and the
+//         slow drift the summation accumulates (the difference to the step-a trajectory,
+//         low-passed with time constant kGvDriftTimeConstantS, zero-phase) is subtracted,
+//         which leaves movements faster than about 0.1 Hz as expanded.
+//      a'. step b lengthens and enlarges the movements (slow stretches get slower, so small
+//         reversals fall under the segmentation's hysteresis); so step a is run once more with
+//         each angle's amplitude target divided by the factor step b raised its median
+//         template amplitude by, then step b again (ApplyGlobalVariance).
+//      c. the overall level (BalanceMotionLevel): one scale k about each angle's mean, the
+//         geometric mean of the factors that would bring the median frame speed to the
+//         training's (V) and the median template amplitude pooled over the angles to the
+//         training's (P). The GMM trajectory's movements are longer than natural ones, so no
+//         single scale lands both; k makes their ratios to the targets equal (k within
+//         [kMinGvLevelScale, kMaxGvLevelScale]).
+//      Then each angle is clamped to the pose limits. The result is continuous and smooth
+//      wherever step a's is (a smooth gain on a smooth velocity, then linear maps). A, S, R, V
+//      and P are recorded in the model file.
 // The output covers the whole track: one pose per feature frame, 100 Hz, deterministic (no
 // randomness; a pure function of the features and the model).
 //
@@ -114,18 +141,61 @@ struct ProvenanceItem {
 // Global-variance compensation (stage 5 of the header comment).
 struct GlobalVariance {
   bool enabled = false;
-  Vec3 target_variance_rad2 = Vec3::Zero();  // V: mean over the training clips, per angle
-  // D: the same of r_t - r_{t-1} (rad^2 per 100 Hz frame^2), per angle.
-  Vec3 target_delta_variance_rad2 = Vec3::Zero();
-  int64_t clips = 0;  // training clips the targets were averaged over
+  // Per angle, pooled over the training clips: A, the median amplitude of the templates
+  // (non-boundary, motion::SegmentAngle's defaults), and S, the median |r_t - r_{t-1}| (rad per
+  // 100 Hz frame).
+  Vec3 target_amplitude_rad = Vec3::Zero();
+  Vec3 target_abs_delta_rad = Vec3::Zero();
+  // R: p95 / p50 of the frame speed |r_{t+1} - r_t| over the three angles, pooled; V: its
+  // p50 (rad per 100 Hz frame); P: the median template amplitude pooled over the angles.
+  double target_speed_p95_over_p50 = 0.0;
+  double target_speed_p50_rad = 0.0;
+  double target_amplitude_pooled_p50_rad = 0.0;
+  int64_t clips = 0;  // training clips the targets were pooled over
   // Set by AdaptGlobalVariance (framewise_train.h): the speaker sample the targets now come
   // from, and the training targets they replaced. Empty sample: the training targets.
   std::vector<ProvenanceItem> adapted_sample;
   double adapted_seconds = 0.0;
-  Vec3 trained_variance_rad2 = Vec3::Zero(), trained_delta_variance_rad2 = Vec3::Zero();
+  Vec3 trained_amplitude_rad = Vec3::Zero(), trained_abs_delta_rad = Vec3::Zero();
+  double trained_speed_p95_over_p50 = 0.0;
+  double trained_speed_p50_rad = 0.0, trained_amplitude_pooled_p50_rad = 0.0;
 };
 
 inline constexpr double kMaxGvSmoothing = 0.999;
+// Step b: the exponent's range, and the time constant of the drift removed after summing.
+inline constexpr double kMinGvExponent = 0.5;
+inline constexpr double kMaxGvExponent = 4.0;
+inline constexpr double kGvDriftTimeConstantS = 2.0;
+// Step c: the range of the level scale.
+inline constexpr double kMinGvLevelScale = 0.25;
+inline constexpr double kMaxGvLevelScale = 4.0;
+
+// The GV statistics of motion pooled over `curves`: per angle the median template amplitude
+// and the median absolute frame-to-frame change (an angle without a complete template has
+// amplitude 0); the median frame speed and its p95 / p50 (0 when the median speed is 0); the
+// median template amplitude of the three angles' templates together.
+struct GvStatistics {
+  Vec3 amplitude_rad = Vec3::Zero();
+  Vec3 abs_delta_rad = Vec3::Zero();
+  double speed_p50_rad = 0.0;
+  double speed_p95_over_p50 = 0.0;
+  double amplitude_pooled_rad = 0.0;
+};
+GvStatistics MeasureGvStatistics(const std::vector<RotationCurve>& curves);
+
+// The p-quantile of x, p in [0, 1]: linear interpolation between the order statistics at
+// h = (n - 1) p (so the median is the mean of the two middle values for an even count); 0 when
+// empty.
+double Quantile(std::vector<double> x, double p);
+double Median(std::vector<double> x);  // Quantile(x, 0.5)
+// |r_{t+1} - r_t| over the three angles (x[a][t], equal lengths): n - 1 values.
+std::vector<double> FrameSpeeds(const std::array<std::vector<double>, 3>& x);
+// Median of |x_{t+1} - x_t| (0 for fewer than 2 values).
+double MedianAbsDelta(const std::vector<double>& x);
+// Median amplitude of x's non-boundary templates (motion::SegmentAngle); 0 when none.
+double MedianTemplateAmplitude(const std::vector<double>& x, double rate_hz);
+// The same over the templates of the three angles together.
+double PooledMedianTemplateAmplitude(const std::array<std::vector<double>, 3>& x, double rate_hz);
 
 // Stage 5 on one angle's trajectory x (in place, before clamping): the smoothing coefficient
 // lambda chosen and the scale applied.
@@ -133,10 +203,30 @@ struct GvResult {
   double smoothing = 0.0;
   double scale = 1.0;
 };
-GvResult CompensateGlobalVariance(std::vector<double>& x, double target_variance,
-                                  double target_delta_variance);
-// Variance of x_{t+1} - x_t (0 for fewer than 2 values).
-double DeltaVariance(const std::vector<double>& x);
+GvResult CompensateGlobalVariance(std::vector<double>& x, double target_amplitude,
+                                  double target_abs_delta, double rate_hz);
+// Step b on the three angles (in place): returns the exponent q applied (1: unchanged, when
+// the utterance has no speed spread, e.g. it is still, or target_ratio is not above 1).
+// drift_time_constant_s <= 0 skips the drift removal (then the p50 and p95 of FrameSpeeds
+// are exactly s50 and target_ratio s50 when q is inside its range).
+double ExpandSpeedTails(std::array<std::vector<double>, 3>& x, double target_ratio,
+                        double drift_time_constant_s, double rate_hz);
+// Step c on the three angles (in place): returns the scale k applied about each angle's mean,
+// k = sqrt((target_speed / s50) (target_amplitude / a50)) with s50 the median frame speed and
+// a50 the pooled median template amplitude, within [kMinGvLevelScale, kMaxGvLevelScale]; 1
+// (unchanged) when the utterance has no speed or no complete template.
+double BalanceMotionLevel(std::array<std::vector<double>, 3>& x, double target_speed,
+                          double target_amplitude, double rate_hz);
+// Stage 5 before clamping (steps a, b, a', b, c) on the three angles of `x`, in place.
+struct GvStageResult {
+  Vec3 smoothing = Vec3::Zero();         // step a' lambda per angle
+  Vec3 scale = Vec3::Ones();             // step a' scale per angle
+  Vec3 amplitude_factor = Vec3::Ones();  // per angle the factor step b raised A by (pass 1)
+  double tail_exponent = 1.0;            // step b's q (second pass)
+  double level_scale = 1.0;              // step c's k
+};
+GvStageResult ApplyGlobalVariance(std::array<std::vector<double>, 3>& x, const GlobalVariance& gv,
+                                  double rate_hz);
 
 struct Provenance {
   std::string software_version;
@@ -166,9 +256,12 @@ struct FramewiseSynthStats {
   int64_t held_frames = 0;
   int64_t optimiser_iterations = 0;
   int64_t optimiser_evaluations = 0;
-  int64_t frames_at_limit = 0;       // some angle ended on a pose limit
-  Vec3 gv_scale = Vec3::Ones();      // per angle sqrt(V / v_utt) (1 without GV)
-  Vec3 gv_smoothing = Vec3::Zero();  // per angle the smoothing coefficient lambda
+  int64_t frames_at_limit = 0;              // some angle ended on a pose limit
+  Vec3 gv_scale = Vec3::Ones();             // per angle S / median|delta| (1 without GV)
+  Vec3 gv_smoothing = Vec3::Zero();         // per angle the smoothing coefficient lambda
+  double gv_tail_exponent = 1.0;            // step b's exponent q
+  Vec3 gv_amplitude_factor = Vec3::Ones();  // step a' correction per angle
+  double gv_level_scale = 1.0;              // step c's k
 };
 
 class FramewiseModel {

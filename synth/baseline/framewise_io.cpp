@@ -160,27 +160,41 @@ std::string FramewiseModel::ToJson() const {
   j["voiced_terms"] = vt;
   j["unvoiced_terms"] = ut;
   if (global_variance.enabled) {
-    const Vec3& v = global_variance.target_variance_rad2;
-    const Vec3& d = global_variance.target_delta_variance_rad2;
+    const Vec3& a = global_variance.target_amplitude_rad;
+    const Vec3& d = global_variance.target_abs_delta_rad;
     j["global_variance"] = {
         {"method",
-         "per angle, the utterance smoothed until var(delta)/var(pose) is the target's, then "
-         "its variance scaled to the target (Toda, Black & Tokuda 2007, variance-scaling form, "
-         "smoothness-aware)"},
-        {"target_variance_rad2", std::vector<double>{v[0], v[1], v[2]}},
-        {"target_delta_variance_rad2", std::vector<double>{d[0], d[1], d[2]}},
+         "a. per angle, the utterance smoothed until, scaled to the target median |delta|, its "
+         "median template amplitude is the target's, then scaled to the target median |delta|; "
+         "b. every velocity multiplied by (s/s50)^(q-1), s the frame speed over the three "
+         "angles, q making the speed's p95/p50 the target's (median kept), summed again, the "
+         "drift low-passed at a 2 s time constant removed; a'. a and b again with each angle's "
+         "amplitude target divided by what b did to it; c. one scale about the mean, the "
+         "geometric mean of the factors that would bring the median frame speed and the "
+         "pooled median template amplitude to the targets (after Toda, Black & Tokuda 2007, "
+         "with medians and a quantile ratio for variances)"},
+        {"target_amplitude_p50_rad", std::vector<double>{a[0], a[1], a[2]}},
+        {"target_abs_delta_p50_rad", std::vector<double>{d[0], d[1], d[2]}},
+        {"target_speed_p95_over_p50", global_variance.target_speed_p95_over_p50},
+        {"target_speed_p50_rad", global_variance.target_speed_p50_rad},
+        {"target_amplitude_pooled_p50_rad", global_variance.target_amplitude_pooled_p50_rad},
         {"clips", global_variance.clips}};
     if (!global_variance.adapted_sample.empty()) {
-      const Vec3& tv = global_variance.trained_variance_rad2;
-      const Vec3& td = global_variance.trained_delta_variance_rad2;
+      const Vec3& ta = global_variance.trained_amplitude_rad;
+      const Vec3& td = global_variance.trained_abs_delta_rad;
       j["global_variance"]["adaptation"] = {
           {"method",
-           "targets set to the speaker sample's (frame-weighted means of each clip's variance "
-           "of the pose and of its frame-to-frame change); GMMs kept"},
+           "targets set to the speaker sample's (median template amplitude and median |delta| "
+           "per angle, p50 and p95/p50 of the frame speed, the pooled median template "
+           "amplitude, pooled over the sample's clips); GMMs kept"},
           {"sample", ItemsJson(global_variance.adapted_sample)},
           {"sample_seconds", global_variance.adapted_seconds},
-          {"trained_target_variance_rad2", std::vector<double>{tv[0], tv[1], tv[2]}},
-          {"trained_target_delta_variance_rad2", std::vector<double>{td[0], td[1], td[2]}}};
+          {"trained_target_amplitude_p50_rad", std::vector<double>{ta[0], ta[1], ta[2]}},
+          {"trained_target_abs_delta_p50_rad", std::vector<double>{td[0], td[1], td[2]}},
+          {"trained_target_speed_p95_over_p50", global_variance.trained_speed_p95_over_p50},
+          {"trained_target_speed_p50_rad", global_variance.trained_speed_p50_rad},
+          {"trained_target_amplitude_pooled_p50_rad",
+           global_variance.trained_amplitude_pooled_p50_rad}};
     }
   }
   const json items = ItemsJson(provenance.items);
@@ -282,12 +296,13 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
   }
   if (j.contains("global_variance")) {
     const json& gv = j["global_variance"];
-    HW_RETURN_IF_ERROR(rd.Keys(
-        gv, "model.global_variance",
-        {"method", "target_variance_rad2", "target_delta_variance_rad2", "clips", "adaptation"}));
+    HW_RETURN_IF_ERROR(rd.Keys(gv, "model.global_variance",
+                               {"method", "target_amplitude_p50_rad", "target_abs_delta_p50_rad",
+                                "target_speed_p95_over_p50", "target_speed_p50_rad",
+                                "target_amplitude_pooled_p50_rad", "clips", "adaptation"}));
     for (auto [key, target] :
-         {std::pair{"target_variance_rad2", &m.global_variance.target_variance_rad2},
-          std::pair{"target_delta_variance_rad2", &m.global_variance.target_delta_variance_rad2}}) {
+         {std::pair{"target_amplitude_p50_rad", &m.global_variance.target_amplitude_rad},
+          std::pair{"target_abs_delta_p50_rad", &m.global_variance.target_abs_delta_rad}}) {
       const std::string where = std::string("model.global_variance.") + key;
       HW_ASSIGN_OR_RETURN(const json* tv, rd.Field(gv, key, "model.global_variance"));
       HW_ASSIGN_OR_RETURN(std::vector<double> t, rd.Numbers(*tv, where));
@@ -297,6 +312,14 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
         (*target)[i] = t[static_cast<size_t>(i)];
       }
     }
+    for (auto [key, target] :
+         {std::pair{"target_speed_p95_over_p50", &m.global_variance.target_speed_p95_over_p50},
+          std::pair{"target_speed_p50_rad", &m.global_variance.target_speed_p50_rad},
+          std::pair{"target_amplitude_pooled_p50_rad",
+                    &m.global_variance.target_amplitude_pooled_p50_rad}}) {
+      HW_ASSIGN_OR_RETURN(*target, rd.Number(gv, key, "model.global_variance"));
+      if (!(*target > 0)) return rd.Bad(std::string("model.global_variance.") + key, "must be > 0");
+    }
     HW_ASSIGN_OR_RETURN(double clips, rd.Number(gv, "clips", "model.global_variance"));
     m.global_variance.clips = static_cast<int64_t>(clips);
     m.global_variance.enabled = true;
@@ -305,20 +328,29 @@ Result<FramewiseModel> FramewiseModel::FromJson(std::string_view text, std::stri
       const std::string w = "model.global_variance.adaptation";
       HW_RETURN_IF_ERROR(
           rd.Keys(ad, w,
-                  {"method", "sample", "sample_seconds", "trained_target_variance_rad2",
-                   "trained_target_delta_variance_rad2"}));
+                  {"method", "sample", "sample_seconds", "trained_target_amplitude_p50_rad",
+                   "trained_target_abs_delta_p50_rad", "trained_target_speed_p95_over_p50",
+                   "trained_target_speed_p50_rad", "trained_target_amplitude_pooled_p50_rad"}));
       HW_ASSIGN_OR_RETURN(const json* sample, rd.Field(ad, "sample", w));
       HW_ASSIGN_OR_RETURN(m.global_variance.adapted_sample, ReadItems(rd, *sample, w + ".sample"));
       if (m.global_variance.adapted_sample.empty()) return rd.Bad(w + ".sample", "is empty");
       HW_ASSIGN_OR_RETURN(m.global_variance.adapted_seconds, rd.Number(ad, "sample_seconds", w));
       for (auto [key, target] :
-           {std::pair{"trained_target_variance_rad2", &m.global_variance.trained_variance_rad2},
-            std::pair{"trained_target_delta_variance_rad2",
-                      &m.global_variance.trained_delta_variance_rad2}}) {
+           {std::pair{"trained_target_amplitude_p50_rad", &m.global_variance.trained_amplitude_rad},
+            std::pair{"trained_target_abs_delta_p50_rad",
+                      &m.global_variance.trained_abs_delta_rad}}) {
         HW_ASSIGN_OR_RETURN(const json* tv, rd.Field(ad, key, w));
         HW_ASSIGN_OR_RETURN(std::vector<double> t, rd.Numbers(*tv, w + "." + key));
         if (t.size() != 3) return rd.Bad(w + "." + key, "needs 3 values");
         for (int i = 0; i < 3; ++i) (*target)[i] = t[static_cast<size_t>(i)];
+      }
+      for (auto [key, target] :
+           {std::pair{"trained_target_speed_p95_over_p50",
+                      &m.global_variance.trained_speed_p95_over_p50},
+            std::pair{"trained_target_speed_p50_rad", &m.global_variance.trained_speed_p50_rad},
+            std::pair{"trained_target_amplitude_pooled_p50_rad",
+                      &m.global_variance.trained_amplitude_pooled_p50_rad}}) {
+        HW_ASSIGN_OR_RETURN(*target, rd.Number(ad, key, w));
       }
     }
   }

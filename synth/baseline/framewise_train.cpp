@@ -120,21 +120,6 @@ Result<int> FixedCount(const std::vector<int>& fixed, size_t terms, size_t i, co
 
 }  // namespace
 
-std::pair<Vec3, Vec3> PoseAndDeltaVariance(const RotationCurve& motion) {
-  Vec3 v = Vec3::Zero(), d = Vec3::Zero();
-  for (int a = 0; a < 3; ++a) {
-    std::vector<double> x(motion.r.size());
-    for (size_t t = 0; t < x.size(); ++t) x[t] = motion.r[t][a];
-    double m = 0.0;
-    for (double e : x) m += e;
-    m /= static_cast<double>(std::max<size_t>(x.size(), 1));
-    for (double e : x) v[a] += (e - m) * (e - m);
-    v[a] /= static_cast<double>(std::max<size_t>(x.size(), 1));
-    d[a] = DeltaVariance(x);
-  }
-  return {v, d};
-}
-
 Result<FramewiseModel> AdaptGlobalVariance(const FramewiseModel& model,
                                            const std::vector<RotationCurve>& sample,
                                            const std::vector<ProvenanceItem>& items,
@@ -146,17 +131,12 @@ Result<FramewiseModel> AdaptGlobalVariance(const FramewiseModel& model,
                             model.VariantLabel() + ")",
                         "adapt a _gv model (e.g. models/framewise_gv.json)");
   }
-  Vec3 v_sum = Vec3::Zero(), d_sum = Vec3::Zero();
   double frames = 0.0;
   for (size_t i = 0; i < sample.size(); ++i) {
     const std::string what = i < items.size() ? items[i].name : "sample clip";
     HW_RETURN_IF_ERROR(ValidateCurve(sample[i], what));
     if (sample[i].r.size() < 3) return InvalidInput(what, "has fewer than 3 frames of motion");
-    const auto [v, d] = PoseAndDeltaVariance(sample[i]);
-    const auto n = static_cast<double>(sample[i].r.size());
-    v_sum += n * v;
-    d_sum += n * d;
-    frames += n;
+    frames += static_cast<double>(sample[i].r.size());
   }
   const double seconds = frames / model.rate_hz;
   if (!(seconds >= min_sample_seconds)) {
@@ -166,8 +146,9 @@ Result<FramewiseModel> AdaptGlobalVariance(const FramewiseModel& model,
     return InvalidInput(items.empty() ? "" : items.front().name, msg,
                         "give at least 20 s of the speaker's motion");
   }
+  const GvStatistics stats = MeasureGvStatistics(sample);
   for (int a = 0; a < 3; ++a) {
-    if (!(v_sum[a] > 0 && d_sum[a] > 0)) {
+    if (!(stats.amplitude_rad[a] > 0 && stats.abs_delta_rad[a] > 0)) {
       return InvalidInput(items.empty() ? "" : items.front().name,
                           "the adaptation sample does not move in angle " + std::to_string(a),
                           "give a sample with head motion");
@@ -176,11 +157,17 @@ Result<FramewiseModel> AdaptGlobalVariance(const FramewiseModel& model,
   FramewiseModel out = model;
   GlobalVariance& gv = out.global_variance;
   if (gv.adapted_sample.empty()) {  // adapting an adapted model replaces the speaker
-    gv.trained_variance_rad2 = gv.target_variance_rad2;
-    gv.trained_delta_variance_rad2 = gv.target_delta_variance_rad2;
+    gv.trained_amplitude_rad = gv.target_amplitude_rad;
+    gv.trained_abs_delta_rad = gv.target_abs_delta_rad;
+    gv.trained_speed_p95_over_p50 = gv.target_speed_p95_over_p50;
+    gv.trained_speed_p50_rad = gv.target_speed_p50_rad;
+    gv.trained_amplitude_pooled_p50_rad = gv.target_amplitude_pooled_p50_rad;
   }
-  gv.target_variance_rad2 = v_sum / frames;
-  gv.target_delta_variance_rad2 = d_sum / frames;
+  gv.target_amplitude_rad = stats.amplitude_rad;
+  gv.target_abs_delta_rad = stats.abs_delta_rad;
+  gv.target_speed_p95_over_p50 = stats.speed_p95_over_p50;
+  gv.target_speed_p50_rad = stats.speed_p50_rad;
+  gv.target_amplitude_pooled_p50_rad = stats.amplitude_pooled_rad;
   gv.adapted_sample = items;
   gv.adapted_seconds = seconds;
   return out;
@@ -216,7 +203,7 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
   model.speed_epsilon_rad = options.speed_epsilon_rad;
 
   Rows voiced_rows, unvoiced_rows;
-  Vec3 gv_sum = Vec3::Zero(), gv_delta_sum = Vec3::Zero();
+  std::vector<RotationCurve> gv_motion;  // stage 6: each clip's motion, common part
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
   Vec3 hi = -lo;
   for (const TrainingClip& clip : clips) {
@@ -240,12 +227,10 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
     Vec3 mean = Vec3::Zero();
     for (int64_t t = 0; t < n; ++t) mean += clip.motion.r[static_cast<size_t>(t)];
     mean /= static_cast<double>(n);
-    // Stage 6: the clip's variance of each angle and of its frame-to-frame change.
-    RotationCurve common = clip.motion;
-    common.r.resize(static_cast<size_t>(n));
-    const auto [v, d] = PoseAndDeltaVariance(common);
-    gv_sum += v;
-    gv_delta_sum += d;
+    if (options.global_variance) {
+      gv_motion.push_back(clip.motion);
+      gv_motion.back().r.resize(static_cast<size_t>(n));
+    }
     const auto split = static_cast<int64_t>(std::floor((1.0 - options.heldout_fraction) * n));
     for (int64_t t = 2; t < n; ++t) {
       const auto ti = static_cast<size_t>(t);
@@ -296,9 +281,12 @@ Result<FramewiseModel> TrainFramewise(const std::vector<TrainingClip>& clips,
   }
   if (options.global_variance) {
     model.global_variance.enabled = true;
-    model.global_variance.target_variance_rad2 = gv_sum / static_cast<double>(clips.size());
-    model.global_variance.target_delta_variance_rad2 =
-        gv_delta_sum / static_cast<double>(clips.size());
+    const GvStatistics stats = MeasureGvStatistics(gv_motion);
+    model.global_variance.target_amplitude_rad = stats.amplitude_rad;
+    model.global_variance.target_abs_delta_rad = stats.abs_delta_rad;
+    model.global_variance.target_speed_p95_over_p50 = stats.speed_p95_over_p50;
+    model.global_variance.target_speed_p50_rad = stats.speed_p50_rad;
+    model.global_variance.target_amplitude_pooled_p50_rad = stats.amplitude_pooled_rad;
     model.global_variance.clips = static_cast<int64_t>(clips.size());
   }
   model.provenance = std::move(provenance);

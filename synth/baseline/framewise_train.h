@@ -16,9 +16,10 @@
 //      on all frames with that count; the scores are stored in the model;
 //   5. pose limits: the training range of each angle widened by limit_margin_fraction of its
 //      span on both sides, within +-90 degrees (Le et al.'s box);
-//   6. with global_variance: the GV targets, per angle the mean over the clips of each clip's
-//      variance of the centred pose and of its frame-to-frame change (framewise.h, stage 5
-//      of synthesis).
+//   6. with global_variance: the GV targets, per angle the median template amplitude and the
+//      median absolute frame-to-frame change, the median and p95 / p50 of the frame speed over
+//      the three angles, and the median template amplitude of all angles, pooled over the
+//      clips (MeasureGvStatistics; framewise.h, stage 5 of synthesis).
 // Deterministic for a given seed.
 #pragma once
 
@@ -67,17 +68,14 @@ struct FramewiseTrainOptions {
 // features, epsilon and every GMM's component count, fixed) on other clips.
 FramewiseTrainOptions RefitOptions(const FramewiseModel& model);
 
-// Per angle, a clip's variance of the pose and of its frame-to-frame change (rad^2): the
-// statistics of the GV targets (stage 6).
-std::pair<Vec3, Vec3> PoseAndDeltaVariance(const RotationCurve& motion);
-
-// Frame-wise adaptation to a speaker (`headwarp adapt` on a GV model): the GV targets V and D
-// set to the speaker's, the frame-weighted means over the sample's clips of each clip's
-// statistics (PoseAndDeltaVariance), so the GV trajectory gets the speaker's amplitude and
+// Frame-wise adaptation to a speaker (`headwarp adapt` on a GV model): the GV targets A, S, R,
+// V and P set to the speaker's, pooled over the sample's clips (MeasureGvStatistics, as training
+// pools them), so the GV trajectory gets the speaker's amplitude and
 // speed; the GMMs are kept (a few thousand frames of one speaker do not re-estimate a joint
 // density over 7 dimensions). `items` (one per sample clip) and the replaced targets are
 // recorded in the model file. Errors: a model without global variance, a sample shorter than
-// min_sample_seconds, a clip without motion, non-finite motion. Deterministic.
+// min_sample_seconds, a clip without motion (no template or no change in some angle),
+// non-finite motion. Deterministic.
 Result<FramewiseModel> AdaptGlobalVariance(const FramewiseModel& model,
                                            const std::vector<RotationCurve>& sample,
                                            const std::vector<ProvenanceItem>& items,

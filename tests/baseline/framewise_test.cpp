@@ -384,36 +384,220 @@ Result<FramewiseModel> TrainGv(bool global_variance) {
   return TrainFramewise(GvClips(), o);
 }
 
-TEST(FramewiseGvTest, TrajectoryVarianceAndDeltaVarianceArePulledToTheTraining) {
+// The statistics the GV targets are made of, against values worked out by hand.
+TEST(FramewiseGvTest, MediansOfDeltasAndTemplateAmplitudes) {
+  EXPECT_EQ(Median({}), 0.0);
+  EXPECT_EQ(Median({3.0, 1.0, 2.0}), 2.0);
+  EXPECT_EQ(Median({4.0, 1.0, 3.0, 2.0}), 2.5);
+  EXPECT_EQ(MedianAbsDelta({0.0, 1.0, 3.0, 2.0, 2.5}), 1.0);  // |deltas| 1, 2, 1, 0.5
+  // A triangle wave of nine swings, +2, -4, +2, -4, ... degrees (1 s each at 100 Hz): one
+  // template per swing; without the first and last (boundary, both 2 degrees) four of 4 and
+  // three of 2 degrees remain, median 4.
+  std::vector<double> x;
+  double v = 0;
+  for (int k = 0; k < 9; ++k) {
+    const double swing = DegToRad(k % 2 == 0 ? 2.0 : 4.0) * (k % 2 == 0 ? 1 : -1);
+    for (int i = 0; i < 100; ++i) x.push_back(v += swing / 100);
+  }
+  EXPECT_NEAR(RadToDeg(MedianTemplateAmplitude(x, 100.0)), 4.0, 1e-9);
+  RotationCurve c;
+  for (double e : x) c.r.emplace_back(e, 2 * e, 0.0);
+  const GvStatistics g = MeasureGvStatistics({c, c});
+  EXPECT_NEAR(RadToDeg(g.amplitude_rad[0]), 4.0, 1e-9);
+  EXPECT_NEAR(RadToDeg(g.amplitude_rad[1]), 8.0, 1e-9);
+  EXPECT_EQ(g.amplitude_rad[2], 0.0) << "no template in a still angle";
+  EXPECT_NEAR(g.abs_delta_rad[0], MedianAbsDelta(x), 1e-15);
+  EXPECT_EQ(g.abs_delta_rad[2], 0.0);
+  // Frame speeds |r_{t+1} - r_t| are sqrt(5) |delta| here: 499 deltas of 0.02 degrees (the
+  // rising swings) and 400 of 0.04 (the falling ones), so p50 (h = 449) is 0.02 and p95
+  // (h = 853.1) 0.04 degrees: ratio 2.
+  EXPECT_NEAR(g.speed_p95_over_p50, 2.0, 1e-9);
+  EXPECT_NEAR(RadToDeg(g.speed_p50_rad), std::sqrt(5.0) * 0.02, 1e-12);
+  // Pooled templates: 2, 2, 2, 4, 4, 4, 4 (pitch) and 4, 4, 4, 8, 8, 8, 8 degrees (yaw), the
+  // middle two of the fourteen both 4 degrees.
+  EXPECT_NEAR(RadToDeg(g.amplitude_pooled_rad), 4.0, 1e-9);
+  const GvStatistics still =
+      MeasureGvStatistics({RotationCurve{100.0, std::vector<Vec3>(50, Vec3::Zero())}});
+  EXPECT_EQ(still.speed_p95_over_p50, 0.0) << "no speed, no ratio";
+}
+
+TEST(FramewiseGvTest, QuantilesAndFrameSpeedsByHand) {
+  EXPECT_EQ(Quantile({}, 0.95), 0.0);
+  EXPECT_EQ(Quantile({5.0}, 0.3), 5.0);
+  EXPECT_EQ(Quantile({4.0, 1.0, 3.0, 2.0}, 0.0), 1.0);
+  EXPECT_EQ(Quantile({4.0, 1.0, 3.0, 2.0}, 1.0), 4.0);
+  EXPECT_NEAR(Quantile({4.0, 1.0, 3.0, 2.0}, 0.95), 3.85, 1e-12);  // h = 2.85
+  EXPECT_NEAR(Quantile({10.0, 0.0}, 0.25), 2.5, 1e-12);
+  EXPECT_EQ(Median({4.0, 1.0, 3.0, 2.0}), Quantile({4.0, 1.0, 3.0, 2.0}, 0.5));
+  const std::vector<double> sp =
+      FrameSpeeds({std::vector<double>{0.0, 3.0, 3.0}, std::vector<double>{0.0, 4.0, 4.0},
+                   std::vector<double>{0.0, 0.0, -2.0}});
+  ASSERT_EQ(sp.size(), 2u);
+  EXPECT_EQ(sp[0], 5.0);
+  EXPECT_EQ(sp[1], 2.0);
+  EXPECT_TRUE(FrameSpeeds({std::vector<double>{1.0}, {2.0}, {3.0}}).empty());
+}
+
+// Three angles of smoothed white noise (light-tailed speed: p95 about twice the median).
+std::array<std::vector<double>, 3> SmoothedNoise(size_t n, uint64_t seed) {
+  std::array<std::vector<double>, 3> x;
+  for (std::vector<double>& a : x) {
+    a.resize(n);
+    double y = 0.0;
+    for (double& e : a) {
+      seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+      y = 0.9 * y + 0.1 * (static_cast<double>(seed >> 11) * 0x1.0p-53 - 0.5);
+      e = y;
+    }
+  }
+  return x;
+}
+
+TEST(FramewiseGvTest, SpeedTailsAreExpandedToTheTargetRatioKeepingTheMedian) {
+  // 3002 frames: 3001 speeds, so p50 and p95 fall on order statistics (h = 1500, 2850).
+  const std::array<std::vector<double>, 3> noise = SmoothedNoise(3002, 99);
+  const std::vector<double> s0 = FrameSpeeds(noise);
+  const double s50 = Quantile(s0, 0.5), ratio0 = Quantile(s0, 0.95) / s50;
+  ASSERT_LT(ratio0, 2.5) << "the input's tails are light";
+  // Without drift removal the speed map is exact: median kept, p95 = R x median, the
+  // exponent ln R / ln(ratio0), and every frame's speed s50 (s / s50)^q in its direction.
+  std::array<std::vector<double>, 3> x = noise;
+  const double q = ExpandSpeedTails(x, 3.6, 0.0, 100.0);
+  EXPECT_NEAR(q, std::log(3.6) / std::log(ratio0), 1e-12);
+  const std::vector<double> s1 = FrameSpeeds(x);
+  EXPECT_NEAR(Quantile(s1, 0.5) / s50, 1.0, 1e-9);
+  EXPECT_NEAR(Quantile(s1, 0.95) / Quantile(s1, 0.5), 3.6, 1e-9);
+  for (size_t t : {size_t{0}, size_t{17}, size_t{2998}}) {
+    EXPECT_NEAR(s1[t], s50 * std::pow(s0[t] / s50, q), 1e-12 * s50) << t;
+    const double d0 = noise[1][t + 1] - noise[1][t], d1 = x[1][t + 1] - x[1][t];
+    EXPECT_GT(d0 * d1, 0.0) << "direction kept, frame " << t;
+  }
+  EXPECT_EQ(x[2][0], noise[2][0]) << "summed from the first pose";
+  // With drift removal (the default 2 s): still close to both targets, no jump (no frame
+  // faster than the mapped fastest frame, plus the small drift correction) and no drift: over
+  // each quarter of the curve its mean stays within two standard deviations of the input's,
+  // where the velocities summed without the removal drift 5 to 35 standard deviations away.
+  std::array<std::vector<double>, 3> y = noise;
+  EXPECT_EQ(ExpandSpeedTails(y, 3.6, kGvDriftTimeConstantS, 100.0), q);
+  const std::vector<double> s2 = FrameSpeeds(y);
+  EXPECT_NEAR(Quantile(s2, 0.5) / s50, 1.0, 0.05);
+  EXPECT_NEAR(Quantile(s2, 0.95) / Quantile(s2, 0.5), 3.6, 0.2);
+  const double s_max = *std::max_element(s0.begin(), s0.end());
+  EXPECT_LT(*std::max_element(s2.begin(), s2.end()), 1.05 * s50 * std::pow(s_max / s50, q));
+  for (size_t a = 0; a < 3; ++a) {
+    const auto mean = [](const std::vector<double>& v, size_t b, size_t e) {
+      double m = 0.0;
+      for (size_t t = b; t < e; ++t) m += v[t];
+      return m / static_cast<double>(e - b);
+    };
+    const size_t n = noise[a].size();
+    const double m = mean(noise[a], 0, n);
+    double var = 0.0;
+    for (double e : noise[a]) var += (e - m) * (e - m);
+    const double sd = std::sqrt(var / static_cast<double>(n));
+    for (size_t k = 0; k < 4; ++k) {
+      const size_t b = k * n / 4, e = (k + 1) * n / 4;
+      const double removed = std::abs(mean(y[a], b, e) - mean(noise[a], b, e));
+      const double summed = std::abs(mean(x[a], b, e) - mean(noise[a], b, e));
+      EXPECT_LT(removed, 2.0 * sd) << a << " " << k;
+      EXPECT_LT(removed, 0.2 * summed) << a << " " << k;
+    }
+  }
+  // The exponent stays in its range.
+  std::array<std::vector<double>, 3> z = noise;
+  EXPECT_EQ(ExpandSpeedTails(z, 1e6, 0.0, 100.0), kMaxGvExponent);
+  // Unchanged (exponent 1, bit-identical): a still utterance, a two-frame one (one speed, no
+  // spread), an empty one, and a target ratio that is not above 1.
+  std::array<std::vector<double>, 3> still{std::vector<double>(500, 0.25),
+                                           std::vector<double>(500, -0.1),
+                                           std::vector<double>(500, 0.0)};
+  const auto still0 = still;
+  EXPECT_EQ(ExpandSpeedTails(still, 3.6, kGvDriftTimeConstantS, 100.0), 1.0);
+  EXPECT_EQ(still, still0);
+  std::array<std::vector<double>, 3> two{
+      std::vector<double>{0.0, 0.1}, std::vector<double>{0.0, 0.2}, std::vector<double>{0.0, 0.0}};
+  const auto two0 = two;
+  EXPECT_EQ(ExpandSpeedTails(two, 3.6, kGvDriftTimeConstantS, 100.0), 1.0);
+  EXPECT_EQ(two, two0);
+  std::array<std::vector<double>, 3> empty;
+  EXPECT_EQ(ExpandSpeedTails(empty, 3.6, kGvDriftTimeConstantS, 100.0), 1.0);
+  std::array<std::vector<double>, 3> flat = noise;
+  EXPECT_EQ(ExpandSpeedTails(flat, 1.0, kGvDriftTimeConstantS, 100.0), 1.0);
+  EXPECT_EQ(flat, noise);
+}
+
+TEST(FramewiseGvTest, LevelScaleMakesSpeedAndAmplitudeMissTheirTargetsEqually) {
+  // Smoothed noise scaled to degrees of motion (many templates above the 0.3 degree
+  // hysteresis).
+  std::array<std::vector<double>, 3> x = SmoothedNoise(4000, 7);
+  for (std::vector<double>& a : x) {
+    for (double& e : a) e *= 0.3;
+  }
+  const std::array<std::vector<double>, 3> x0 = x;
+  const double s50 = Quantile(FrameSpeeds(x), 0.5);
+  const double a50 = PooledMedianTemplateAmplitude(x, 100.0);
+  ASSERT_GT(a50, DegToRad(0.5));
+  // Targets 1.6x the speed and 0.9x the amplitude: k = sqrt(1.6 x 0.9) = 1.2, so the speed
+  // lands at 1.2 / 1.6 = 0.75 of its target and the amplitude at 1.2 / 0.9 = 1.33 of its.
+  const double k = BalanceMotionLevel(x, 1.6 * s50, 0.9 * a50, 100.0);
+  EXPECT_NEAR(k, 1.2, 1e-12);
+  EXPECT_NEAR(Quantile(FrameSpeeds(x), 0.5) / s50, 1.2, 1e-9);
+  EXPECT_NEAR(PooledMedianTemplateAmplitude(x, 100.0) / a50, 1.2, 0.06);
+  for (size_t a = 0; a < 3; ++a) {
+    double m0 = 0.0, m1 = 0.0;
+    for (size_t t = 0; t < x[a].size(); ++t) {
+      m0 += x0[a][t];
+      m1 += x[a][t];
+    }
+    EXPECT_NEAR(m1, m0, 1e-9) << "scaled about the mean, angle " << a;
+  }
+  // Clamped to its range; unchanged without speed, without templates or without targets.
+  std::array<std::vector<double>, 3> y = x0;
+  EXPECT_EQ(BalanceMotionLevel(y, 1e6 * s50, 1e6 * a50, 100.0), kMaxGvLevelScale);
+  std::array<std::vector<double>, 3> still{
+      std::vector<double>(300, 0.1), std::vector<double>(300, 0.0), std::vector<double>(300, 0.0)};
+  const auto still0 = still;
+  EXPECT_EQ(BalanceMotionLevel(still, s50, a50, 100.0), 1.0);
+  EXPECT_EQ(still, still0);
+  std::array<std::vector<double>, 3> tiny = x0;
+  for (std::vector<double>& a : tiny) {
+    for (double& e : a) e *= 1e-3;  // moves, but under the hysteresis: no template
+  }
+  const auto tiny0 = tiny;
+  EXPECT_EQ(BalanceMotionLevel(tiny, s50, a50, 100.0), 1.0);
+  EXPECT_EQ(tiny, tiny0);
+  std::array<std::vector<double>, 3> z = x0;
+  EXPECT_EQ(BalanceMotionLevel(z, 0.0, a50, 100.0), 1.0);
+  EXPECT_EQ(z, x0);
+}
+
+TEST(FramewiseGvTest, MedianSpeedTemplateAmplitudeAndSpeedTailArePulledToTheTraining) {
   ScopedLogCapture quiet;
   const std::vector<TrainingClip> clips = GvClips();
   auto gv = TrainGv(true);
   ASSERT_TRUE(gv.ok()) << gv.status().ToString();
   EXPECT_EQ(gv->VariantLabel(), "joint_gv");
   EXPECT_EQ(RefitOptions(*gv).global_variance, true);
-  // The targets: per angle the mean over the clips of each clip's variance of the centred
-  // pose, and of its frame-to-frame change.
-  Vec3 expect = Vec3::Zero(), expect_delta = Vec3::Zero();
-  for (const TrainingClip& c : clips) {
-    Vec3 mean = Vec3::Zero();
-    for (const Vec3& r : c.motion.r) mean += r;
-    mean /= static_cast<double>(c.motion.r.size());
-    Vec3 var = Vec3::Zero();
-    for (const Vec3& r : c.motion.r) var += (r - mean).cwiseProduct(r - mean);
-    expect += var / static_cast<double>(c.motion.r.size()) / 2.0;
-    const size_t nd = c.motion.r.size() - 1;
-    Vec3 dmean = Vec3::Zero(), dvar = Vec3::Zero();
-    for (size_t t = 0; t < nd; ++t) dmean += c.motion.r[t + 1] - c.motion.r[t];
-    dmean /= static_cast<double>(nd);
-    for (size_t t = 0; t < nd; ++t) {
-      const Vec3 d = c.motion.r[t + 1] - c.motion.r[t] - dmean;
-      dvar += d.cwiseProduct(d);
+  // The targets: per angle the medians pooled over the clips' frames and templates.
+  std::vector<RotationCurve> motion;
+  for (const TrainingClip& c : clips) motion.push_back(c.motion);
+  const GvStatistics expect = MeasureGvStatistics(motion);
+  EXPECT_EQ(gv->global_variance.target_amplitude_rad, expect.amplitude_rad);
+  EXPECT_EQ(gv->global_variance.target_abs_delta_rad, expect.abs_delta_rad);
+  EXPECT_EQ(gv->global_variance.target_speed_p95_over_p50, expect.speed_p95_over_p50);
+  EXPECT_EQ(gv->global_variance.target_speed_p50_rad, expect.speed_p50_rad);
+  EXPECT_EQ(gv->global_variance.target_amplitude_pooled_p50_rad, expect.amplitude_pooled_rad);
+  EXPECT_GT(expect.speed_p95_over_p50, 1.0);
+  for (int ax = 0; ax < 3; ++ax) {
+    std::vector<double> all;
+    for (const TrainingClip& c : clips) {
+      for (size_t t = 0; t + 1 < c.motion.r.size(); ++t) {
+        all.push_back(std::abs(c.motion.r[t + 1][ax] - c.motion.r[t][ax]));
+      }
     }
-    expect_delta += dvar / static_cast<double>(nd) / 2.0;
+    EXPECT_EQ(gv->global_variance.target_abs_delta_rad[ax], Median(all)) << ax;
+    EXPECT_GT(gv->global_variance.target_amplitude_rad[ax], 0.0) << ax;
   }
-  EXPECT_LT((gv->global_variance.target_variance_rad2 - expect).cwiseAbs().maxCoeff(), 1e-12);
-  EXPECT_LT((gv->global_variance.target_delta_variance_rad2 - expect_delta).cwiseAbs().maxCoeff(),
-            1e-14);
   // Same GMMs as without GV (the same fit), so the plain curve is the GV curve before stage 5.
   auto plain = TrainGv(false);
   ASSERT_TRUE(plain.ok());
@@ -422,58 +606,91 @@ TEST(FramewiseGvTest, TrajectoryVarianceAndDeltaVarianceArePulledToTheTraining) 
   auto a = plain->Synthesize(test.track);
   auto b = gv->Synthesize(test.track, {}, &st);
   ASSERT_TRUE(a.ok() && b.ok());
-  int smoothed = 0;
+  // The GV curve is the plain curve through steps a, b, a' (a with corrected amplitude
+  // targets), b, c and the limits.
+  const GlobalVariance& G = gv->global_variance;
+  std::array<std::vector<double>, 3> plain_x, steps;
   for (int ax = 0; ax < 3; ++ax) {
-    std::vector<double> xa(a->r.size()), xb(b->r.size());
-    for (size_t t = 0; t < xa.size(); ++t) {
-      xa[t] = a->r[t][ax];
-      xb[t] = b->r[t][ax];
-    }
-    auto variance = [](const std::vector<double>& x) {
-      double m = 0, v = 0;
-      for (double e : x) m += e;
-      m /= static_cast<double>(x.size());
-      for (double e : x) v += (e - m) * (e - m);
-      return v / static_cast<double>(x.size());
-    };
-    const double V = gv->global_variance.target_variance_rad2[ax];
-    const double D = gv->global_variance.target_delta_variance_rad2[ax];
-    const double ratio_plain = DeltaVariance(xa) / variance(xa);
-    // Smoothed exactly when the plain trajectory's delta/pose ratio is above the training's.
-    EXPECT_EQ(st.gv_smoothing[ax] > 0, ratio_plain > D / V) << "angle " << ax;
-    smoothed += st.gv_smoothing[ax] > 0;
-    bool clamped = false;
-    for (double e : xb) clamped |= e <= gv->lower_rad[ax] || e >= gv->upper_rad[ax];
-    if (!clamped) {
-      // Both statistics are the training's (the delta one when smoothing was needed).
-      EXPECT_NEAR(variance(xb) / V, 1.0, 1e-9) << "angle " << ax;
-      if (st.gv_smoothing[ax] > 0) {
-        EXPECT_NEAR(DeltaVariance(xb) / D, 1.0, 1e-6) << "angle " << ax;
-      } else {
-        EXPECT_LE(DeltaVariance(xb) / D, 1.0 + 1e-9) << "angle " << ax;
-      }
-    } else {
-      EXPECT_LE(variance(xb), V * (1 + 1e-9));
-    }
-    EXPECT_GT(st.gv_scale[ax], 1.0) << "the plain baseline over-smooths, angle " << ax;
+    for (const Vec3& r : a->r) plain_x[static_cast<size_t>(ax)].push_back(r[ax]);
   }
-  EXPECT_GT(smoothed, 0) << "the frame-wise wobble makes the plain ratio too high";
-  // CompensateGlobalVariance alone: white noise (delta/pose ratio 2) pulled to ratio 0.01.
+  Vec3 smoothing = Vec3::Zero();
+  double q = 1.0;
+  const auto ab = [&](const Vec3& amp) {
+    steps = plain_x;
+    for (int ax = 0; ax < 3; ++ax) {
+      std::vector<double>& xa = steps[static_cast<size_t>(ax)];
+      const GvResult g = CompensateGlobalVariance(xa, amp[ax], G.target_abs_delta_rad[ax], 100.0);
+      smoothing[ax] = g.smoothing;
+      // Step a: the median speed is the training's exactly; the median template amplitude
+      // is at or above its target at the chosen lambda, the upper end of the bisection
+      // (below it only at the largest lambda). The 8 s curve has a few templates only, whose
+      // median jumps with lambda; how close the amplitude lands is checked on white noise.
+      // No template at all (amplitude 0) counts as smoother than any target.
+      EXPECT_NEAR(MedianAbsDelta(xa) / G.target_abs_delta_rad[ax], 1.0, 1e-9) << ax;
+      const double got = MedianTemplateAmplitude(xa, 100.0);
+      if (g.smoothing < kMaxGvSmoothing) {
+        if (got > 0) {
+          EXPECT_GE(got, amp[ax] * (1 - 1e-9)) << ax;
+        }
+      } else {
+        EXPECT_LT(got, amp[ax]) << ax;
+      }
+    }
+    q = ExpandSpeedTails(steps, G.target_speed_p95_over_p50, kGvDriftTimeConstantS, 100.0);
+  };
+  ab(G.target_amplitude_rad);
+  Vec3 corrected = G.target_amplitude_rad;
+  for (int ax = 0; ax < 3; ++ax) {
+    const double f =
+        MedianTemplateAmplitude(steps[static_cast<size_t>(ax)], 100.0) / G.target_amplitude_rad[ax];
+    EXPECT_EQ(f, st.gv_amplitude_factor[ax]) << ax;
+    corrected[ax] /= f;
+  }
+  ab(corrected);
+  EXPECT_EQ(smoothing, st.gv_smoothing);
+  EXPECT_GT(smoothing.maxCoeff(), 0.0) << "the wobble makes the plain movements short";
+  EXPECT_EQ(q, st.gv_tail_exponent);
+  EXPECT_GT(q, 1.0) << "step a leaves lighter tails than the training's";
+  const std::vector<double> sp_b = FrameSpeeds(steps);
+  const double k =
+      BalanceMotionLevel(steps, G.target_speed_p50_rad, G.target_amplitude_pooled_p50_rad, 100.0);
+  EXPECT_EQ(k, st.gv_level_scale);
+  bool clamped = false;
+  for (size_t t = 0; t < b->r.size(); ++t) {
+    for (int ax = 0; ax < 3; ++ax) {
+      const double e = steps[static_cast<size_t>(ax)][t];
+      clamped |= e <= gv->lower_rad[ax] || e >= gv->upper_rad[ax];
+      ASSERT_EQ(b->r[t][ax], std::clamp(e, gv->lower_rad[ax], gv->upper_rad[ax])) << t;
+    }
+  }
+  if (!clamped) {
+    // Step c is linear, so it keeps step b's speed spread.
+    const std::vector<double> sp = FrameSpeeds(steps);
+    EXPECT_NEAR(Quantile(sp, 0.95) / Quantile(sp, 0.5), Quantile(sp_b, 0.95) / Quantile(sp_b, 0.5),
+                1e-9);
+  }
+  // A very short utterance (3 and 2 frames) gives finite poses, one per frame.
+  for (int frames : {3, 2}) {
+    const TrainingClip tiny = SyntheticClip(frames, 0.5);
+    auto t = gv->Synthesize(tiny.track);
+    ASSERT_TRUE(t.ok()) << t.status().ToString();
+    ASSERT_EQ(t->r.size(), static_cast<size_t>(frames));
+    for (const Vec3& r : t->r) EXPECT_TRUE(r.allFinite());
+  }
+  // CompensateGlobalVariance alone: white noise (templates one or two frames long) is smoothed
+  // into movements of the target amplitude at the target median speed.
   std::vector<double> noise(4000);
   uint64_t state = 12345;
   for (double& e : noise) {
     state = state * 6364136223846793005ULL + 1442695040888963407ULL;
     e = static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5;
   }
-  const GvResult g = CompensateGlobalVariance(noise, 4.0, 0.04);
+  const double amp = DegToRad(2.0), speed = DegToRad(0.1);
+  const GvResult g = CompensateGlobalVariance(noise, amp, speed, 100.0);
   EXPECT_GT(g.smoothing, 0.5);
-  double m = 0, v = 0;
-  for (double e : noise) m += e;
-  m /= static_cast<double>(noise.size());
-  for (double e : noise) v += (e - m) * (e - m);
-  v /= static_cast<double>(noise.size());
-  EXPECT_NEAR(v, 4.0, 1e-9);
-  EXPECT_NEAR(DeltaVariance(noise), 0.04, 1e-7);
+  EXPECT_LT(g.smoothing, kMaxGvSmoothing);
+  EXPECT_NEAR(MedianAbsDelta(noise) / speed, 1.0, 1e-12);
+  EXPECT_NEAR(MedianTemplateAmplitude(noise, 100.0) / amp, 1.0, 0.05);
   // The file keeps it, and a GV model saved and loaded gives the same curve.
   auto loaded = FramewiseModel::FromJson(gv->ToJson(), "gv");
   ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
@@ -483,6 +700,15 @@ TEST(FramewiseGvTest, TrajectoryVarianceAndDeltaVarianceArePulledToTheTraining) 
   ASSERT_TRUE(c.ok());
   EXPECT_EQ(c->r, b->r);
   EXPECT_EQ(plain->ToJson().find("global_variance"), std::string::npos);
+  // A tail target that is not a positive ratio is rejected, naming the field.
+  std::string broken = gv->ToJson();
+  const size_t key = broken.find("\"target_speed_p95_over_p50\"");
+  ASSERT_NE(key, std::string::npos);
+  const size_t colon = broken.find(':', key), end = broken.find_first_of(",\n}", colon);
+  broken.replace(colon + 1, end - colon - 1, " -1");
+  auto bad = FramewiseModel::FromJson(broken, "gv");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().ToString().find("target_speed_p95_over_p50"), std::string::npos);
   auto parsed = ParseVariantAndGv("le2012_gv");
   ASSERT_TRUE(parsed.ok());
   EXPECT_EQ(parsed->first, FramewiseVariant::kLe2012);
@@ -505,29 +731,40 @@ TEST(FramewiseGvTest, AdaptationSetsTheSpeakersTargetsAndIsRecorded) {
   }
   auto a = AdaptGlobalVariance(*gv, sample, items);
   ASSERT_TRUE(a.ok()) << a.status().ToString();
-  // The targets: frame-weighted means of each sample clip's statistics (equal weights here).
-  const auto [v0, d0] = PoseAndDeltaVariance(sample[0]);
-  const auto [v1, d1] = PoseAndDeltaVariance(sample[1]);
-  EXPECT_LT((a->global_variance.target_variance_rad2 - 0.5 * (v0 + v1)).cwiseAbs().maxCoeff(),
-            1e-15);
-  EXPECT_LT((a->global_variance.target_delta_variance_rad2 - 0.5 * (d0 + d1)).cwiseAbs().maxCoeff(),
-            1e-15);
+  // The targets: the sample's statistics, pooled over its clips.
+  const GvStatistics expect = MeasureGvStatistics(sample);
+  EXPECT_EQ(a->global_variance.target_amplitude_rad, expect.amplitude_rad);
+  EXPECT_EQ(a->global_variance.target_abs_delta_rad, expect.abs_delta_rad);
   for (int ax = 0; ax < 3; ++ax) {
-    EXPECT_GT(a->global_variance.target_variance_rad2[ax],
-              2.0 * gv->global_variance.target_variance_rad2[ax]);
+    EXPECT_GT(a->global_variance.target_abs_delta_rad[ax],
+              1.4 * gv->global_variance.target_abs_delta_rad[ax]);
   }
-  EXPECT_EQ(a->global_variance.trained_variance_rad2, gv->global_variance.target_variance_rad2);
+  EXPECT_EQ(a->global_variance.trained_amplitude_rad, gv->global_variance.target_amplitude_rad);
+  EXPECT_EQ(a->global_variance.trained_abs_delta_rad, gv->global_variance.target_abs_delta_rad);
+  EXPECT_EQ(a->global_variance.target_speed_p95_over_p50, expect.speed_p95_over_p50);
+  EXPECT_EQ(a->global_variance.target_speed_p50_rad, expect.speed_p50_rad);
+  EXPECT_EQ(a->global_variance.target_amplitude_pooled_p50_rad, expect.amplitude_pooled_rad);
+  EXPECT_EQ(a->global_variance.trained_speed_p50_rad, gv->global_variance.target_speed_p50_rad);
+  EXPECT_EQ(a->global_variance.trained_amplitude_pooled_p50_rad,
+            gv->global_variance.target_amplitude_pooled_p50_rad);
+  EXPECT_EQ(a->global_variance.trained_speed_p95_over_p50,
+            gv->global_variance.target_speed_p95_over_p50);
   EXPECT_NEAR(a->global_variance.adapted_seconds, 25.0, 1e-12);
-  // The GMMs are kept; the synthesised curve moves more (the new GV target).
+  // The GMMs are kept; the synthesised curve is scaled to the new targets.
   EXPECT_EQ(a->voiced_terms.size(), gv->voiced_terms.size());
   const TrainingClip test = SyntheticClip(800, 2.0);
-  auto c0 = gv->Synthesize(test.track), c1 = a->Synthesize(test.track);
+  FramewiseSynthStats st0, st1;
+  auto c0 = gv->Synthesize(test.track, {}, &st0), c1 = a->Synthesize(test.track, {}, &st1);
   ASSERT_TRUE(c0.ok() && c1.ok());
-  EXPECT_GT(PoseAndDeltaVariance(*c1).first.sum(), 1.5 * PoseAndDeltaVariance(*c0).first.sum());
+  // (The synthetic speaker's targets take the curve to the pose limits, so compare the scale
+  // the GV stage applied: it follows the median speed target.)
+  EXPECT_NE(c1->r, c0->r);
+  for (int ax = 0; ax < 3; ++ax) EXPECT_GT(st1.gv_scale[ax], 1.4 * st0.gv_scale[ax]) << ax;
   // Recorded, byte-identical when adapted twice, and round-trips.
   const std::string text = a->ToJson();
   EXPECT_NE(text.find("\"adaptation\""), std::string::npos);
   EXPECT_NE(text.find("\"speaker2.000000\""), std::string::npos);
+  EXPECT_NE(text.find("\"trained_target_speed_p95_over_p50\""), std::string::npos);
   auto again = AdaptGlobalVariance(*gv, sample, items);
   ASSERT_TRUE(again.ok());
   EXPECT_EQ(again->ToJson(), text);
@@ -537,7 +774,9 @@ TEST(FramewiseGvTest, AdaptationSetsTheSpeakersTargetsAndIsRecorded) {
   // Adapting the adapted model keeps the training targets as the "trained" ones.
   auto twice = AdaptGlobalVariance(*a, {sample[0], sample[1]}, items);
   ASSERT_TRUE(twice.ok());
-  EXPECT_EQ(twice->global_variance.trained_variance_rad2, gv->global_variance.target_variance_rad2);
+  EXPECT_EQ(twice->global_variance.trained_amplitude_rad, gv->global_variance.target_amplitude_rad);
+  EXPECT_EQ(twice->global_variance.trained_speed_p95_over_p50,
+            gv->global_variance.target_speed_p95_over_p50);
   // Refusals: no GV, a short sample, a sample that does not move.
   auto plain = TrainGv(false);
   ASSERT_TRUE(plain.ok());
