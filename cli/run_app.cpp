@@ -45,6 +45,13 @@ CLI::Option* CheckFlag(CLI::Option* option, std::function<Status()> check) {
 int RunApp(CLI::App& app, int argc, char** argv, const char* program) {
   try {
     app.parse(argc, argv);
+  } catch (const CLI::ValidationError& e) {
+    // A value CLI11's own check refused (out of its range, a file that does not exist): bad
+    // input the user can fix, exit 2 like a value over a limit read from a file; exit 1 is for
+    // a command line that is malformed (docs/reliability.md).
+    std::fprintf(stderr, "%s: error: %s\n", program,
+                 InvalidInput("", e.what(), "see --help").ToString().c_str());
+    return kExitBadInput;
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? kExitOk : kExitUsage;

@@ -4,6 +4,7 @@
 // 0 ok, 1 usage, 2 bad input, 3 internal error) and the message naming the file and field.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -265,9 +266,35 @@ TEST(HostileInput, AnalysisRateIsBounded) {
     const auto r = RunCli("evaluate-motion " + (dir / "a.wav").string() + " --natural " +
                           (dir / "n.csv").string() + " -o " + (dir / "em").string() +
                           " --analysis-rate-hz " + rate);
-    EXPECT_EQ(r.exit_code, 1) << rate << ": " << r.output;
+    EXPECT_EQ(r.exit_code, 2) << rate << ": " << r.output;
     EXPECT_TRUE(Contains(r.output, "--analysis-rate-hz")) << r.output;
   }
+}
+
+// Values CLI11 checks itself (a range, an existing file) are bad input like any other value
+// over a limit: exit 2 on one line naming the flag. A malformed command line stays exit 1.
+TEST(HostileInput, FlagValuesCli11RefusesAreExitTwo) {
+  TempDir dir;
+  WriteFloatWav(dir / "a.wav", 16000, 1.0, 0.5);
+  struct Case {
+    std::string args, flag;
+  };
+  const std::vector<Case> cases = {
+      {"render-compare " + (dir / "a.wav").string() + " -o " + (dir / "rc").string() +
+           " --x264-threads 99",
+       "--x264-threads"},
+      {"stimuli plan " + (dir / "missing.json").string() + " -o " + (dir / "p").string(),
+       "missing.json"},
+  };
+  for (const Case& c : cases) {
+    const auto r = RunCli(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.output;
+    EXPECT_TRUE(Contains(r.output, c.flag)) << r.output;
+    EXPECT_TRUE(Contains(r.output, "error: invalid input: ")) << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir / "rc")) << c.args;
+  }
+  EXPECT_EQ(RunCli("render-compare --x264-threads").exit_code, 1);
 }
 
 // The sweep listed exit-2 messages that quoted a bad flag value without naming the flag

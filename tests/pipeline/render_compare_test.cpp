@@ -442,10 +442,10 @@ TEST(RenderCompareCliTest, ExitCodesAndHelp) {
                             (dir / "o").string() + "'");
   EXPECT_EQ(missing.exit_code, 2) << missing.output;
   EXPECT_NE(missing.output.find("none.wav"), std::string::npos);
-  // The encoder settings are checked on the command line (CLI11 usage error: exit 1).
+  // The encoder settings are checked on the command line (a value out of range: exit 2).
   EXPECT_NE(help.output.find("--x264-preset"), std::string::npos);
   auto threads = RunCommand("'" + exe.string() + "' x.wav --x264-threads 0");
-  EXPECT_EQ(threads.exit_code, 1) << threads.output;
+  EXPECT_EQ(threads.exit_code, 2) << threads.output;
   EXPECT_NE(threads.output.find("x264-threads"), std::string::npos) << threads.output;
 }
 
