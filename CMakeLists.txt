@@ -14,6 +14,11 @@ option(HEADWARP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(HEADWARP_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset)" OFF)
 option(HEADWARP_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
 option(HEADWARP_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+# A test's own sources (assertions, fixtures, small references) cost more to optimise than to
+# run, so the ci preset compiles them at -O1, the libraries they test at -O2. (Not -O0: test
+# fixtures that build data with Eigen then run several times slower.)
+set(HEADWARP_TEST_OPTIMIZATION "" CACHE STRING
+    "Optimisation flag for the tests' own sources, e.g. -O1 (empty: the build type's)")
 set(HEADWARP_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Third-party data for tests labelled 'data' (never committed)")
 

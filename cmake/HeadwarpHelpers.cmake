@@ -30,6 +30,9 @@ function(headwarp_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} headwarp::test_support GTest::gtest_main
                                         GTest::gmock)
   headwarp_set_warnings(${name})
+  if(HEADWARP_TEST_OPTIMIZATION)
+    target_compile_options(${name} PRIVATE ${HEADWARP_TEST_OPTIMIZATION})
+  endif()
   # `headwarp_unit_tests` builds every unit-labelled test (the asan preset runs only those).
   if("unit" IN_LIST ARG_LABELS)
     if(NOT TARGET headwarp_unit_tests)
