@@ -150,17 +150,7 @@ void AddAdaptCommand(CLI::App& app) {
   CheckFlag(cmd->add_option("--relevance", args.relevance,
                             "Relevance factors to choose from by held-out likelihood (events; "
                             "> 0, inf keeps the model)"),
-            [] {
-              if (args.relevance.empty()) return InvalidInput("", "no relevance factor given");
-              for (double r : args.relevance) {
-                if (!(r > 0)) {
-                  return InvalidInput("", "relevance factor " + FormatDouble(r) + " is not > 0",
-                                      "give positive pseudo-counts (events), e.g. 1,4,16,64; "
-                                      "inf keeps the model's parameters");
-                }
-              }
-              return Status::Ok();
-            })
+            [] { return model::ValidateRelevanceCandidates(args.relevance); })
       ->delimiter(',');
   cmd->add_option("--threads", args.threads, "Threads for decoding the corpus")
       ->capture_default_str();

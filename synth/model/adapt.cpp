@@ -202,16 +202,23 @@ Result<double> HeldoutScore(const TemplateModel& base, const SampleEvents& sampl
 
 }  // namespace
 
+Status ValidateRelevanceCandidates(const std::vector<double>& candidates) {
+  if (candidates.empty()) return InvalidInput("", "no relevance factor given");
+  for (double r : candidates) {
+    if (!(r > 0)) {
+      return InvalidInput("", "relevance factor " + FormatDouble(r) + " is not > 0",
+                          "give positive pseudo-counts (events), e.g. 1,4,16,64; inf keeps the "
+                          "model's parameters");
+    }
+  }
+  return Status::Ok();
+}
+
 Result<TemplateModel> AdaptTemplateModel(const TemplateModel& model,
                                          const std::vector<TrainingClip>& sample,
                                          const std::vector<SampleItem>& items,
                                          const AdaptationOptions& options) {
-  if (options.relevance_candidates.empty()) {
-    return InvalidInput("", "no relevance factor candidates");
-  }
-  for (double r : options.relevance_candidates) {
-    if (!(r > 0)) return InvalidInput("", "relevance factors must be > 0 (or infinite)");
-  }
+  HW_RETURN_IF_ERROR(ValidateRelevanceCandidates(options.relevance_candidates));
   for (const TrainingClip& c : sample) {
     HW_RETURN_IF_ERROR(ValidateCurve(c.motion, c.id));
   }

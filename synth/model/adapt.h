@@ -57,6 +57,10 @@ struct AdaptationOptions {
   double min_sample_seconds = 20.0;
 };
 
+// The relevance candidates: at least one, each > 0 (+infinity keeps the model). The CLI runs
+// it on --relevance before reading the sample; AdaptTemplateModel runs it again.
+Status ValidateRelevanceCandidates(const std::vector<double>& candidates);
+
 // One clip of the sample, for the provenance record.
 struct SampleItem {
   std::string id;
